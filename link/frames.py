@@ -1,0 +1,68 @@
+"""Frame and attitude conversions shared by the plant, the autopilot and the message mapping.
+
+Conventions: NED earth frame, FRD body frame, unit quaternion q = (w, x, y, z) rotating body
+vectors into the earth frame, ZYX Euler angles (roll phi, pitch theta, yaw psi) in radians.
+All functions are compiled with numba and take 1-D float64 arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw) in rad of the unit quaternion q = (w, x, y, z)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    pitch = math.asin(min(1.0, max(-1.0, s)))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+@njit(cache=True)
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of ZYX Euler angles in rad (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    q = np.empty(4)
+    q[0] = cr * cp * cy + sr * sp * sy
+    q[1] = sr * cp * cy - cr * sp * sy
+    q[2] = cr * sp * cy + sr * cp * sy
+    q[3] = cr * cp * sy - sr * sp * cy
+    return q
+
+
+@njit(cache=True)
+def euler_rates(roll: float, pitch: float, p: float, q: float, r: float) -> tuple[float, float, float]:
+    """Euler-angle rates (rad/s) from FRD body rates (p, q, r): the inverse of the paper's eq. (2).
+
+    Singular at pitch = +-90 deg, where ZYX angles are undefined anyway.
+    """
+    sr, cr = math.sin(roll), math.cos(roll)
+    tp, cp = math.tan(pitch), math.cos(pitch)
+    roll_rate = p + (q * sr + r * cr) * tp
+    pitch_rate = q * cr - r * sr
+    yaw_rate = (q * sr + r * cr) / cp
+    return roll_rate, pitch_rate, yaw_rate
+
+
+def quat_to_rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix R (body FRD -> earth NED) of the unit quaternion q = (w, x, y, z)."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@njit(cache=True)
+def wrap_pi(angle: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

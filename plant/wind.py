@@ -1,0 +1,62 @@
+"""Wind as noisy forces and moments on the vehicle (paper §5.2).
+
+Each of the six channels (force x, y, z in earth NED, N; moment x, y, z in body FRD, N m) is a
+mean plus an Ornstein-Uhlenbeck gust: stationary Gaussian coloured noise with standard
+deviation sigma and correlation time tau (autocorrelation sigma^2 exp(-|t|/tau)). Sampled at the
+physics step h with the exact discretization
+    g[k+1] = g[k] exp(-h / tau) + sigma sqrt(1 - exp(-2 h / tau)) xi[k],   xi ~ N(0, 1),
+starting from the stationary distribution. Everything is drawn from one seeded generator, so
+the same seed gives the same wind however the samples are requested.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from link.config import limits
+
+
+@dataclass(frozen=True)
+class WindParams:
+    """Mean and gust intensity of the wind disturbance; all zero means calm."""
+
+    mean_force_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mean_moment_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_force_std_n: float = field(default=0.0, metadata=limits(ge=0))
+    gust_moment_std_nm: float = field(default=0.0, metadata=limits(ge=0))
+    correlation_time_s: float = field(default=1.0, metadata=limits(gt=0))
+
+    @property
+    def calm(self) -> bool:
+        return (self.gust_force_std_n == 0.0 and self.gust_moment_std_nm == 0.0
+                and not any(self.mean_force_n) and not any(self.mean_moment_nm))
+
+
+class Wind:
+    """Seeded wind sample stream at a fixed step; ``next(n)`` returns the next n samples (n, 6)."""
+
+    def __init__(self, params: WindParams, step_s: float, seed: int) -> None:
+        self.params = params
+        self._mean = np.array(params.mean_force_n + params.mean_moment_nm, dtype=float)
+        self._sigma = np.array([params.gust_force_std_n] * 3 + [params.gust_moment_std_nm] * 3)
+        self._decay = math.exp(-step_s / params.correlation_time_s)
+        self._drive = math.sqrt(1.0 - self._decay ** 2)
+        self._rng = np.random.default_rng(seed)
+        self._gust = self._sigma * self._rng.standard_normal(6)
+
+    def next(self, n: int) -> np.ndarray:
+        """The next ``n`` wind samples, shape (n, 6)."""
+        out = np.empty((n, 6))
+        if not self._sigma.any():
+            out[:] = self._mean
+            return out
+        xi = self._rng.standard_normal((n, 6))
+        g = self._gust
+        for k in range(n):
+            g = g * self._decay + self._sigma * self._drive * xi[k]
+            out[k] = g
+        self._gust = g
+        return out + self._mean
