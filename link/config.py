@@ -92,6 +92,8 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
         options = typing.get_args(tp)
         if value is None and type(None) in options:
             return None
+        if all(dataclasses.is_dataclass(o) for o in options):
+            return _convert_tagged(options, value, source, key)
         (inner,) = [o for o in options if o is not type(None)]
         return _convert(inner, value, source, key)
     if origin is tuple:
@@ -123,6 +125,15 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
             raise ConfigError(f"{source}: key '{key}' must be a string, got {value!r}")
         return value
     raise TypeError(f"unsupported field type {_type_name(tp)} for key '{key}'")
+
+
+def _convert_tagged(options: tuple, value: Any, source: str, key: str) -> Any:
+    """A union of dataclasses, told apart by the default of their ``kind`` field."""
+    tags = {o.__dataclass_fields__["kind"].default: o for o in options}
+    kind = value.get("kind") if isinstance(value, Mapping) else None
+    if kind not in tags:
+        raise ConfigError(f"{source}: key '{key}.kind' must be one of {', '.join(tags)}; got {kind!r}")
+    return build(tags[kind], value, source=source, prefix=key + ".")
 
 
 def _check_limits(meta: Mapping[str, Any], value: Any, source: str, key: str) -> None:

@@ -66,11 +66,12 @@ def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.nda
 @njit(cache=True)
 def step_batch(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.ndarray,
                dt: float, ideal: bool) -> None:
-    """Advance every vehicle by ``wind.shape[1]`` physics steps of dt, commands held (ZOH).
+    """Advance every vehicle by ``wind.shape[0]`` physics steps of dt, commands held (ZOH).
 
-    Shapes: x (N, 21), command (N, 4), wind (N, n_steps, 6); the state is updated in place.
+    Shapes: x (N, 21), command (N, 4), wind (n_steps, 6), one wind for all vehicles; the
+    state is updated in place.
     """
     scratch = np.empty((6, 13))
     for n in range(x.shape[0]):
-        for k in range(wind.shape[1]):
-            physics_step(x[n], command[n], wind[n, k], p, dt, ideal, scratch)
+        for k in range(wind.shape[0]):
+            physics_step(x[n], command[n], wind[k], p, dt, ideal, scratch)

@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import lfilter
 
 from link.config import limits
 
@@ -53,10 +54,8 @@ class Wind:
         if not self._sigma.any():
             out[:] = self._mean
             return out
-        xi = self._rng.standard_normal((n, 6))
-        g = self._gust
-        for k in range(n):
-            g = g * self._decay + self._sigma * self._drive * xi[k]
-            out[k] = g
-        self._gust = g
+        drive = self._sigma * self._drive * self._rng.standard_normal((n, 6))
+        out, _ = lfilter([1.0], [1.0, -self._decay], drive, axis=0,
+                         zi=(self._decay * self._gust)[None, :])
+        self._gust = out[-1].copy()
         return out + self._mean

@@ -1,0 +1,75 @@
+"""Saturation of the virtual inputs (eq. 17-18) and the mixer that inverts eq. (8)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from autopilot.model import (M_ARM, M_CD, M_CT, M_SATURATE, M_SPEED_MAX, M_SPEED_MIN, M_TX_MAX,
+                             M_TY_MAX, M_TZ_MAX, M_U1_MAX, M_U1_MIN)
+
+
+@njit(cache=True)
+def saturate(u: np.ndarray, model: np.ndarray) -> None:
+    """Clip U = (U1, tau_phi, tau_theta, tau_psi) in place, eq. (17)-(18).
+
+    With airframe saturation the limits come from the rotor-speed range (``pack_model``);
+    without, only U1 >= 0 (a rotor cannot push). Non-finite inputs become hover-neutral zeros
+    of the torques and the lower thrust limit, so NaN never reaches the motors.
+    """
+    for i in range(4):
+        if not math.isfinite(u[i]):
+            u[i] = model[M_U1_MIN] if i == 0 else 0.0
+    if model[M_SATURATE] > 0.0:
+        u[0] = min(model[M_U1_MAX], max(model[M_U1_MIN], u[0]))
+        u[1] = min(model[M_TX_MAX], max(-model[M_TX_MAX], u[1]))
+        u[2] = min(model[M_TY_MAX], max(-model[M_TY_MAX], u[2]))
+        u[3] = min(model[M_TZ_MAX], max(-model[M_TZ_MAX], u[3]))
+    else:
+        u[0] = max(0.0, u[0])
+
+
+@njit(cache=True)
+def mix(u: np.ndarray, model: np.ndarray, command: np.ndarray) -> None:
+    """Normalized motor commands (Omega_i / Omega_max) for the virtual inputs U, eq. (8) inverted.
+
+    Squared speeds: Omega1^2 = b + dp/2 + dy/4, Omega2^2 = b - dr/2 - dy/4, Omega3^2 = b - dp/2
+    + dy/4, Omega4^2 = b + dr/2 - dy/4, with b = U1 / (4 CT), dr = tau_phi / (l CT),
+    dp = tau_theta / (l CT), dy = tau_psi / CD. With airframe saturation every square is kept in
+    [Omega_min^2, Omega_max^2] by priority: roll/pitch shrink only if their spread alone exceeds
+    the range; at the top the collective gives way (less thrust keeps the attitude), at the
+    bottom roll/pitch shrink (thrust is never raised to make room); yaw gets what is left. Without, squares
+    are only clipped at zero. The result is finite and never the root of a negative number.
+    """
+    ct = model[M_CT]
+    base = u[0] / (4.0 * ct)
+    dr = u[1] / (model[M_ARM] * ct)
+    dp = u[2] / (model[M_ARM] * ct)
+    dy = u[3] / model[M_CD]
+    att = np.array([0.5 * dp, -0.5 * dr, -0.5 * dp, 0.5 * dr])
+    yaw = np.array([0.25 * dy, -0.25 * dy, 0.25 * dy, -0.25 * dy])
+    sq = np.empty(4)
+    if model[M_SATURATE] > 0.0:
+        lo, hi = model[M_SPEED_MIN] ** 2, model[M_SPEED_MAX] ** 2
+        spread = att.max() - att.min()
+        if spread > hi - lo:
+            att *= (hi - lo) / spread
+        base = min(hi, max(lo, base))
+        if base + att.max() > hi:
+            base = hi - att.max()
+        elif base + att.min() < lo:
+            att *= (base - lo) / -att.min()
+        scale = 1.0
+        for i in range(4):
+            if yaw[i] != 0.0:
+                room = (hi - base - att[i]) if yaw[i] > 0.0 else (lo - base - att[i])
+                scale = min(scale, max(0.0, room / yaw[i]))
+        for i in range(4):
+            sq[i] = min(hi, max(lo, base + att[i] + scale * yaw[i]))
+    else:
+        for i in range(4):
+            sq[i] = max(0.0, base + att[i] + yaw[i])
+    for i in range(4):
+        command[i] = math.sqrt(sq[i]) / model[M_SPEED_MAX]

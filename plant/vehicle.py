@@ -1,0 +1,51 @@
+"""The plant as an object: state, clock and wind around the compiled integrator.
+
+Time is an integer count of physics steps; ``time_s`` is derived from it, never accumulated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plant.airframe import Airframe, pack
+from plant.integrator import step_batch
+from plant.state import N_STATE, initial_state
+from plant.wind import Wind
+
+ACTUATORS = ("esc", "ideal")
+
+
+class Plant:
+    """One vehicle or a batch (leading axis) of ST-450s flown by normalized motor commands.
+
+    ``actuator``: ``esc`` - ESC speed loop and BLDC lag; ``ideal`` - rotor speeds equal their
+    setpoints ``command * speed_max`` at once (no upper limit, commands above 1 are allowed).
+    ``wind``: one stream shared by all vehicles, or None for calm air.
+    """
+
+    def __init__(self, airframe: Airframe, physics_rate_hz: float, *, actuator: str = "esc",
+                 wind: Wind | None = None, state: np.ndarray | None = None) -> None:
+        if actuator not in ACTUATORS:
+            raise ValueError(f"actuator must be one of {', '.join(ACTUATORS)}, got {actuator!r}")
+        self.airframe = airframe
+        self.params = pack(airframe)
+        self.dt_s = 1.0 / physics_rate_hz
+        self.ideal = actuator == "ideal"
+        self.wind = wind
+        if state is None:
+            state = initial_state(rotor_speed_rad_s=airframe.hover_speed_rad_s)
+        self.state = np.array(np.atleast_2d(state), dtype=float)
+        if self.state.shape[1] != N_STATE:
+            raise ValueError(f"state must have {N_STATE} columns, got {self.state.shape[1]}")
+        self.steps = 0
+
+    @property
+    def time_s(self) -> float:
+        return self.steps * self.dt_s
+
+    def step(self, command: np.ndarray, n_steps: int) -> None:
+        """Hold ``command`` ((4,) or (n_vehicles, 4)) for ``n_steps`` physics steps."""
+        command = np.broadcast_to(np.asarray(command, dtype=float), (self.state.shape[0], 4))
+        wind = np.zeros((n_steps, 6)) if self.wind is None else self.wind.next(n_steps)
+        step_batch(self.state, command, wind, self.params, self.dt_s, self.ideal)
+        self.steps += n_steps
