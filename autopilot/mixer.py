@@ -15,8 +15,8 @@ from autopilot.model import (M_ARM, M_CD, M_CT, M_SATURATE, M_SPEED_MAX, M_SPEED
 def saturate(u: np.ndarray, model: np.ndarray) -> None:
     """Clip U = (U1, tau_phi, tau_theta, tau_psi) in place, eq. (17)-(18).
 
-    With airframe saturation the limits come from the rotor-speed range (``pack_model``);
-    without, only U1 >= 0 (a rotor cannot push). Non-finite inputs become hover-neutral zeros
+    With airframe saturation the limits come from the rotor-speed range (``pack_model``); with
+    thrust saturation only U1 is clipped, to [0, max thrust]. Non-finite inputs become hover-neutral zeros
     of the torques and the lower thrust limit, so NaN never reaches the motors.
     """
     for i in range(4):
@@ -28,7 +28,7 @@ def saturate(u: np.ndarray, model: np.ndarray) -> None:
         u[2] = min(model[M_TY_MAX], max(-model[M_TY_MAX], u[2]))
         u[3] = min(model[M_TZ_MAX], max(-model[M_TZ_MAX], u[3]))
     else:
-        u[0] = max(0.0, u[0])
+        u[0] = min(model[M_U1_MAX], max(0.0, u[0]))
 
 
 @njit(cache=True)
@@ -40,8 +40,9 @@ def mix(u: np.ndarray, model: np.ndarray, command: np.ndarray) -> None:
     dp = tau_theta / (l CT), dy = tau_psi / CD. With airframe saturation every square is kept in
     [Omega_min^2, Omega_max^2] by priority: roll/pitch shrink only if their spread alone exceeds
     the range; at the top the collective gives way (less thrust keeps the attitude), at the
-    bottom roll/pitch shrink (thrust is never raised to make room); yaw gets what is left. Without, squares
-    are only clipped at zero. The result is finite and never the root of a negative number.
+    bottom roll/pitch shrink (thrust is never raised to make room); yaw gets what is left. With thrust saturation nothing is
+    clipped: a negative square becomes a negative (reversed) speed sign(s) sqrt(|s|), which only
+    the ideal actuator can fly. The result is always finite.
     """
     ct = model[M_CT]
     base = u[0] / (4.0 * ct)
@@ -70,6 +71,6 @@ def mix(u: np.ndarray, model: np.ndarray, command: np.ndarray) -> None:
             sq[i] = min(hi, max(lo, base + att[i] + scale * yaw[i]))
     else:
         for i in range(4):
-            sq[i] = max(0.0, base + att[i] + yaw[i])
+            sq[i] = base + att[i] + yaw[i]
     for i in range(4):
-        command[i] = math.sqrt(sq[i]) / model[M_SPEED_MAX]
+        command[i] = math.copysign(math.sqrt(abs(sq[i])), sq[i]) / model[M_SPEED_MAX]

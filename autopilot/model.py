@@ -31,9 +31,10 @@ R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
 def pack_model(airframe: Airframe, options: Options) -> np.ndarray:
     """Model parameters and limits for the compiled laws (layout ``M_*``).
 
-    Limits of eq. (17)-(18) follow from the rotor-speed range [Omega_min, Omega_max] of the
+    With airframe saturation, the limits of eq. (17)-(18) follow from the rotor-speed range [Omega_min, Omega_max] of the
     running ESC: U1 in [4 CT Omega_min^2, 4 CT Omega_max^2], |tau_x|, |tau_y| <= l CT
-    (Omega_max^2 - Omega_min^2), |tau_z| <= 2 CD (Omega_max^2 - Omega_min^2).
+    (Omega_max^2 - Omega_min^2), |tau_z| <= 2 CD (Omega_max^2 - Omega_min^2). With thrust
+    saturation only U1 is bounded, to [0, max_thrust_to_weight m g].
     """
     out = np.zeros(M_COUNT)
     out[M_MASS] = airframe.mass_kg
@@ -48,7 +49,10 @@ def pack_model(airframe: Airframe, options: Options) -> np.ndarray:
     out[M_SATURATE] = 1.0 if options.saturation == "airframe" else 0.0
     out[M_TILT_MAX] = math.radians(options.tilt_limit_deg)
     span = hi ** 2 - lo ** 2
-    out[M_U1_MIN], out[M_U1_MAX] = 4 * ct * lo ** 2, 4 * ct * hi ** 2
+    if options.saturation == "airframe":
+        out[M_U1_MIN], out[M_U1_MAX] = 4 * ct * lo ** 2, 4 * ct * hi ** 2
+    else:
+        out[M_U1_MAX] = options.max_thrust_to_weight * airframe.mass_kg * airframe.gravity_m_s2
     out[M_TX_MAX] = out[M_TY_MAX] = airframe.arm_length_m * ct * span
     out[M_TZ_MAX] = 2 * cd * span
     return out

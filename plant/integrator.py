@@ -3,7 +3,7 @@
 One physics step of length dt: the ESCs sample the rotor speeds and compute PWM (held over the
 step); the motor lag then has a closed-form solution, so the RK4 stages of the rigid body see
 the exact rotor speed at t, t + dt/2 and t + dt. With the ideal actuator the rotor speeds jump to
-their setpoints at the start of the step. Wind (force, moment) is held constant over a step.
+their setpoints at the start of the step; a negative setpoint spins the rotor backwards. Wind (force, moment) is held constant over a step.
 
 ``step_batch`` is the entry point: arrays with a leading batch axis, many vehicles at once.
 """
@@ -31,7 +31,7 @@ def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.nda
     s0, s_half, s_end = scratch[5, 0:4], scratch[5, 4:8], scratch[5, 8:12]
     if ideal:
         for i in range(4):
-            s = max(command[i], 0.0) * p[P_SPEED_MAX]
+            s = command[i] * p[P_SPEED_MAX]
             s0[i] = s
             s_half[i] = s
             s_end[i] = s

@@ -8,7 +8,9 @@
 with the rotor inputs of eq. (6)-(8) as printed, rotor order 1 front, 2 right, 3 back, 4 left:
 U1 = CT sum Omega_i^2, tau = (l CT (Omega4^2 - Omega2^2), l CT (Omega1^2 - Omega3^2),
 CD (Omega1^2 - Omega2^2 + Omega3^2 - Omega4^2)), Omega_r = -Omega1 + Omega2 - Omega3 + Omega4.
-The gyroscopic torque is -omega x (Jr Omega_r e3), the rotor term of eq. (7). The paper's eq. (4)
+Rotor thrust and drag scale as Omega |Omega|, which is Omega^2 for the forward-spinning rotors
+of the ESC path and lets the ideal actuator model reversible rotors. The gyroscopic torque is
+-omega x (Jr Omega_r e3), the rotor term of eq. (7). The paper's eq. (4)
 also lists a bare (0, 0, Jr Omega_r) term that is not a torque (its units are angular momentum);
 it is left out. Small-angle simplifications of eq. (7) and (9) are not used here.
 """
@@ -30,7 +32,9 @@ def body_derivative(x: np.ndarray, speed: np.ndarray, wind: np.ndarray, p: np.nd
     (N m, body FRD); ``p``: packed airframe (``plant.airframe.pack``).
     """
     ct, l = p[P_CT], p[P_ARM]
-    s1, s2, s3, s4 = speed[0] ** 2, speed[1] ** 2, speed[2] ** 2, speed[3] ** 2
+    # Omega |Omega|: a rotor spun backwards (only the ideal actuator can) pushes backwards
+    s1, s2 = speed[0] * abs(speed[0]), speed[1] * abs(speed[1])
+    s3, s4 = speed[2] * abs(speed[2]), speed[3] * abs(speed[3])
     u1 = ct * (s1 + s2 + s3 + s4)
     tau_x = l * ct * (s4 - s2)
     tau_y = l * ct * (s1 - s3)

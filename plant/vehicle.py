@@ -19,7 +19,8 @@ class Plant:
     """One vehicle or a batch (leading axis) of ST-450s flown by normalized motor commands.
 
     ``actuator``: ``esc`` - ESC speed loop and BLDC lag; ``ideal`` - rotor speeds equal their
-    setpoints ``command * speed_max`` at once (no upper limit, commands above 1 are allowed).
+    setpoints ``command * speed_max`` at once, without limits: commands above 1 spin faster
+    than the motor can, negative ones spin the rotor backwards (reverse thrust).
     ``wind``: one stream shared by all vehicles, or None for calm air.
     """
 

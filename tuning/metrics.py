@@ -352,7 +352,7 @@ def tracking_metrics(reference: ArrayLike, measured: ArrayLike) -> TrackingMetri
 
         Goodness = 100 - NRMSE \\; [\\%]                              \\quad (61)
 
-    If the reference is constant the denominator of (60) is zero; NRMSE and
+    If the reference is constant the denominator of (60) is zero (to rounding); NRMSE and
     goodness are then NaN (no exception is raised).
 
     Parameters
@@ -372,7 +372,8 @@ def tracking_metrics(reference: ArrayLike, measured: ArrayLike) -> TrackingMetri
     err = xd - x
     mse = float(np.mean(err * err))
     denom = float(np.linalg.norm(xd - np.mean(xd)))
-    if denom == 0.0:
+    # a constant reference leaves only rounding in the denominator
+    if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
         nrmse = float("nan")
     else:
         nrmse = 100.0 * float(np.linalg.norm(err)) / denom

@@ -9,4 +9,5 @@ x:        {kp: 7.43, kd: 4.57}
 y:        {kp: 8.91, kd: 5.08}
 options:
   attitude_input: torque
-  saturation: none
+  saturation: thrust
+  max_thrust_to_weight: 2.0

@@ -9,4 +9,5 @@ x:        {kp: 6.80, kd: 4.35}
 y:        {kp: 8.0, kd: 4.71}
 options:
   attitude_input: torque
-  saturation: none
+  saturation: thrust
+  max_thrust_to_weight: 2.0

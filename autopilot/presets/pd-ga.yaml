@@ -9,4 +9,5 @@ x:        {kp: 10.12, kd: 5.97}
 y:        {kp: 10.61, kd: 6.07}
 options:
   attitude_input: torque
-  saturation: none
+  saturation: thrust
+  max_thrust_to_weight: 2.0

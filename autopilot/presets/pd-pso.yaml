@@ -9,4 +9,5 @@ x:        {kp: 10.06, kd: 5.92}
 y:        {kp: 11.98, kd: 6.60}
 options:
   attitude_input: torque
-  saturation: none
+  saturation: thrust
+  max_thrust_to_weight: 2.0

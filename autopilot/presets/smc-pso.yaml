@@ -9,4 +9,5 @@ x:        {kp: 10.56, kd: 6.25}
 y:        {kp: 11.88, kd: 6.87}
 options:
   attitude_input: torque
-  saturation: none
+  saturation: thrust
+  max_thrust_to_weight: 2.0

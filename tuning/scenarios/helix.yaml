@@ -2,7 +2,7 @@ name: helix
 description: helix of eq. (58) in gusty wind, one turn (the paper's Figures 18-20, Table 14)
 duration_s: 62.8
 physics_rate_hz: 1000
-actuator: esc
+actuator: ideal
 seed: 1
 reference: {kind: helix, radius_m: 8.0, rate_rad_s: 0.1, climb_m_s: -0.2, z0_m: -2.0}
 wind:

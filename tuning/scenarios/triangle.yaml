@@ -2,7 +2,7 @@ name: triangle
 description: curved triangle of eq. (57) in gusty wind, one period (the paper's Figures 15-17, Table 13)
 duration_s: 190.4
 physics_rate_hz: 1000
-actuator: esc
+actuator: ideal
 seed: 1
 reference: {kind: triangle, amplitude_m: 6.0, rate_rad_s: 0.033, z_offset_m: -8.0}
 wind:

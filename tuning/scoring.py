@@ -1,0 +1,102 @@
+"""Scores of a flown scenario: per-axis step, integral and tracking metrics, and the objective J.
+
+Axes are ``x, y, z`` (NED, m) and ``roll, pitch, yaw`` (rad). A step scenario is scored on its
+commanded axis: step metrics of its first step (over the window up to the next step), error
+integrals and tracking metrics over the whole flight. Trajectories are scored on x, y, z.
+J (eq. 56) has one term per inner loop, with the attitude errors taken against the references
+the inner loop was given (from the outer loop on trajectories); U1 enters as the scenario's
+``u1_convention`` says.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from link.frames import euler_from_quats
+from tuning.flight import FlightLog
+from tuning.metrics import (Objective, effort_u1, error_integrals, objective, step_metrics,
+                            tracking_metrics)
+from tuning.scenarios import StepsReference
+
+ANGLE_AXES = ("roll", "pitch", "yaw")
+DIVERGED_ERROR_M = 50.0
+
+
+@dataclass(frozen=True)
+class AxisMetrics:
+    """Metrics of one axis; step metrics are None where the reference is not a step."""
+
+    rise_time_s: float | None
+    overshoot_pct: float | None
+    settling_time_s: float | None
+    ise: float
+    iae: float
+    itae: float
+    mse: float
+    nrmse_pct: float | None
+    goodness_pct: float | None
+
+    def as_dict(self) -> dict[str, float | None]:
+        return {k: (None if v is None or not math.isfinite(v) else v)
+                for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class FlightScore:
+    metrics: dict[str, AxisMetrics]
+    objective: Objective
+    u1_convention: str
+    diverged: bool
+
+
+def axis_signals(log: FlightLog, vehicle: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(reference, flown) per axis in SI units; angles are the inner loop's references."""
+    odom = log.odometry[:, vehicle]
+    euler = euler_from_quats(odom[:, 6:10])
+    out = {axis: (log.reference[:, i], odom[:, i]) for i, axis in enumerate("xyz")}
+    for i, axis in enumerate(ANGLE_AXES):
+        out[axis] = (log.attitude_ref[:, vehicle, i], euler[:, i])
+    return out
+
+
+def _error(axis: str, ref: np.ndarray, flown: np.ndarray) -> np.ndarray:
+    e = ref - flown
+    return (e + np.pi) % (2 * np.pi) - np.pi if axis == "yaw" else e
+
+
+def score(log: FlightLog, vehicle: int = 0) -> FlightScore:
+    """Score vehicle ``vehicle`` of a flight log."""
+    reference = log.scenario.reference
+    signals = axis_signals(log, vehicle)
+    t = log.t_s
+    diverged = not np.isfinite(log.odometry[:, vehicle]).all() or bool(
+        np.abs(log.odometry[:, vehicle, :3] - log.reference[:, :3]).max() > DIVERGED_ERROR_M)
+    metrics = {}
+    for axis in reference.axes:
+        ref, flown = signals[axis]
+        e = _error(axis, ref, flown)
+        integrals = error_integrals(t, e)
+        tracking = tracking_metrics(ref, flown)
+        step = (None, None, None)
+        if isinstance(reference, StepsReference) and not diverged:
+            t0 = reference.times_s[0]
+            t1 = reference.times_s[1] if len(reference.times_s) > 1 else math.inf
+            window = (t >= t0) & (t < t1)
+            target = reference.level(np.array([t0]))[0]
+            initial = reference.level(np.array([t0 - 1e-9]))[0] if t0 > 0 else 0.0
+            if window.sum() >= 2:
+                sm = step_metrics(t[window], flown[window], initial, target)
+                step = (sm.rise_time_s, sm.overshoot_pct, sm.settling_time_s)
+        metrics[axis] = AxisMetrics(*step, integrals.ise, integrals.iae, integrals.itae,
+                                    tracking.mse, tracking.nrmse_pct, tracking.goodness_pct)
+    loops = {"altitude": "z", "roll": "roll", "pitch": "pitch", "yaw": "yaw"}
+    errors = {loop: np.nan_to_num(_error(axis, *signals[axis]), nan=1e6)
+              for loop, axis in loops.items()}
+    u = np.nan_to_num(log.u[:, vehicle], nan=1e6)
+    convention = log.scenario.u1_convention
+    efforts = {"altitude": effort_u1(u[:, 0], log.hover_thrust_n, convention),
+               "roll": u[:, 1], "pitch": u[:, 2], "yaw": u[:, 3]}
+    return FlightScore(metrics, objective(t, errors, efforts), convention, diverged)
