@@ -61,7 +61,7 @@ def build(cls: type[T], data: Mapping[str, Any], *, source: str, prefix: str = "
         raise ConfigError(f"{source}: key '{prefix.rstrip('.') or '<top>'}' must be a mapping")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(data) - set(fields))
+    unknown = sorted(set(data) - set(fields), key=str)  # YAML keys may be ints or bools too
     if unknown:
         raise ConfigError(f"{source}: unknown key '{prefix}{unknown[0]}' "
                           f"(accepted keys: {', '.join(sorted(fields))})")
@@ -131,7 +131,7 @@ def _convert_tagged(options: tuple, value: Any, source: str, key: str) -> Any:
     """A union of dataclasses, told apart by the default of their ``kind`` field."""
     tags = {o.__dataclass_fields__["kind"].default: o for o in options}
     kind = value.get("kind") if isinstance(value, Mapping) else None
-    if kind not in tags:
+    if not isinstance(kind, str) or kind not in tags:  # a list or mapping is not hashable
         raise ConfigError(f"{source}: key '{key}.kind' must be one of {', '.join(tags)}; got {kind!r}")
     return build(tags[kind], value, source=source, prefix=key + ".")
 
@@ -141,12 +141,15 @@ def _check_limits(meta: Mapping[str, Any], value: Any, source: str, key: str) ->
         return
     items = value if isinstance(value, tuple) else (value,)
     choices = meta.get("choices")
+    bounds = [("gt", ">", lambda a, b: a > b), ("ge", ">=", lambda a, b: a >= b),
+              ("lt", "<", lambda a, b: a < b), ("le", "<=", lambda a, b: a <= b)]
+    # the whole accepted range, e.g. "> 0 and < 90", whichever bound is broken
+    accepted = " and ".join(f"{sym} {meta[name]:g}" for name, sym, _ in bounds
+                            if meta.get(name) is not None)
     for v in items:
         if choices is not None and v not in choices:
             raise ConfigError(f"{source}: key '{key}' must be one of {', '.join(choices)}; got {v!r}")
-        bounds = [("gt", ">", lambda a, b: a > b), ("ge", ">=", lambda a, b: a >= b),
-                  ("lt", "<", lambda a, b: a < b), ("le", "<=", lambda a, b: a <= b)]
         for name, sym, ok in bounds:
             bound = meta.get(name)
             if bound is not None and isinstance(v, (int, float)) and not ok(v, bound):
-                raise ConfigError(f"{source}: key '{key}' must be {sym} {bound:g}, got {v!r}")
+                raise ConfigError(f"{source}: key '{key}' must be {accepted}, got {v!r}")

@@ -58,16 +58,16 @@ def _steps_per_interval(t_s: np.ndarray, physics_rate_hz: float, source: str,
     dt_s = 1.0 / physics_rate_hz
     steps = np.empty(len(t_s) - 1, dtype=np.int64)
     for i in range(len(t_s) - 1):
-        interval = t_s[i + 1] - t_s[i]
+        interval = float(t_s[i + 1]) - float(t_s[i])
         if not interval > 0.0:
             raise ConfigError(
-                f"{source}: {row_name(i + 1)}: t = {t_s[i + 1]!r} does not exceed the previous "
-                f"t = {t_s[i]!r}; t must be strictly increasing")
-        n = round(interval * physics_rate_hz)
+                f"{source}: {row_name(i + 1)}: t = {float(t_s[i + 1])!r} does not exceed the "
+                f"previous t = {float(t_s[i])!r}; t must be strictly increasing")
+        n = int(round(interval * physics_rate_hz))
         if n < 1 or abs(interval - n * dt_s) > STEP_TOLERANCE * interval:
             raise ConfigError(
-                f"{source}: {row_name(i + 1)}: t = {t_s[i + 1]!r} is {interval!r} s after the "
-                f"previous sample, not a whole number of physics steps of {dt_s!r} s "
+                f"{source}: {row_name(i + 1)}: t = {float(t_s[i + 1])!r} is {interval!r} s "
+                f"after the previous sample, not a whole number of physics steps of {dt_s!r} s "
                 f"({physics_rate_hz:g} Hz, tolerance {STEP_TOLERANCE:g} relative); resample the "
                 f"log or choose a physics rate that divides its sample intervals")
         steps[i] = n
@@ -78,7 +78,7 @@ def _check_values(t_s: np.ndarray, values: np.ndarray, kind: str, source: str,
                   row_name: Callable[[int], str]) -> None:
     names = INPUT_HEADERS[kind]
     for i in range(len(t_s)):
-        row = (t_s[i], *values[i])
+        row = (float(t_s[i]), *(float(v) for v in values[i]))
         for name, v in zip(names, row):
             if not math.isfinite(v):
                 raise ConfigError(f"{source}: {row_name(i)}: column '{name}' is {v!r}; "

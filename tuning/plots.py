@@ -22,8 +22,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from autopilot.model import R_EUL, R_POS
+from link.frames import euler_from_quats
 from tuning.flight import FlightLog
 from tuning.metrics import step_metrics, tracking_metrics
 from tuning.scenarios import STEP_AXES, StepsReference
@@ -35,7 +37,6 @@ __all__ = [
     "flights_figure",
     "plot_flight",
     "plot_flights",
-    "quat_to_euler_array",
     "save_figure",
     "step_series",
 ]
@@ -50,24 +51,13 @@ _U_NAMES = ("U1 (thrust)", "U2 (tau_phi)", "U3 (tau_theta)", "U4 (tau_psi)")
 _NED_NOTE = "NED frame (x north, y east, z down): height = -z."
 _REF_STYLE = dict(color="black", linestyle="--", linewidth=1.4, label="reference", zorder=3)
 _DPI = 120
+# overlapping motors (symmetric manoeuvres) stay distinguishable
+_MOTOR_STYLES = ("-", "--", "-.", ":")
 
 
 # ---------------------------------------------------------------------------
 # Data extraction
 # ---------------------------------------------------------------------------
-
-
-def quat_to_euler_array(q: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (roll, pitch, yaw) in rad of unit quaternions (w, x, y, z), shape (..., 4).
-
-    Vectorized twin of :func:`link.frames.quat_to_euler`; returns shape (..., 3).
-    """
-    q = np.asarray(q, dtype=float)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
 
 
 def _finite(a: np.ndarray) -> np.ndarray:
@@ -96,7 +86,7 @@ def step_series(log: FlightLog, vehicle: int = 0) -> tuple[np.ndarray, np.ndarra
         target = -log.reference[:, R_POS + 2]
     else:
         i = STEP_AXES.index(ref.axis)
-        angle = quat_to_euler_array(log.odometry[:, vehicle, 6:10])[:, i]
+        angle = euler_from_quats(log.odometry[:, vehicle, 6:10])[:, i]
         if ref.axis == "yaw":
             angle = np.unwrap(angle)
         flown = np.degrees(angle)
@@ -142,8 +132,8 @@ def _new_figure(width: float, height: float) -> Figure:
     return fig
 
 
-def _fmt(value: float, spec: str) -> str:
-    return "n/a" if not np.isfinite(value) else format(value, spec)
+def _fmt(value: float, spec: str, unit: str = "") -> str:
+    return "n/a" if not np.isfinite(value) else format(value, spec) + unit
 
 
 # ---------------------------------------------------------------------------
@@ -159,8 +149,9 @@ def _step_metrics_text(ref: StepsReference, t: np.ndarray, flown: np.ndarray) ->
     if mask.sum() < 2:
         return ""
     m = step_metrics(t[mask], flown[mask], 0.0, float(ref.values[0]))
-    return (f"rise {_fmt(m.rise_time_s, '.3f')} s, overshoot {_fmt(m.overshoot_pct, '.1f')} %, "
-            f"settling (2 %) {_fmt(m.settling_time_s, '.3f')} s")
+    return (f"rise {_fmt(m.rise_time_s, '.3f', ' s')}, overshoot "
+            f"{_fmt(m.overshoot_pct, '.1f', ' %')}, settling (2 %) "
+            f"{_fmt(m.settling_time_s, '.3f', ' s')}")
 
 
 def _step_figure(log: FlightLog, vehicle: int) -> Figure:
@@ -190,7 +181,8 @@ def _step_figure(log: FlightLog, vehicle: int) -> Figure:
 
     cmd = _finite(log.command[:, vehicle, :])
     for j in range(4):
-        ax_cmd.plot(t, cmd[:, j], color=f"C{j}", linewidth=1.1, label=f"motor {j + 1}")
+        ax_cmd.plot(t, cmd[:, j], color=f"C{j}", linewidth=1.6 - 0.25 * j,
+                    linestyle=_MOTOR_STYLES[j], label=f"motor {j + 1}")
     ax_cmd.set_ylabel("motor command\nOmega/Omega_max [-]")
     ax_cmd.set_xlabel("time [s]")
     ax_cmd.legend(loc="best", fontsize=8, ncol=4)
@@ -255,9 +247,9 @@ def _trajectory_axes(fig: Figure):
     ax3 = fig.add_subplot(gs[:, 0], projection="3d")
     ax_x = fig.add_subplot(gs[0, 1])
     panels = [ax_x] + [fig.add_subplot(gs[k, 1], sharex=ax_x) for k in (1, 2, 3)]
-    ax3.set_xlabel("x (north) [m]")
-    ax3.set_ylabel("y (east) [m]")
-    ax3.set_zlabel("height = -z [m]")
+    ax3.set_xlabel("x (north) [m]", labelpad=10)
+    ax3.set_ylabel("y (east) [m]", labelpad=10)
+    ax3.set_zlabel("height = -z [m]", labelpad=12)
     for ax, label in zip(panels[:3], _POS_LABELS):
         ax.set_ylabel(label)
     panels[3].set_xlabel("time [s]")
@@ -268,19 +260,34 @@ def _trajectory_axes(fig: Figure):
     return ax3, panels
 
 
-def _finish_3d(ax3, *arrays: np.ndarray) -> None:
-    """Equal metric scale on the three axes when the data allow it."""
-    pts = np.concatenate([a[np.all(np.isfinite(a), axis=1)] for a in arrays])
-    if pts.size == 0:
-        return
+def _finish_3d(ax3, ref: np.ndarray, *flowns: np.ndarray) -> bool:
+    """Equal metric scale on the three axes, around the reference and the flown paths.
+
+    A flight that wanders off (diverges) is clipped to the reference's bounding box grown by its
+    span on each side (the time panels still show all of it); returns True when clipped.
+    """
+    r_lo, r_hi = np.nanmin(ref, axis=0), np.nanmax(ref, axis=0)
+    margin = max(float(np.max(r_hi - r_lo)), 2.0)
+    box_lo, box_hi = r_lo - margin, r_hi + margin
+    pts = np.concatenate([ref] + [f[np.all(np.isfinite(f), axis=1)] for f in flowns])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    span = max(float(np.max(hi - lo)), 1.0)
+    clipped = bool(np.any(lo < box_lo) or np.any(hi > box_hi)
+                   or any(not np.all(np.isfinite(f)) for f in flowns))
+    lo, hi = np.maximum(lo, box_lo), np.minimum(hi, box_hi)
+    span = max(float(np.max(hi - lo)), 1.0) * 1.05
     mid = 0.5 * (lo + hi)
     ax3.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
     ax3.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
     ax3.set_zlim(mid[2] - span / 2, mid[2] + span / 2)
-    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=0.9)
+    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=0.88)
     ax3.view_init(elev=25, azim=-60)
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    return clipped
+
+
+def _title_3d(clipped: bool) -> str:
+    return "3-D path" + ("\n(a flight leaves this view: see the time panels)" if clipped else "")
 
 
 def _trajectory_figure(log: FlightLog, vehicle: int) -> Figure:
@@ -289,21 +296,21 @@ def _trajectory_figure(log: FlightLog, vehicle: int) -> Figure:
     fig = _new_figure(15.0, 9.5)
     ax3, panels = _trajectory_axes(fig)
 
-    ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], **_REF_STYLE)
-    ax3.plot(flown[:, 0], flown[:, 1], flown[:, 2], color="C0", linewidth=1.5, label="flown")
+    ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], axlim_clip=True, **_REF_STYLE)
+    ax3.plot(flown[:, 0], flown[:, 1], flown[:, 2], color="C0", linewidth=1.5, label="flown",
+             axlim_clip=True)
     ax3.scatter(*ref[0], color="black", marker="o", s=30, label="start")
     ax3.legend(loc="upper left")
-    ax3.set_title("3-D path", fontsize=11)
-    _finish_3d(ax3, flown, ref)
+    ax3.set_title(_title_3d(_finish_3d(ax3, ref, flown)), fontsize=11)
 
     error = ref - flown
     for k, ax in enumerate(panels[:3]):
         ax.plot(t, ref[:, k], **_REF_STYLE)
         ax.plot(t, flown[:, k], color="C0", linewidth=1.4, label="flown")
         m = tracking_metrics(ref[:, k], flown[:, k])
-        ax.set_title(f"{_POS_NAMES[k]}: MSE {_fmt(m.mse, '.3g')} m^2, NRMSE "
-                     f"{_fmt(m.nrmse_pct, '.2f')} %, goodness {_fmt(m.goodness_pct, '.2f')} %",
-                     fontsize=9, loc="right")
+        ax.set_title(f"{_POS_NAMES[k]}: MSE {_fmt(m.mse, '.3g', ' m²')}, NRMSE "
+                     f"{_fmt(m.nrmse_pct, '.2f', ' %')}, goodness "
+                     f"{_fmt(m.goodness_pct, '.2f', ' %')}  (eqs. 59-61)", fontsize=9, loc="right")
     panels[0].legend(loc="best", fontsize=8)
     ax_e = panels[3]
     for k in range(3):
@@ -325,7 +332,8 @@ def _trajectories_compare_figure(logs: Sequence[FlightLog], vehicle: int) -> Fig
     longest = max(logs, key=lambda lg: lg.t_s.size)
     _, ref = _positions(longest, vehicle)
     t = longest.t_s
-    ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], **_REF_STYLE)
+    ax3.plot(ref[:, 0], ref[:, 1], ref[:, 2], axlim_clip=True, **_REF_STYLE)
+    ax3.scatter(*ref[0], color="black", marker="o", s=30, label="start")
     for k, ax in enumerate(panels[:3]):
         ax.plot(t, ref[:, k], **_REF_STYLE)
     flowns = []
@@ -333,16 +341,16 @@ def _trajectories_compare_figure(logs: Sequence[FlightLog], vehicle: int) -> Fig
         color, label = f"C{i % 10}", flight_label(log)
         flown, ref_i = _positions(log, vehicle)
         flowns.append(flown)
-        ax3.plot(flown[:, 0], flown[:, 1], flown[:, 2], color=color, linewidth=1.3, label=label)
+        ax3.plot(flown[:, 0], flown[:, 1], flown[:, 2], color=color, linewidth=1.3, label=label,
+                 axlim_clip=True)
         for k, ax in enumerate(panels[:3]):
             ax.plot(log.t_s, flown[:, k], color=color, linewidth=1.2, label=label)
         err = np.linalg.norm(ref_i - flown, axis=1)
         rms = float(np.sqrt(np.mean(err ** 2))) if np.all(np.isfinite(err)) else float("nan")
         panels[3].plot(log.t_s, err, color=color, linewidth=1.2,
-                       label=f"{label} (RMS {_fmt(rms, '.3g')} m)")
+                       label=f"{label} (RMS {_fmt(rms, '.3g', ' m')})")
     ax3.legend(loc="upper left")
-    ax3.set_title("3-D path", fontsize=11)
-    _finish_3d(ax3, ref, *flowns)
+    ax3.set_title(_title_3d(_finish_3d(ax3, ref, *flowns)), fontsize=11)
     panels[0].legend(loc="best", fontsize=8)
     panels[3].set_ylabel("|ref - flown| [m]")
     panels[3].set_title("tracking error norm", fontsize=9, loc="right")

@@ -1,0 +1,144 @@
+"""The ``quadsitl`` command: fly scenarios, report against the paper, replay motor logs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from autopilot.gains import CONTROLLERS, load_gains, preset_names
+from link.config import ConfigError
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from tuning.scenarios import load_scenario, scenario_names
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quadsitl", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    fly = sub.add_parser("fly", help="fly a scenario in-process and print its metrics")
+    fly.add_argument("scenario", help=f"built-in name ({', '.join(scenario_names())}) or YAML file")
+    fly.add_argument("--controller", choices=CONTROLLERS,
+                     help="inner-loop controller (default: the one of --gains, else pd)")
+    fly.add_argument("--gains", help=f"preset ({', '.join(preset_names())}) or gain file; "
+                                     "default CONTROLLER-ga")
+    fly.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
+    fly.add_argument("--actuator", choices=("esc", "ideal"), help="override the scenario's actuator")
+    fly.add_argument("--seed", type=int, help="override the scenario's wind seed")
+    fly.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    fly.add_argument("--csv", metavar="FILE", help="write the flown time series as CSV")
+    fly.add_argument("--plot", metavar="FILE", help="draw the flight (PNG, PDF, SVG)")
+
+    report = sub.add_parser("report", help="compare with the paper's tables")
+    report.add_argument("what", choices=("paper",))
+    report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
+    report.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+
+    replay = sub.add_parser("replay", help="open-loop replay of a motor log through the plant")
+    replay.add_argument("input", help="CSV with t,w1..w4 (rad/s) or t,u1..u4 (normalized)")
+    replay.add_argument("-o", "--output", required=True, help="output CSV of the flown state")
+    replay.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+    return parser
+
+
+def _resolve_gains(controller: str | None, gains: str | None):
+    name = gains or f"{controller or 'pd'}-ga"
+    loaded = load_gains(name)
+    if controller and loaded.controller != controller:
+        raise ConfigError(f"--gains {name} holds {loaded.controller} gains, "
+                          f"but --controller is {controller}")
+    return name, loaded
+
+
+def _fly(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from tuning.flight import simulate
+    from tuning.scoring import score
+
+    airframe = load_airframe(args.airframe)
+    scenario = load_scenario(args.scenario)
+    if args.actuator:
+        scenario = dataclasses.replace(scenario, actuator=args.actuator)
+    if args.seed is not None:
+        scenario = dataclasses.replace(scenario, seed=args.seed)
+    gains_name, gains = _resolve_gains(args.controller, args.gains)
+    # load the compiled kernels from numba's cache before the timed flight
+    simulate(dataclasses.replace(scenario, duration_s=0.01), gains, airframe)
+    log = simulate(scenario, gains, airframe, gains_name=gains_name)
+    result = score(log)
+    if args.csv:
+        from tuning.export import write_flight_csv
+        write_flight_csv(log, args.csv)
+    if args.plot:
+        from tuning.plots import plot_flight
+        plot_flight(log, args.plot)
+    if args.json:
+        print(json.dumps({
+            "scenario": scenario.name, "controller": gains.controller, "gains": gains_name,
+            "duration_s": scenario.duration_s, "wall_s": log.wall_s,
+            "J": result.objective.total, "J_loops": result.objective.per_loop,
+            "u1_convention": result.u1_convention, "diverged": result.diverged,
+            "metrics": {axis: m.as_dict() for axis, m in result.metrics.items()}}))
+    else:
+        print(format_table(log, result))
+    return 0
+
+
+def format_table(log, result) -> str:
+    """Human-readable metrics table of a scored flight."""
+    def cell(value, digits):
+        return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+
+    s = log.scenario
+    lines = [f"{s.name}: {log.controller} with {log.gains_name}, {s.duration_s:g} s simulated in "
+             f"{log.wall_s:.3f} s ({s.duration_s / log.wall_s:.0f}x real time)"
+             + ("  DIVERGED" if result.diverged else ""),
+             f"{'axis':<6}{'rise_s':>9}{'overshoot_%':>13}{'settling_s':>12}{'ITAE':>11}"
+             f"{'MSE':>11}{'NRMSE_%':>10}{'goodness_%':>12}"]
+    for axis, m in result.metrics.items():
+        lines.append(f"{axis:<6}{cell(m.rise_time_s, 3):>9}{cell(m.overshoot_pct, 2):>13}"
+                     f"{cell(m.settling_time_s, 3):>12}{cell(m.itae, 4):>11}{cell(m.mse, 5):>11}"
+                     f"{cell(m.nrmse_pct, 2):>10}{cell(m.goodness_pct, 2):>12}")
+    loops = "  ".join(f"{k} {v:.3f}" for k, v in result.objective.per_loop.items())
+    lines.append(f"J (eq. 56, U1 {result.u1_convention}): total {result.objective.total:.3f}  "
+                 f"[{loops}]")
+    return "\n".join(lines)
+
+
+def _report(args: argparse.Namespace) -> int:
+    from tuning.report import paper_report
+
+    text = paper_report(load_airframe(args.airframe))
+    print(text, end="")
+    if args.markdown:
+        Path(args.markdown).write_text(text)
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from plant.replay import replay
+
+    rows = replay(args.input, args.output, load_airframe(args.airframe))
+    print(f"replayed {rows} samples of {args.input} -> {args.output}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    handlers = {"fly": _fly, "report": _report, "replay": _replay}
+    try:
+        return handlers[args.command](args)
+    except ConfigError as exc:
+        print(f"quadsitl: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
