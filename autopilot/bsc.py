@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.inner import invert_model
 
 
-@njit(cache=True)
+@kernel
 def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
             g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
     """U of the backstepping laws for altitude, roll, pitch, yaw (loop order of ``gains.INNER_LOOPS``).
@@ -24,9 +24,8 @@ def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
     law is U1 = m (g - z_dd_d - c1 de - L1 - c2 L2) / (c phi c theta), whereas (47) is
     written for z up; (50) uses L6 where the yaw error L8 belongs.
     """
-    w = np.empty(4)
     for i in range(4):
         c1, c2 = g[2 * i], g[2 * i + 1]
         second = de[i] + c1 * e[i]
-        w[i] = acc_ref[i] + c1 * de[i] + e[i] + c2 * second
-    invert_model(meas, w, model, out)
+        out[i] = acc_ref[i] + c1 * de[i] + e[i] + c2 * second
+    invert_model(meas, out, model, out)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.bsc import bsc_law
 from autopilot.inner import PD, SMC, loop_errors, measurement
@@ -14,7 +14,7 @@ from autopilot.pd import pd_law
 from autopilot.smc import smc_law
 
 
-@njit(cache=True)
+@kernel
 def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarray,
                   model: np.ndarray, run_outer: bool, position_control: bool,
                   attitude_sp: np.ndarray, u_out: np.ndarray, command_out: np.ndarray) -> None:

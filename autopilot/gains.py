@@ -128,7 +128,7 @@ def preset_names() -> list[str]:
 def gains_from_mapping(data: dict, source: str) -> Gains:
     """Validate a gain mapping (as read from YAML) and build the controller's gain dataclass."""
     kind = data.get("controller")
-    if kind not in GAIN_CLASSES:
+    if not isinstance(kind, str) or kind not in GAIN_CLASSES:
         raise ConfigError(f"{source}: key 'controller' must be one of {', '.join(CONTROLLERS)}; "
                           f"got {kind!r}")
     return build(GAIN_CLASSES[kind], data, source=source)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.model import (M_G, M_IX, M_IY, M_IZ, M_MASS, R_ACC, R_EUL, R_EUL_ACC,
                              R_EUL_RATE, R_POS, R_VEL)
@@ -31,7 +31,7 @@ PD, SMC, BSC = 0, 1, 2
 MIN_TILT_COS = 0.5
 
 
-@njit(cache=True)
+@kernel
 def measurement(odom: np.ndarray, out: np.ndarray) -> None:
     """The eq. (13) state from odometry ``[pos NED, vel NED, quat wxyz, body rates FRD]``."""
     roll, pitch, yaw = quat_to_euler(odom[6:10])
@@ -42,7 +42,7 @@ def measurement(odom: np.ndarray, out: np.ndarray) -> None:
     out[9], out[10], out[11] = droll, dpitch, dyaw
 
 
-@njit(cache=True)
+@kernel
 def loop_errors(meas: np.ndarray, ref: np.ndarray, e: np.ndarray, de: np.ndarray,
                 acc_ref: np.ndarray) -> None:
     """Errors, error rates and reference accelerations of the altitude, roll, pitch, yaw loops."""
@@ -56,9 +56,12 @@ def loop_errors(meas: np.ndarray, ref: np.ndarray, e: np.ndarray, de: np.ndarray
     e[3] = wrap_pi(e[3])
 
 
-@njit(cache=True)
+@kernel
 def invert_model(meas: np.ndarray, w: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
-    """Virtual inputs U that produce the commanded accelerations ``w`` (z, phi, theta, psi)."""
+    """Virtual inputs U that produce the commanded accelerations ``w`` (z, phi, theta, psi).
+
+    ``out[i]`` depends on ``w[i]`` alone, so ``out`` may be ``w`` itself.
+    """
     ix, iy, iz = model[M_IX], model[M_IY], model[M_IZ]
     tilt = max(MIN_TILT_COS, math.cos(meas[3]) * math.cos(meas[4]))
     dphi, dtheta, dpsi = meas[9], meas[10], meas[11]

@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.model import (M_ARM, M_CD, M_CT, M_SATURATE, M_SPEED_MAX, M_SPEED_MIN, M_TX_MAX,
                              M_TY_MAX, M_TZ_MAX, M_U1_MAX, M_U1_MIN)
 
 
-@njit(cache=True)
+@kernel
 def saturate(u: np.ndarray, model: np.ndarray) -> None:
     """Clip U = (U1, tau_phi, tau_theta, tau_psi) in place, eq. (17)-(18).
 
@@ -31,7 +31,7 @@ def saturate(u: np.ndarray, model: np.ndarray) -> None:
         u[0] = min(model[M_U1_MAX], max(0.0, u[0]))
 
 
-@njit(cache=True)
+@kernel
 def mix(u: np.ndarray, model: np.ndarray, command: np.ndarray) -> None:
     """Normalized motor commands (Omega_i / Omega_max) for the virtual inputs U, eq. (8) inverted.
 
@@ -48,29 +48,32 @@ def mix(u: np.ndarray, model: np.ndarray, command: np.ndarray) -> None:
     base = u[0] / (4.0 * ct)
     dr = u[1] / (model[M_ARM] * ct)
     dp = u[2] / (model[M_ARM] * ct)
-    dy = u[3] / model[M_CD]
-    att = np.array([0.5 * dp, -0.5 * dr, -0.5 * dp, 0.5 * dr])
-    yaw = np.array([0.25 * dy, -0.25 * dy, 0.25 * dy, -0.25 * dy])
-    sq = np.empty(4)
+    yaw = 0.25 * u[3] / model[M_CD]
+    a0, a1, a2, a3 = 0.5 * dp, -0.5 * dr, -0.5 * dp, 0.5 * dr
+    sign = (1.0, -1.0, 1.0, -1.0)  # yaw share of each rotor
+    scale = 1.0
     if model[M_SATURATE] > 0.0:
         lo, hi = model[M_SPEED_MIN] ** 2, model[M_SPEED_MAX] ** 2
-        spread = att.max() - att.min()
-        if spread > hi - lo:
-            att *= (hi - lo) / spread
+        top, bottom = max(a0, a1, a2, a3), min(a0, a1, a2, a3)
+        if top - bottom > hi - lo:
+            shrink = (hi - lo) / (top - bottom)
+            a0, a1, a2, a3, top, bottom = (a0 * shrink, a1 * shrink, a2 * shrink, a3 * shrink,
+                                           top * shrink, bottom * shrink)
         base = min(hi, max(lo, base))
-        if base + att.max() > hi:
-            base = hi - att.max()
-        elif base + att.min() < lo:
-            att *= (base - lo) / -att.min()
-        scale = 1.0
-        for i in range(4):
-            if yaw[i] != 0.0:
-                room = (hi - base - att[i]) if yaw[i] > 0.0 else (lo - base - att[i])
-                scale = min(scale, max(0.0, room / yaw[i]))
-        for i in range(4):
-            sq[i] = min(hi, max(lo, base + att[i] + scale * yaw[i]))
+        if base + top > hi:
+            base = hi - top
+        elif base + bottom < lo:
+            shrink = (base - lo) / -bottom
+            a0, a1, a2, a3 = a0 * shrink, a1 * shrink, a2 * shrink, a3 * shrink
+        for i, a in enumerate((a0, a1, a2, a3)):
+            share = sign[i] * yaw
+            if share != 0.0:
+                room = (hi - base - a) if share > 0.0 else (lo - base - a)
+                scale = min(scale, max(0.0, room / share))
+        for i, a in enumerate((a0, a1, a2, a3)):
+            sq = min(hi, max(lo, base + a + scale * sign[i] * yaw))
+            command[i] = math.sqrt(sq) / model[M_SPEED_MAX]
     else:
-        for i in range(4):
-            sq[i] = base + att[i] + yaw[i]
-    for i in range(4):
-        command[i] = math.copysign(math.sqrt(abs(sq[i])), sq[i]) / model[M_SPEED_MAX]
+        for i, a in enumerate((a0, a1, a2, a3)):
+            sq = base + a + sign[i] * yaw
+            command[i] = math.copysign(math.sqrt(abs(sq)), sq) / model[M_SPEED_MAX]

@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.gains import G_X, G_Y
 from autopilot.model import M_G, M_TILT_MAX, R_POS, R_VEL
 
 
-@njit(cache=True)
+@kernel
 def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray,
                  model: np.ndarray) -> tuple[float, float]:
     """Roll and pitch references (rad) that produce the PD accelerations of eq. (51)-(52).

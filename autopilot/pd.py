@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.gains import G_ALT, G_PITCH, G_ROLL, G_YAW
 from autopilot.inner import MIN_TILT_COS
 from autopilot.model import M_ATT_SCALE, M_G, M_MASS
 
 
-@njit(cache=True)
+@kernel
 def pd_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
            g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
     """U = (U1, tau_phi, tau_theta, tau_psi) of the PD laws, eq. (21), NED.

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from autopilot.gains import G_BOUNDARY
 from autopilot.inner import invert_model
 
 
-@njit(cache=True)
+@kernel
 def switching(s: float, width: float) -> float:
     """sign(s) of eq. (28) for width 0, else the boundary-layer saturation sat(s / width)."""
     if width <= 0.0:
@@ -17,7 +17,7 @@ def switching(s: float, width: float) -> float:
     return min(1.0, max(-1.0, s / width))
 
 
-@njit(cache=True)
+@kernel
 def smc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
             g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
     """U of the sliding-mode laws for altitude, roll, pitch, yaw (loop order of ``gains.INNER_LOOPS``).
@@ -33,9 +33,8 @@ def smc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
     S_psi; (27) and (29) mix up the indices of k1, k2 with an extra -k2 S term that the final
     laws (30)-(33) do not contain and Table 11 has no gain for.
     """
-    w = np.empty(4)
     for i in range(4):
         k1, k2 = g[2 * i], g[2 * i + 1]
         surface = k1 * e[i] + de[i]
-        w[i] = acc_ref[i] + k1 * de[i] + k2 * switching(surface, g[G_BOUNDARY + i])
-    invert_model(meas, w, model, out)
+        out[i] = acc_ref[i] + k1 * de[i] + k2 * switching(surface, g[G_BOUNDARY + i])
+    invert_model(meas, out, model, out)

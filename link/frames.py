@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     """ZYX Euler angles (roll, pitch, yaw) in rad of the unit quaternion q = (w, x, y, z)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -24,7 +24,7 @@ def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-@njit(cache=True)
+@kernel
 def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Unit quaternion (w, x, y, z) of ZYX Euler angles in rad (R = Rz(yaw) Ry(pitch) Rx(roll))."""
     cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
@@ -38,7 +38,7 @@ def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return q
 
 
-@njit(cache=True)
+@kernel
 def euler_rates(roll: float, pitch: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """Euler-angle rates (rad/s) from FRD body rates (p, q, r): the inverse of the paper's eq. (2).
 
@@ -62,7 +62,7 @@ def quat_to_rotation(q: np.ndarray) -> np.ndarray:
     ])
 
 
-@njit(cache=True)
+@kernel
 def wrap_pi(angle: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -13,14 +13,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from plant.airframe import P_SPEED_MAX
 from plant.motors import esc_pwm, motor_speed
 from plant.rigid_body import body_derivative
 
 
-@njit(cache=True)
+@kernel
 def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.ndarray,
                  dt: float, ideal: bool, scratch: np.ndarray) -> None:
     """Advance one vehicle's state ``x`` (layout ``plant.state``) by dt seconds, in place.
@@ -63,7 +63,7 @@ def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.nda
         x[13 + i] = s_end[i]
 
 
-@njit(cache=True)
+@kernel
 def step_batch(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.ndarray,
                dt: float, ideal: bool) -> None:
     """Advance every vehicle by ``wind.shape[0]`` physics steps of dt, commands held (ZOH).

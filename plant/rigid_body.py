@@ -18,12 +18,12 @@ it is left out. Small-angle simplifications of eq. (7) and (9) are not used here
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from link.jit import kernel
 
 from plant.airframe import P_ARM, P_CD, P_CT, P_DRAG, P_G, P_IX, P_IY, P_IZ, P_JR, P_MASS
 
 
-@njit(cache=True)
+@kernel
 def body_derivative(x: np.ndarray, speed: np.ndarray, wind: np.ndarray, p: np.ndarray,
                     dx: np.ndarray) -> None:
     """Write d/dt of the 13 body states ``x[0:13]`` into ``dx[0:13]``.

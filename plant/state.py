@@ -23,10 +23,15 @@ N_STATE = 21
 
 
 def initial_state(position_ned_m=(0.0, 0.0, 0.0), rotor_speed_rad_s: float = 0.0,
-                  n_vehicles: int | None = None) -> np.ndarray:
-    """State at rest, level, heading north; ``n_vehicles`` adds a leading batch axis."""
+                  n_vehicles: int | None = None, esc_integral: float = 0.0) -> np.ndarray:
+    """State at rest, level, heading north; ``n_vehicles`` adds a leading batch axis.
+
+    ``esc_integral`` presets the ESC integrators, ``plant.motors.trim_integral`` of the rotor
+    speed for a vehicle that starts trimmed.
+    """
     x = np.zeros(N_STATE)
     x[POS] = position_ned_m
     x[6] = 1.0
     x[ROTOR] = rotor_speed_rad_s
+    x[ESC_INT] = esc_integral
     return x if n_vehicles is None else np.tile(x, (n_vehicles, 1))

@@ -9,6 +9,7 @@ import numpy as np
 
 from plant.airframe import Airframe, pack
 from plant.integrator import step_batch
+from plant.motors import trim_integral
 from plant.state import N_STATE, initial_state
 from plant.wind import Wind
 
@@ -21,7 +22,8 @@ class Plant:
     ``actuator``: ``esc`` - ESC speed loop and BLDC lag; ``ideal`` - rotor speeds equal their
     setpoints ``command * speed_max`` at once, without limits: commands above 1 spin faster
     than the motor can, negative ones spin the rotor backwards (reverse thrust).
-    ``wind``: one stream shared by all vehicles, or None for calm air.
+    ``wind``: one stream shared by all vehicles, or None for calm air. The default state hovers
+    at the origin, rotors and ESC integrators trimmed.
     """
 
     def __init__(self, airframe: Airframe, physics_rate_hz: float, *, actuator: str = "esc",
@@ -34,7 +36,8 @@ class Plant:
         self.ideal = actuator == "ideal"
         self.wind = wind
         if state is None:
-            state = initial_state(rotor_speed_rad_s=airframe.hover_speed_rad_s)
+            hover = airframe.hover_speed_rad_s
+            state = initial_state(rotor_speed_rad_s=hover, esc_integral=trim_integral(hover, airframe))
         self.state = np.array(np.atleast_2d(state), dtype=float)
         if self.state.shape[1] != N_STATE:
             raise ValueError(f"state must have {N_STATE} columns, got {self.state.shape[1]}")

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 
 from plant.airframe import load_airframe, pack
 from plant.integrator import step_batch
-from plant.motors import esc_pwm, motor_speed
+from plant.motors import esc_pwm, motor_speed, trim_integral
 from plant.replay import replay_arrays
 from plant.state import initial_state
 from plant.vehicle import Plant
@@ -109,10 +109,12 @@ def run_plant(actuator: str, state: np.ndarray, command, n_steps: int, every: in
 
 @pytest.mark.parametrize("actuator", ["ideal", "esc"])
 def test_hover_at_trim_speed_stays_put(actuator: str) -> None:
-    # Trim from the airframe: 4 CT Omega^2 = m g. ESC: the feed-forward Omega_sp a / K is the
-    # exact steady PWM, so with the integrator at 0 nothing moves.
+    # Trim from the airframe: 4 CT Omega^2 = m g. ESC: the integrator starts at the value whose
+    # ki-share is the steady PWM Omega a / K, so with zero error nothing moves.
     assert 4.0 * AF.thrust_coeff_n_s2 * HOVER ** 2 == pytest.approx(AF.mass_kg * G, rel=1e-14)
-    x0 = initial_state(position_ned_m=(1.0, -2.0, -10.0), rotor_speed_rad_s=HOVER)
+    assert AF.esc.ki_pwm_per_rad * trim_integral(HOVER, AF) == pytest.approx(HOVER * A / K, rel=1e-14)
+    x0 = initial_state(position_ned_m=(1.0, -2.0, -10.0), rotor_speed_rad_s=HOVER,
+                       esc_integral=trim_integral(HOVER, AF))
     traj = run_plant(actuator, x0, np.full(4, HOVER / SPEED_MAX), 10_000, every=100)
     drift = np.linalg.norm(traj[:, 0:3] - x0[0:3], axis=1).max()
     assert drift < 1e-9
@@ -212,8 +214,9 @@ def lag_solution(t, omega0: float, pwm: float) -> np.ndarray:
     return steady + (omega0 - steady) * np.exp(-A * np.asarray(t))
 
 
-@pytest.mark.parametrize(("omega0", "pwm", "h"), [(HOVER, PWM_MAX, 1e-3), (0.0, PWM_MAX, 2.5e-4),
-                                                  (700.0, PWM_MIN, 1e-3)])
+@pytest.mark.parametrize(("omega0", "pwm", "h"),
+                         [(HOVER, PWM_MAX, 1e-3), (0.0, PWM_MAX, 2.5e-4), (700.0, PWM_MIN, 1e-3)],
+                         ids=["hover-to-max", "rest-to-max-4kHz", "fast-to-min"])
 def test_motor_speed_matches_closed_form(omega0: float, pwm: float, h: float) -> None:
     p = pack(AF)
     n = int(round(2.0 / h))
@@ -226,16 +229,19 @@ def test_motor_speed_matches_closed_form(omega0: float, pwm: float, h: float) ->
 
 
 def test_esc_saturated_step_follows_motor_lag() -> None:
-    # Hover -> command 1.0: setpoint = speed_max, error > 0 throughout, so PWM = kp e + ... is
-    # clipped at pwm_max for good (the integrator freezes); the rotor follows the open lag with
-    # Omega_ss = K pwm_max / a.
-    x0 = initial_state(rotor_speed_rad_s=HOVER)
+    # Hover -> command 1.0: setpoint = speed_max. While kp e + ki I > pwm_max the PWM is clipped
+    # at pwm_max (and the integrator frozen): the rotor follows the open lag with
+    # Omega_ss = K pwm_max / a. That holds while the error exceeds (pwm_max - ki I_trim) / kp.
+    x0 = initial_state(rotor_speed_rad_s=HOVER, esc_integral=trim_integral(HOVER, AF))
     traj = run_plant("esc", x0, np.ones(4), 2000)
     t = np.arange(len(traj)) * DT
     expected = lag_solution(t, HOVER, PWM_MAX)
+    margin = (PWM_MAX - AF.esc.ki_pwm_per_rad * x0[17]) / AF.esc.kp_pwm_s_per_rad
+    saturated = SPEED_MAX - expected > margin + 1.0
+    assert saturated.sum() > 500
     for i in range(4):
-        np.testing.assert_allclose(traj[:, 13 + i], expected, rtol=1e-9)
-    np.testing.assert_array_equal(traj[:, 17:21], 0.0)  # anti-windup held the integrators
+        np.testing.assert_allclose(traj[saturated, 13 + i], expected[saturated], rtol=1e-9)
+    assert np.all(traj[saturated, 17:21] == x0[17:21])  # anti-windup froze the integrators
     assert traj[-1, 13] > 0.99 * SPEED_MAX
 
 
@@ -243,22 +249,17 @@ def test_esc_saturated_step_follows_motor_lag() -> None:
 # 5. ESC speed loop, small step
 # ---------------------------------------------------------------------------
 #
-# What the parameters promise: the airframe file sets ki = a kp "to cancel the motor pole", so
-# that the PI path alone gives the loop gain K kp / s and a first-order closed loop with time
-# constant tau = 1 / (K kp) = 20 ms. The ESC as implemented (plant.motors.esc_pwm) also adds the
-# steady-state feed-forward Omega_sp a / K. With both, the continuous loop is
-#     Omega / Omega_sp = (a s + b (s + a)) / ((s + a)(s + b)),   b = K kp = 1 / tau,
-# so a step Delta from trim leaves the error
-#     e(t) / Delta = b / (b - a) e^{-b t} - a / (b - a) e^{-a t},
-# i.e. the promised e^{-t/tau} plus a slow e^{-a t} tail of relative size a / (b - a) ~ 9.7 %
-# (a small overshoot that decays with the motor pole). Within 5 % at 3 tau still holds.
+# What the parameters promise: the ESC is PWM = kp e + ki int(e) and the airframe file sets
+# ki = a kp, so the PI zero cancels the motor pole a. The loop gain is then K kp / s and the
+# unsaturated closed loop is exactly first order with time constant tau = 1 / (K kp) = 20 ms:
+#     e(t) / Delta = e^{-t / tau}   for a step Delta from trim,
+# within 5 % of the target after 3 tau. Only the ZOH sampling of the PI at 1 kHz differs.
 
 TAU_PROMISED = 1.0 / (K * AF.esc.kp_pwm_s_per_rad)
-B = 1.0 / TAU_PROMISED
 
 
 def small_step(delta: float, seconds: float = 0.5):
-    x0 = initial_state(rotor_speed_rad_s=HOVER)
+    x0 = initial_state(rotor_speed_rad_s=HOVER, esc_integral=trim_integral(HOVER, AF))
     traj = run_plant("esc", x0, np.full(4, (HOVER + delta) / SPEED_MAX), int(seconds * RATE_HZ))
     t = np.arange(len(traj)) * DT
     error = (HOVER + delta - traj[:, 13]) / delta  # normalized error, 1 at t = 0
@@ -274,28 +275,18 @@ def test_esc_parameters_promise_20ms() -> None:
 def test_esc_small_step_response(delta: float) -> None:
     t, error, traj = small_step(delta)
     # Unsaturated throughout (the linear analysis applies).
-    first_pwm = (HOVER + delta) * A / K + AF.esc.kp_pwm_s_per_rad * delta
-    pwm0, _ = esc_pwm((HOVER + delta) / SPEED_MAX, HOVER, 0.0, pack(AF), DT)
+    first_pwm = HOVER * A / K + AF.esc.kp_pwm_s_per_rad * delta
+    pwm0, _ = esc_pwm((HOVER + delta) / SPEED_MAX, HOVER, trim_integral(HOVER, AF), pack(AF), DT)
     assert pwm0 == pytest.approx(first_pwm, rel=1e-9)
     assert PWM_MIN < first_pwm < PWM_MAX
     # Within 5 % of the step at 3 tau.
     i3 = int(round(3 * TAU_PROMISED / DT))
     assert abs(error[i3]) < 0.05, error[i3]
-    # Matches the continuous PI + feed-forward loop to within the ZOH discretisation (2 %).
-    analytic = B / (B - A) * np.exp(-B * t) - A / (B - A) * np.exp(-A * t)
-    assert np.abs(error - analytic).max() < 0.02
+    # The first-order response the parameters promise, to within the ZOH sampling (2 %).
+    assert np.abs(error - np.exp(-t / TAU_PROMISED)).max() < 0.02
     # All four ESCs identical, integrators moving (not saturated / frozen).
     np.testing.assert_array_equal(traj[:, 13:17], traj[:, 13:14].repeat(4, axis=1))
     assert np.abs(traj[-1, 17:21]).max() > 0.0
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "plant.motors.esc_pwm adds the feed-forward Omega_sp a / K on top of a PI with ki = a kp; "
-    "the loop is then second order with a ~9.7 % e^{-a t} tail, not the first-order 20 ms "
-    "response the airframe file's comment promises (error vs e^{-t/tau} up to ~7.5 % of the step)"))
-def test_esc_small_step_is_first_order_as_promised() -> None:
-    t, error, _ = small_step(5.0)
-    assert np.abs(error - np.exp(-t / TAU_PROMISED)).max() < 0.02
 
 
 # ---------------------------------------------------------------------------

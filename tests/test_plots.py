@@ -121,8 +121,8 @@ def test_plot_flights_steps(roll_logs, tmp_path):
     assert [t.get_text() for t in ax.get_legend().get_texts()] == labels
     assert {a.get_ylabel() for a in fig.axes} == {
         "roll [deg]", "U2 = tau_phi [N m]", "motor command\nOmega/Omega_max [-]"}
-    path = tmp_path / "cmp" / "step-roll.png"  # parent directory created
-    assert_png(path, plot_flights(roll_logs, path))
+    path = tmp_path / "cmp" / "step-roll"  # parent directory created, no suffix: PNG
+    assert_png(path.with_suffix(".png"), plot_flights(roll_logs, path))
 
 
 # ---------------------------------------------------------------------------
@@ -154,17 +154,18 @@ def test_trajectory_figure(helix_logs, tmp_path):
     assert_png(path, plot_flight(log, path))
 
 
-def test_plot_flights_trajectory(helix_logs, tmp_path):
+def test_flights_figure_trajectory(helix_logs):
     fig = flights_figure(helix_logs)
     assert len(fig.axes) == 5
     texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert texts == ["reference", "start", "PD pd-ga", "SMC smc-ga"]
     assert [flight_label(lg) for lg in helix_logs] == ["PD pd-ga", "SMC smc-ga"]
-    path = tmp_path / "helix-cmp"  # no suffix: PNG
-    assert_png(path.with_suffix(".png"), plot_flights(helix_logs, path))
+    err = fig.axes[4]
+    assert err.get_ylabel() == "|ref - flown| [m]"
+    assert [ln.get_label().split(" (RMS")[0] for ln in err.get_lines()] == ["PD pd-ga", "SMC smc-ga"]
 
 
-def test_diverged_flight_still_plots(helix_logs, tmp_path):
+def test_diverged_flight_still_plots(helix_logs):
     log = helix_logs[0]
     odometry = log.odometry.copy()
     odometry[:, 0, 2] += np.linspace(0.0, 1e4, odometry.shape[0])  # falls 10 km
@@ -173,7 +174,7 @@ def test_diverged_flight_still_plots(helix_logs, tmp_path):
     fig = flight_figure(bad)
     assert "leaves this view" in fig.axes[0].get_title()
     assert "n/a" in fig.axes[1].get_title(loc="right")
-    assert_png(tmp_path / "bad.png", plot_flight(bad, tmp_path / "bad.png"))
+    fig.draw_without_rendering()  # NaN and far-off samples do not break drawing
 
 
 # ---------------------------------------------------------------------------

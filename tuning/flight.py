@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from numba import njit
+from link.jit import kernel
 
 from autopilot.control import control_batch
 from autopilot.flight_controller import FlightController
@@ -19,6 +19,7 @@ from autopilot.gains import Gains
 from autopilot.model import R_EUL
 from plant.airframe import Airframe, pack
 from plant.integrator import step_batch
+from plant.motors import trim_integral
 from plant.state import initial_state
 from plant.wind import Wind
 from tuning.scenarios import Scenario
@@ -48,7 +49,7 @@ class FlightLog:
     hover_thrust_n: float
 
 
-@njit(cache=True)
+@kernel
 def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, model: np.ndarray,
          params: np.ndarray, wind: np.ndarray, dt: float, substeps: int, outer_every: int,
          position_control: bool, ideal: bool, odometry: np.ndarray, attitude_ref: np.ndarray,
@@ -98,7 +99,8 @@ def simulate(scenario: Scenario, gains: Gains, airframe: Airframe, *, gains_name
         wind = np.zeros((n * sub, 6))
     else:
         wind = Wind(scenario.wind, physics_dt, scenario.seed).next(n * sub)
-    x = initial_state(scenario.start_position(), airframe.hover_speed_rad_s, n_vehicles)
+    hover = airframe.hover_speed_rad_s
+    x = initial_state(scenario.start_position(), hover, n_vehicles, trim_integral(hover, airframe))
     reference = np.ascontiguousarray(scenario.reference(t_s))
 
     odometry = np.empty((n, n_vehicles, 13))

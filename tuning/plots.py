@@ -5,7 +5,7 @@
   inputs U1 [N] (left axis) and U2..U4 [N m] (right axis), and the normalized motor commands.
 * Trajectory scenarios (helix, curved triangle, Figures 15-20): the 3-D path (x, y, height)
   against the reference, and per-axis panels x, y, height against the reference with the
-  paper's tracking measures (MSE, NRMSE, eqs. 59-60), and the tracking error.
+  paper's tracking measures (MSE, NRMSE, goodness of fit, eqs. 59-61), and the tracking error.
 
 ``flight_figure`` / ``flights_figure`` build a :class:`matplotlib.figure.Figure` (no pyplot, no
 global backend state: each figure gets its own Agg canvas), ``plot_flight`` / ``plot_flights``
@@ -88,7 +88,8 @@ def step_series(log: FlightLog, vehicle: int = 0) -> tuple[np.ndarray, np.ndarra
         i = STEP_AXES.index(ref.axis)
         angle = euler_from_quats(log.odometry[:, vehicle, 6:10])[:, i]
         if ref.axis == "yaw":
-            angle = np.unwrap(angle)
+            ok = np.isfinite(angle)
+            angle[ok] = np.unwrap(angle[ok])
         flown = np.degrees(angle)
         target = np.degrees(log.reference[:, R_EUL + i])
     return log.t_s, _finite(flown), np.asarray(target, dtype=float)

@@ -18,8 +18,8 @@ motor:
   pwm_max: 65.0
 
 esc:
-  # Rotor-speed PI in front of each motor, PWM = ff(Omega_sp) + kp e + ki int(e), e in rad/s.
+  # Rotor-speed PI in front of each motor, PWM = kp e + ki int(e), e in rad/s.
   # ki = pole * kp cancels the motor pole: the unsaturated loop is then first order with
-  # time constant 1 / (gain_rad_s * kp) = 20 ms for these values.
+  # time constant 1 / (gain_rad_s * kp) = 20 ms for these values (gain_rad_s = 52.33).
   kp_pwm_s_per_rad: 0.9555
   ki_pwm_per_rad: 4.2195
