@@ -110,3 +110,13 @@ def test_cli_fly_json_csv_plot(tmp_path):
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert rows.shape[0] == round(5.0 * 500) and np.isclose(rows[-1, 3], -2.0, atol=0.02)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_esc_driven_helix_with_physical_limits(airframe):
+    """The real actuator path: ESC PI, BLDC lag, PWM in [25, 65], airframe saturation."""
+    log = simulate(load_scenario("helix-esc"), load_gains("pd-esc"), airframe)
+    result = score(log)
+    assert min(result.metrics[a].goodness_pct for a in "xyz") >= 90.0
+    speed = log.rotor_speed[:, 0]
+    assert speed.min() >= airframe.motor.speed_min_rad_s * (1 - 1e-9)
+    assert speed.max() <= airframe.motor.speed_max_rad_s

@@ -17,7 +17,9 @@ from tuning.scenarios import load_scenario, scenario_names
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="quadsitl", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="quadsitl", description="ST-450 quadrotor SITL: fly the paper's scenarios, compare with its "
+        "tables, replay motor logs.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     fly = sub.add_parser("fly", help="fly a scenario in-process and print its metrics")
