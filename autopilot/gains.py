@@ -16,7 +16,7 @@ from typing import Union
 
 import numpy as np
 
-from link.config import ConfigError, build, limits, read_yaml
+from link.config import ConfigError, build, builtin_names, limits, read_yaml, resolve
 
 PRESET_DIR = Path(__file__).with_name("presets")
 CONTROLLERS = ("pd", "smc", "bsc")
@@ -71,43 +71,42 @@ class Options:
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
 
 
-@dataclass(frozen=True)
-class PdGains:
+@dataclass(frozen=True, kw_only=True)
+class _Gains:
+    """What every gain file has besides its inner loops: position gains, name and options."""
+
+    x: PdLoop
+    y: PdLoop
+    controller: str
+    source: str = ""
+    options: Options = Options()
+
+
+@dataclass(frozen=True, kw_only=True)
+class PdGains(_Gains):
     roll: PdLoop
     pitch: PdLoop
     yaw: PdLoop
     altitude: PdLoop
-    x: PdLoop
-    y: PdLoop
     controller: str = "pd"
-    source: str = ""
-    options: Options = Options()
 
 
-@dataclass(frozen=True)
-class SmcGains:
+@dataclass(frozen=True, kw_only=True)
+class SmcGains(_Gains):
     roll: SmcLoop
     pitch: SmcLoop
     yaw: SmcLoop
     altitude: SmcLoop
-    x: PdLoop
-    y: PdLoop
     controller: str = "smc"
-    source: str = ""
-    options: Options = Options()
 
 
-@dataclass(frozen=True)
-class BscGains:
+@dataclass(frozen=True, kw_only=True)
+class BscGains(_Gains):
     roll: BscLoop
     pitch: BscLoop
     yaw: BscLoop
     altitude: BscLoop
-    x: PdLoop
-    y: PdLoop
     controller: str = "bsc"
-    source: str = ""
-    options: Options = Options()
 
 
 Gains = Union[PdGains, SmcGains, BscGains]
@@ -122,7 +121,7 @@ G_COUNT = 16
 
 
 def preset_names() -> list[str]:
-    return sorted(p.stem for p in PRESET_DIR.glob("*.yaml"))
+    return builtin_names(PRESET_DIR)
 
 
 def gains_from_mapping(data: dict, source: str) -> Gains:
@@ -136,12 +135,7 @@ def gains_from_mapping(data: dict, source: str) -> Gains:
 
 def load_gains(name_or_path: str | Path) -> Gains:
     """Load a preset by name (``pd-ga``, ``smc-pso``, ...) or a gain file by path."""
-    path = Path(name_or_path)
-    if not path.suffix and not path.exists():
-        path = PRESET_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise ConfigError(f"unknown gain preset {str(name_or_path)!r} "
-                              f"(presets: {', '.join(preset_names())}; or give a file path)")
+    path = resolve(name_or_path, PRESET_DIR, "gain preset", "presets")
     return gains_from_mapping(read_yaml(path), str(path))
 
 

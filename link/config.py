@@ -46,6 +46,26 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def builtin_names(directory: Path) -> list[str]:
+    """Names of the built-in YAML files of a directory (file stems, sorted)."""
+    return sorted(p.stem for p in directory.glob("*.yaml"))
+
+
+def resolve(name_or_path: str | Path, directory: Path, what: str, plural: str) -> Path:
+    """The file of a built-in ``what`` called ``name_or_path`` in ``directory``, or the path itself.
+
+    A name without a suffix that is not an existing file is looked up in ``directory``.
+    """
+    path = Path(name_or_path)
+    if path.suffix or path.exists():
+        return path
+    builtin = directory / f"{name_or_path}.yaml"
+    if not builtin.exists():
+        raise ConfigError(f"unknown {what} {str(name_or_path)!r} "
+                          f"({plural}: {', '.join(builtin_names(directory))}; or give a file path)")
+    return builtin
+
+
 def load(cls: type[T], path: str | Path) -> T:
     """Read ``path`` and build the dataclass ``cls`` from it, validating every key."""
     return build(cls, read_yaml(path), source=str(path))

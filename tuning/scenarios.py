@@ -13,7 +13,6 @@ References are pure functions of time returning the autopilot's 18-value referen
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Union
@@ -21,7 +20,7 @@ from typing import Union
 import numpy as np
 
 from autopilot.model import N_REF, R_ACC, R_EUL, R_POS, R_VEL
-from link.config import ConfigError, limits, load
+from link.config import builtin_names, limits, load, resolve
 from plant.wind import WindParams
 
 SCENARIO_DIR = Path(__file__).with_name("scenarios")
@@ -140,15 +139,9 @@ class Scenario:
 
 
 def scenario_names() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    return builtin_names(SCENARIO_DIR)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """Load a built-in scenario by name (``helix``, ``step-roll``, ...) or a scenario file."""
-    path = Path(name_or_path)
-    if not path.suffix and not path.exists():
-        path = SCENARIO_DIR / f"{name_or_path}.yaml"
-        if not path.exists():
-            raise ConfigError(f"unknown scenario {str(name_or_path)!r} "
-                              f"(scenarios: {', '.join(scenario_names())}; or give a file path)")
-    return load(Scenario, path)
+    return load(Scenario, resolve(name_or_path, SCENARIO_DIR, "scenario", "scenarios"))

@@ -5,3 +5,4 @@ physics_rate_hz: 1000
 actuator: ideal
 seed: 0
 reference: {kind: steps, axis: altitude, times_s: [0.0], values: [2.0]}   # metres of height
+wind: {}   # calm air

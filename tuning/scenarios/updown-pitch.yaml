@@ -5,3 +5,4 @@ physics_rate_hz: 1000
 actuator: ideal
 seed: 0
 reference: {kind: steps, axis: pitch, times_s: [0.0, 2.0, 4.0], values: [5.0, -5.0, 5.0]}   # degrees
+wind: {}   # calm air
