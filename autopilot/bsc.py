@@ -11,7 +11,7 @@ from autopilot.inner import invert_model
 @kernel
 def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
             g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
-    """U of the backstepping laws for altitude, roll, pitch, yaw (loop order of ``gains.INNER_LOOPS``).
+    """U of the backstepping laws (eq. 35-50) for altitude, roll, pitch, yaw (``gains.INNER_LOOPS``).
 
     Per loop with gains (c1, c2): tracking error L1 = e = r - y, V1 = L1^2 / 2. The virtual
     rate ``dy_des = dr + c1 L1`` gives the second error L2 = dy_des - dy = de + c1 L1, so
@@ -19,10 +19,13 @@ def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
     ``w = r_dd + c1 de + L1 + c2 L2``, dV2/dt = -c1 L1^2 - c2 L2^2 < 0; the error obeys
     L1_dd + (c1 + c2) L1_d + (1 + c1 c2) L1 = 0. U inverts the model.
 
+    In NED the altitude law is U1 = m (g - z_dd_d - c1 de - L1 - c2 L2) / (c phi c theta).
+
     Differences from the print: (42) defines L2 = dL1 - c1 L1, for which (43) does not follow;
-    (47)-(50) carry ``-c2 L2`` where the Lyapunov step needs ``+c2 L2``; in NED the altitude
-    law is U1 = m (g - z_dd_d - c1 de - L1 - c2 L2) / (c phi c theta), whereas (47) is
-    written for z up; (50) uses L6 where the yaw error L8 belongs.
+    (48)-(50) subtract c2 times the second error where the Lyapunov step adds it; (47) has the
+    signs of L1, c1 dL1 and z_dd_d flipped for the NED model (36) of the same section, and
+    taken literally with (42) gives the error polynomial s^2 + (c2 - c1) s - (1 + c1 c2),
+    unstable; (50) uses L6 where the yaw error L8 belongs.
     """
     for i in range(4):
         c1, c2 = g[2 * i], g[2 * i + 1]

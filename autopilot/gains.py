@@ -26,6 +26,8 @@ GAIN = limits(ge=0)
 
 @dataclass(frozen=True)
 class PdLoop:
+    """Proportional gain ``kp`` and derivative gain ``kd`` of one PD loop (Table 10)."""
+
     kp: float = field(metadata=GAIN)
     kd: float = field(metadata=GAIN)
 
@@ -45,6 +47,8 @@ class SmcLoop:
 
 @dataclass(frozen=True)
 class BscLoop:
+    """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (Table 12)."""
+
     c1: float = field(metadata=GAIN)
     c2: float = field(metadata=GAIN)
 
@@ -84,6 +88,8 @@ class _Gains:
 
 @dataclass(frozen=True, kw_only=True)
 class PdGains(_Gains):
+    """Gains of the PD autopilot: PD inner loops, PD position loop."""
+
     roll: PdLoop
     pitch: PdLoop
     yaw: PdLoop
@@ -93,6 +99,8 @@ class PdGains(_Gains):
 
 @dataclass(frozen=True, kw_only=True)
 class SmcGains(_Gains):
+    """Gains of the sliding-mode autopilot: SMC inner loops, PD position loop."""
+
     roll: SmcLoop
     pitch: SmcLoop
     yaw: SmcLoop
@@ -102,6 +110,8 @@ class SmcGains(_Gains):
 
 @dataclass(frozen=True, kw_only=True)
 class BscGains(_Gains):
+    """Gains of the backstepping autopilot: BSC inner loops, PD position loop."""
+
     roll: BscLoop
     pitch: BscLoop
     yaw: BscLoop
@@ -121,6 +131,7 @@ G_COUNT = 16
 
 
 def preset_names() -> list[str]:
+    """Names of the built-in gain presets."""
     return builtin_names(PRESET_DIR)
 
 

@@ -395,3 +395,18 @@ def test_step_batch_equals_separate_runs(ideal: bool) -> None:
         step_batch(single, command[k:k + 1].copy(), wind, p, DT, ideal)
         np.testing.assert_array_equal(batch[k], single[0])
     assert np.unique(batch[:, 10]).size == n  # the vehicles really differ
+
+
+def test_linear_drag_gives_the_closed_form_fall() -> None:
+    """Free fall with F = -c v: v(t) = (m g / c)(1 - exp(-c t / m)), rotors stopped."""
+    import dataclasses
+    c = 0.4
+    af = dataclasses.replace(AF, linear_drag_n_s_m=c)
+    plant = Plant(af, RATE_HZ, actuator="ideal", state=initial_state())
+    plant.step(np.zeros(4), 3000)
+    t = plant.time_s
+    terminal = af.mass_kg * G / c
+    v_expected = terminal * (1.0 - np.exp(-c * t / af.mass_kg))
+    z_expected = terminal * (t - af.mass_kg / c * (1.0 - np.exp(-c * t / af.mass_kg)))
+    assert plant.state[0, 5] == pytest.approx(v_expected, rel=1e-10)
+    assert plant.state[0, 2] == pytest.approx(z_expected, rel=1e-10)

@@ -1,0 +1,1 @@
+"""Scenarios, metrics, the in-process flight, reports and the ``quadsitl`` command."""

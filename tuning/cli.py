@@ -131,6 +131,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``quadsitl`` with ``argv`` (default: the command line); returns the exit code."""
     args = _parser().parse_args(argv)
     handlers = {"fly": _fly, "report": _report, "replay": _replay}
     try:

@@ -48,6 +48,16 @@ class FlightLog:
     wall_s: float
     hover_thrust_n: float
 
+    def score(self, vehicle: int = 0):
+        """Metrics and objective of one vehicle (``tuning.scoring.score``)."""
+        from tuning.scoring import score
+        return score(self, vehicle)
+
+    def plot(self, path, vehicle: int = 0):
+        """Draw one vehicle's flight to ``path`` (``tuning.plots.plot_flight``)."""
+        from tuning.plots import plot_flight
+        return plot_flight(self, path, vehicle)
+
 
 @kernel
 def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, model: np.ndarray,

@@ -69,6 +69,8 @@ class StepsReference:
 
 @dataclass(frozen=True)
 class HelixReference:
+    """The helix of eq. (58): radius, angular rate, climb rate (NED, so negative climbs) and start z."""
+
     radius_m: float = field(default=8.0, metadata=limits(gt=0))
     rate_rad_s: float = field(default=0.1, metadata=limits(gt=0))
     climb_m_s: float = -0.2
@@ -93,6 +95,8 @@ class HelixReference:
 
 @dataclass(frozen=True)
 class TriangleReference:
+    """The curved triangle of eq. (57): amplitude, angular rate and z offset (NED)."""
+
     amplitude_m: float = field(default=6.0, metadata=limits(gt=0))
     rate_rad_s: float = field(default=0.033, metadata=limits(gt=0))
     z_offset_m: float = -8.0
@@ -139,6 +143,7 @@ class Scenario:
 
 
 def scenario_names() -> list[str]:
+    """Names of the built-in scenarios."""
     return builtin_names(SCENARIO_DIR)
 
 

@@ -46,6 +46,8 @@ class AxisMetrics:
 
 @dataclass(frozen=True)
 class FlightScore:
+    """Per-axis metrics, the objective J of eq. (56), the U1 convention used, and divergence."""
+
     metrics: dict[str, AxisMetrics]
     objective: Objective
     u1_convention: str
