@@ -64,14 +64,33 @@ def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.nda
 
 
 @kernel
+def ground_contact(x: np.ndarray, ground_z: float) -> None:
+    """Flat, sticky ground at NED height ``ground_z``: the vehicle cannot sink below it.
+
+    On contact while moving down, the vehicle stops, sits level (keeping its yaw) and stops
+    rotating; it lifts off as soon as the thrust exceeds its weight.
+    """
+    if x[2] < ground_z:
+        return
+    x[2] = ground_z
+    if x[5] >= 0.0:
+        x[3] = x[4] = x[5] = 0.0
+        yaw = math.atan2(2.0 * (x[6] * x[9] + x[7] * x[8]), 1.0 - 2.0 * (x[8] ** 2 + x[9] ** 2))
+        x[6], x[7], x[8], x[9] = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+        x[10] = x[11] = x[12] = 0.0
+
+
+@kernel
 def step_batch(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.ndarray,
-               dt: float, ideal: bool) -> None:
+               dt: float, ideal: bool, ground_z: float = math.inf) -> None:
     """Advance every vehicle by ``wind.shape[0]`` physics steps of dt, commands held (ZOH).
 
     Shapes: x (N, 21), command (N, 4), wind (n_steps, 6), one wind for all vehicles; the
-    state is updated in place.
+    state is updated in place. ``ground_z`` (NED m) adds the ground; infinite means none.
     """
     scratch = np.empty((6, 13))
     for n in range(x.shape[0]):
         for k in range(wind.shape[0]):
             physics_step(x[n], command[n], wind[k], p, dt, ideal, scratch)
+            if ground_z < math.inf:
+                ground_contact(x[n], ground_z)

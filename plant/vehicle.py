@@ -5,6 +5,8 @@ Time is an integer count of physics steps; ``time_s`` is derived from it, never 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from plant.airframe import Airframe, pack
@@ -23,11 +25,13 @@ class Plant:
     setpoints ``command * speed_max`` at once, without limits: commands above 1 spin faster
     than the motor can, negative ones spin the rotor backwards (reverse thrust).
     ``wind``: one stream shared by all vehicles, or None for calm air. The default state hovers
-    at the origin, rotors and ESC integrators trimmed.
+    at the origin, rotors and ESC integrators trimmed. ``ground_z_m``: NED height of a flat
+    ground (``integrator.ground_contact``), None for free air.
     """
 
     def __init__(self, airframe: Airframe, physics_rate_hz: float, *, actuator: str = "esc",
-                 wind: Wind | None = None, state: np.ndarray | None = None) -> None:
+                 wind: Wind | None = None, state: np.ndarray | None = None,
+                 ground_z_m: float | None = None) -> None:
         if actuator not in ACTUATORS:
             raise ValueError(f"actuator must be one of {', '.join(ACTUATORS)}, got {actuator!r}")
         self.airframe = airframe
@@ -41,7 +45,9 @@ class Plant:
         self.state = np.array(np.atleast_2d(state), dtype=float)
         if self.state.shape[1] != N_STATE:
             raise ValueError(f"state must have {N_STATE} columns, got {self.state.shape[1]}")
+        self.ground_z_m = math.inf if ground_z_m is None else ground_z_m
         self.steps = 0
+        self.last_wind = np.zeros(6)
 
     @property
     def time_s(self) -> float:
@@ -51,5 +57,6 @@ class Plant:
         """Hold ``command`` ((4,) or (n_vehicles, 4)) for ``n_steps`` physics steps."""
         command = np.broadcast_to(np.asarray(command, dtype=float), (self.state.shape[0], 4))
         wind = np.zeros((n_steps, 6)) if self.wind is None else self.wind.next(n_steps)
-        step_batch(self.state, command, wind, self.params, self.dt_s, self.ideal)
+        self.last_wind = wind[-1]
+        step_batch(self.state, command, wind, self.params, self.dt_s, self.ideal, self.ground_z_m)
         self.steps += n_steps

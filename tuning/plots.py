@@ -28,7 +28,7 @@ from autopilot.model import R_EUL, R_POS
 from link.frames import euler_from_quats
 from tuning.flight import FlightLog
 from tuning.metrics import step_metrics, tracking_metrics
-from tuning.scenarios import STEP_AXES, StepsReference
+from autopilot.references import STEP_AXES, StepsReference
 
 __all__ = [
     "STEP_LABELS",

@@ -19,7 +19,7 @@ from link.frames import euler_from_quats
 from tuning.flight import FlightLog
 from tuning.metrics import (Objective, effort_u1, error_integrals, objective, step_metrics,
                             tracking_metrics)
-from tuning.scenarios import StepsReference
+from autopilot.references import StepsReference
 
 ANGLE_AXES = ("roll", "pitch", "yaw")
 DIVERGED_ERROR_M = 50.0

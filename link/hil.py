@@ -1,0 +1,76 @@
+"""The plant-autopilot contract in messages (PX4 style): what crosses the link, and how.
+
+Plant -> autopilot, every control tick: HIL_SENSOR (IMU, mag, baro; ``fields_updated`` names
+what is filled) and ODOMETRY (the true state, local NED, float32) with the same ``time_usec``;
+HIL_GPS at a lower rate. Autopilot -> plant: exactly one HIL_ACTUATOR_CONTROLS per tick, echoing
+``time_usec``, motors in ``controls[0..3]`` (0..1, zero when disarmed), the armed bit in ``mode``
+and the lockstep bit in ``flags``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from link.geo import Home, ned_to_geodetic
+
+SENSOR_FIELDS = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YACC
+                 | mavlink.HIL_SENSOR_UPDATED_ZACC | mavlink.HIL_SENSOR_UPDATED_XGYRO
+                 | mavlink.HIL_SENSOR_UPDATED_YGYRO | mavlink.HIL_SENSOR_UPDATED_ZGYRO
+                 | mavlink.HIL_SENSOR_UPDATED_XMAG | mavlink.HIL_SENSOR_UPDATED_YMAG
+                 | mavlink.HIL_SENSOR_UPDATED_ZMAG | mavlink.HIL_SENSOR_UPDATED_ABS_PRESSURE
+                 | mavlink.HIL_SENSOR_UPDATED_PRESSURE_ALT | mavlink.HIL_SENSOR_UPDATED_TEMPERATURE)
+LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+UNKNOWN_COVARIANCE = [math.nan] + [0.0] * 20  # "unknown": NaN in the first element
+
+
+def sensor_message(mav, time_usec: int, specific_force: np.ndarray, rates: np.ndarray,
+                   mag: np.ndarray, pressure_hpa: float, altitude_m: float, temperature_c: float):
+    """HIL_SENSOR with accelerometer (m/s^2), gyro (rad/s), mag (gauss) and baro filled."""
+    return mav.hil_sensor_encode(time_usec, *map(float, specific_force), *map(float, rates),
+                                 *map(float, mag), pressure_hpa, 0.0, altitude_m, temperature_c,
+                                 SENSOR_FIELDS)
+
+
+def odometry_message(mav, time_usec: int, odometry: np.ndarray):
+    """ODOMETRY of ``[pos NED, vel NED, quat wxyz, body rates]``: pose and velocity in LOCAL_NED."""
+    o = [float(v) for v in odometry]
+    return mav.odometry_encode(time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED,
+                               o[0], o[1], o[2], o[6:10], o[3], o[4], o[5], o[10], o[11], o[12],
+                               UNKNOWN_COVARIANCE, UNKNOWN_COVARIANCE, 0,
+                               mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+
+
+def odometry_array(msg) -> np.ndarray:
+    """The 13-value odometry vector of an ODOMETRY message (inverse of ``odometry_message``)."""
+    return np.array([msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, *msg.q,
+                     msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
+
+
+def gps_message(mav, time_usec: int, odometry: np.ndarray, home: Home):
+    """HIL_GPS (3-D fix) of the true position and velocity."""
+    lat, lon, alt = ned_to_geodetic(odometry[0], odometry[1], odometry[2], home)
+    vn, ve, vd = (float(v) for v in odometry[3:6])
+    ground = math.hypot(vn, ve)
+    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) if ground > 0.05 else 65535
+    return mav.hil_gps_encode(time_usec, 3, int(round(lat * 1e7)), int(round(lon * 1e7)),
+                              int(round(alt * 1000)), 50, 80, int(round(ground * 100)),
+                              int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)),
+                              cog, 12)
+
+
+def actuator_message(mav, time_usec: int, command: np.ndarray, armed: bool, lockstep: bool):
+    """HIL_ACTUATOR_CONTROLS with the four motor commands (zeros when disarmed)."""
+    controls = [float(c) if armed else 0.0 for c in command[:4]] + [0.0] * 12
+    mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
+    return mav.hil_actuator_controls_encode(time_usec, controls, mode,
+                                            LOCKSTEP_FLAG if lockstep else 0)
+
+
+def actuator_command(msg) -> tuple[np.ndarray, bool]:
+    """(motor commands (4,), armed) of a HIL_ACTUATOR_CONTROLS message; disarmed means zeros."""
+    armed = bool(msg.mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    command = np.array(msg.controls[:4], dtype=float) if armed else np.zeros(4)
+    return command, armed

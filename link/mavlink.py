@@ -1,0 +1,90 @@
+"""MAVLink 2 over UDP: one endpoint per socket, bound to loopback unless told otherwise.
+
+pymavlink's MAVLink 2 dialect encodes and parses; this module only owns the socket, the peer
+address and the select-based receive. An endpoint with no peer answers whoever spoke last
+(like pymavlink's ``udpin``); give each ground station its own endpoint.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+from typing import Iterable
+
+from pymavlink.dialects.v20 import common as mavlink
+
+Address = tuple[str, int]
+
+
+def parse_address(text: str) -> Address:
+    """``HOST:PORT`` (or ``udp:HOST:PORT``, ``udpout:...``) as a (host, port) tuple."""
+    parts = text.split(":")
+    if parts[0] in ("udp", "udpin", "udpout"):
+        parts = parts[1:]
+    if len(parts) != 2 or not parts[1].isdigit():
+        raise ValueError(f"address must be HOST:PORT, got {text!r}")
+    return parts[0], int(parts[1])
+
+
+class UdpEndpoint:
+    """A MAVLink 2 endpoint on one UDP socket."""
+
+    def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None,
+                 system_id: int = 1, component_id: int = 1) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.sock.bind(bind)
+        self.sock.setblocking(False)
+        self.peer = peer
+        self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.parser = mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.sent = 0
+        self.received = 0
+
+    @property
+    def address(self) -> Address:
+        return self.sock.getsockname()
+
+    def send(self, msg) -> bytes:
+        """Encode and send ``msg`` to the peer; returns the packet (nothing sent without a peer)."""
+        packet = msg.pack(self.mav)
+        self.send_bytes(packet)
+        return packet
+
+    def send_bytes(self, packet: bytes) -> None:
+        if self.peer is not None:
+            try:
+                self.sock.sendto(packet, self.peer)
+                self.sent += 1
+            except OSError:  # peer gone (ICMP port unreachable): the caller's timeouts notice
+                pass
+
+    def receive(self, timeout_s: float = 0.0) -> list:
+        """Messages that arrive within ``timeout_s`` (at least one datagram's worth, or none)."""
+        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
+        if not ready:
+            return []
+        out = []
+        while True:
+            try:
+                data, sender = self.sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                break
+            if self.peer is None or self.peer != sender:
+                self.peer = sender
+            for msg in self.parser.parse_buffer(data) or ():
+                if msg.get_type() != "BAD_DATA":
+                    self.received += 1
+                    out.append(msg)
+        return out
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def first_of(messages: Iterable, kind: str):
+    """The first message of type ``kind`` in ``messages``, or None."""
+    return next((m for m in messages if m.get_type() == kind), None)
