@@ -100,6 +100,11 @@ def build(cls: type[T], data: Mapping[str, Any], *, source: str, prefix: str = "
         raise ConfigError(f"{source}: {prefix.rstrip('.') or 'file'}: {exc}") from exc
 
 
+def build_tagged(union: Any, data: Any, *, source: str, key: str = "") -> Any:
+    """Build one of the dataclasses of ``union``, chosen by the ``kind`` key of ``data``."""
+    return _convert_tagged(typing.get_args(union), data, source, key)
+
+
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
@@ -152,8 +157,9 @@ def _convert_tagged(options: tuple, value: Any, source: str, key: str) -> Any:
     tags = {o.__dataclass_fields__["kind"].default: o for o in options}
     kind = value.get("kind") if isinstance(value, Mapping) else None
     if not isinstance(kind, str) or kind not in tags:  # a list or mapping is not hashable
-        raise ConfigError(f"{source}: key '{key}.kind' must be one of {', '.join(tags)}; got {kind!r}")
-    return build(tags[kind], value, source=source, prefix=key + ".")
+        where = f"{key}.kind" if key else "kind"
+        raise ConfigError(f"{source}: key '{where}' must be one of {', '.join(tags)}; got {kind!r}")
+    return build(tags[kind], value, source=source, prefix=key + "." if key else "")
 
 
 def _check_limits(meta: Mapping[str, Any], value: Any, source: str, key: str) -> None:

@@ -175,8 +175,11 @@ class PlantProcess:
         start = time.monotonic()
         end_tick = (None if self.config.duration_s is None
                     else int(round(self.config.duration_s * 1e6 / self.tick_us)))
+        round_trips = []
         while not self.stopping and (end_tick is None or self.tick < end_tick):
+            began = time.monotonic()
             ok = self._realtime_tick(start) if self.config.realtime else self._lockstep_tick()
+            round_trips.append(time.monotonic() - began)
             if not ok:
                 break
             if self.config.log_path is not None:
@@ -187,8 +190,10 @@ class PlantProcess:
             self.tick += 1
             self.stats["ticks"] += 1
         self.stats["wall_s"] = time.monotonic() - start
+        self.stats["round_trip_s"] = round_trips
         if self.config.log_path is not None:
-            np.savez(self.config.log_path, **{k: np.array(v) for k, v in self.log.items()})
+            np.savez(self.config.log_path, **{k: np.array(v) for k, v in self.log.items()},
+                     **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats
 
 

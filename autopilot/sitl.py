@@ -1,0 +1,140 @@
+"""The autopilot process: the nested loops at a fixed rate behind a MAVLink socket.
+
+Each ODOMETRY from the plant (the true state, full-state feedback) is one control tick: the
+autopilot runs the flight controller on it and answers with exactly one HIL_ACTUATOR_CONTROLS
+echoing its ``time_usec``. A repeated stamp (the plant resent a tick whose answer was lost) is
+answered from the cache without running the controller again. In lockstep the plant's stamps are
+the autopilot's only clock; in real time they are still the control ticks, and the autopilot
+measures the period and jitter of its own loop on the wall clock.
+
+What to fly comes from a commander: ``ReferenceCommander`` flies a reference trajectory from
+t = 0, armed (the scenario flights); the ground-station commander (modes, arming, missions)
+plugs into the same two methods.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.flight_controller import FlightController
+from autopilot.gains import Gains
+from autopilot.references import Reference
+from link.hil import actuator_message, odometry_array
+from link.mavlink import UdpEndpoint, mavlink
+from plant.airframe import Airframe
+
+
+class ReferenceCommander:
+    """Flies one reference trajectory from t = 0, armed from the first tick."""
+
+    def __init__(self, reference: Reference) -> None:
+        self.reference = reference
+        self.armed = True
+
+    def setpoint(self, t_s: float, odometry: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(18-value reference, position control on) for time ``t_s``."""
+        return self.reference(np.array([t_s]))[0], self.reference.position_control
+
+    def handle(self, msg, now_s: float) -> None:
+        """Messages from ground stations: a reference flight ignores them."""
+
+
+class AutopilotProcess:
+    """The autopilot's loop; ``run`` returns when stopped or the plant falls silent for good."""
+
+    def __init__(self, gains: Gains, airframe: Airframe, plant: UdpEndpoint, commander,
+                 physics_rate_hz: float = 1000.0, dead_after_s: float = 1.0,
+                 exit_after_s: float | None = None, log_path: Path | None = None) -> None:
+        self.controller = FlightController(gains, airframe, physics_rate_hz)
+        self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
+        self.plant = plant
+        self.commander = commander
+        self.dead_after_s = dead_after_s
+        self.exit_after_s = exit_after_s
+        self.log_path = log_path
+        self.stopping = False
+        self.last_stamp: int | None = None
+        self.last_packet: bytes | None = None
+        self.stats = {"ticks": 0, "repeats": 0, "periods_s": []}
+        self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
+                                     "attitude_ref": [], "u": [], "command": []}
+
+    def stop(self, *_args) -> None:
+        self.stopping = True
+
+    def _control(self, msg, now: float) -> None:
+        stamp = msg.time_usec
+        if stamp == self.last_stamp:
+            self.plant.send_bytes(self.last_packet)
+            self.stats["repeats"] += 1
+            return
+        tick = stamp // self.tick_us
+        odom = odometry_array(msg)
+        ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
+        command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
+        packet = self.plant.send(actuator_message(self.plant.mav, stamp, command,
+                                                  self.commander.armed, lockstep=True))
+        if self.stats["ticks"]:
+            self.stats["periods_s"].append(now - self.last_tick_wall)
+        self.last_tick_wall = now
+        self.last_stamp, self.last_packet = stamp, packet
+        self.stats["ticks"] += 1
+        if self.log_path is not None:
+            attitude = ref[9:12].copy()
+            if position_control:
+                attitude[:2] = self.controller.attitude_sp[0]
+            for key, value in (("t_us", stamp), ("odometry", odom), ("reference", ref),
+                               ("attitude_ref", attitude), ("u", self.controller.u[0].copy()),
+                               ("command", command.copy())):
+                self.log[key].append(value)
+
+    def run(self) -> dict:
+        """Serve the plant until stopped; returns the loop statistics."""
+        heartbeat = self.plant.mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR,
+                                                    mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
+        last_heard = time.monotonic()
+        last_heartbeat = 0.0
+        reported = False
+        while not self.stopping:
+            messages = self.plant.receive(0.05)
+            now = time.monotonic()
+            for msg in messages:
+                if msg.get_type() == "ODOMETRY":
+                    self._control(msg, now)
+                else:
+                    self.commander.handle(msg, now)
+            if messages:
+                last_heard = now
+                if reported:
+                    print("autopilot: plant data again", file=sys.stderr, flush=True)
+                    reported = False
+            elif self.stats["ticks"] and now - last_heard >= self.dead_after_s and not reported:
+                print(f"autopilot: no sensor data from the plant for {now - last_heard:.1f} s",
+                      file=sys.stderr, flush=True)
+                reported = True
+            if self.exit_after_s is not None and self.stats["ticks"] and now - last_heard > self.exit_after_s:
+                break
+            if not self.stats["ticks"] and now - last_heartbeat > 0.2:
+                self.plant.send(heartbeat)  # lets the plant learn where we are
+                last_heartbeat = now
+        if self.log_path is not None:
+            np.savez(self.log_path, **{k: np.array(v) for k, v in self.log.items()},
+                     **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
+        return self.stats
+
+
+def loop_timing(periods_s: list[float], nominal_s: float) -> dict:
+    """Period statistics of a real-time loop: p50, p99, max and deadlines missed (> 1.5 periods)."""
+    if not periods_s:
+        return {"samples": 0}
+    p = np.asarray(periods_s)
+    jitter = np.abs(p - nominal_s)
+    return {"samples": int(p.size), "period_p50_s": float(np.median(p)),
+            "jitter_p50_s": float(np.percentile(jitter, 50)),
+            "jitter_p99_s": float(np.percentile(jitter, 99)), "jitter_max_s": float(jitter.max()),
+            "missed_deadlines": int((p > 1.5 * nominal_s).sum())}
+

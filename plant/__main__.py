@@ -1,0 +1,83 @@
+"""``python -m plant`` (also ``quadsitl plant``): the plant process on a UDP port."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from link.config import ConfigError
+from link.mavlink import UdpEndpoint
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.sitl import PlantConfig, PlantProcess, install_stop_handlers
+from plant.wind import WindParams
+
+BASE_PORT = 4560
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    values = tuple(float(v) for v in text.split(","))
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
+    return values
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="quadsitl plant", description=(
+        "Simulate the ST-450 and serve it over MAVLink (HIL_SENSOR, ODOMETRY, HIL_GPS out; "
+        "HIL_ACTUATOR_CONTROLS in). Starts when the autopilot first speaks."))
+    p.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
+    p.add_argument("--bind", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    p.add_argument("--port", type=int, help=f"UDP port (default {BASE_PORT} + instance; 0 = any free)")
+    p.add_argument("--instance", type=int, default=0, help="instance number, offsets the port")
+    p.add_argument("--rate-hz", type=float, default=500.0, help="control (sensor) rate, Hz")
+    p.add_argument("--physics-rate-hz", type=float, default=1000.0, help="physics rate, Hz")
+    p.add_argument("--actuator", choices=("esc", "ideal"), default="esc")
+    p.add_argument("--start-ned", type=_triple, default=(0.0, 0.0, 0.0), metavar="N,E,D",
+                   help="start position, NED m")
+    p.add_argument("--hover", action="store_true", help="start hovering (rotors at trim) in the air")
+    p.add_argument("--no-ground", action="store_true", help="no ground plane at z = 0")
+    p.add_argument("--wind", type=json.loads, default={}, metavar="JSON",
+                   help='wind parameters, e.g. \'{"gust_force_std_n": 0.5}\'')
+    p.add_argument("--seed", type=int, default=0, help="wind seed")
+    p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
+    p.add_argument("--realtime", action="store_true", help="run on the wall clock, not lockstep")
+    p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the plant process; returns the exit code."""
+    args = parser().parse_args(argv)
+    try:
+        from link.config import build
+        config = PlantConfig(
+            airframe=load_airframe(args.airframe), control_rate_hz=args.rate_hz,
+            physics_rate_hz=args.physics_rate_hz, actuator=args.actuator,
+            wind=build(WindParams, args.wind, source="--wind"), seed=args.seed,
+            start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
+            duration_s=args.duration_s, realtime=args.realtime, log_path=args.log)
+        config.substeps, config.tick_us  # validate the rates before binding
+    except (ConfigError, ValueError) as exc:
+        print(f"quadsitl plant: error: {exc}", file=sys.stderr)
+        return 2
+    port = BASE_PORT + args.instance if args.port is None else args.port
+    endpoint = UdpEndpoint((args.bind, port))
+    process = PlantProcess(config, endpoint)
+    install_stop_handlers(process)
+    host, bound = endpoint.address
+    print(f"plant: listening on udp:{host}:{bound}", flush=True)
+    stats = process.run()
+    endpoint.close()
+    import numpy as np
+    rt = np.array(stats["round_trip_s"] or [0.0]) * 1e6
+    print(f"plant: stopped after {stats['ticks']} ticks ({stats['resends']} resends); round trip "
+          f"p50 {np.percentile(rt, 50):.0f} us, p99 {np.percentile(rt, 99):.0f} us, max {rt.max():.0f} us",
+          flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
