@@ -7,9 +7,16 @@ answered from the cache without running the controller again. In lockstep the pl
 the autopilot's only clock; in real time they are still the control ticks, and the autopilot
 measures the period and jitter of its own loop on the wall clock.
 
-What to fly comes from a commander: ``ReferenceCommander`` flies a reference trajectory from
-t = 0, armed (the scenario flights); the ground-station commander (modes, arming, missions)
-plugs into the same two methods.
+What to fly comes from a commander, any object with
+
+* ``armed`` (bool) and ``setpoint(t_s, odometry) -> (reference (18,), position_control)``,
+  asked once per control tick with the plant's time and the 13-value odometry;
+* ``handle(msg, now_s)``, given every non-ODOMETRY message from the plant.
+
+``ReferenceCommander`` flies a reference trajectory from t = 0, armed (the scenario flights).
+Ground stations are objects with ``poll(now_s, odometry)``, called on every pass of the loop
+(at least every 10 ms) with the wall-clock time and the latest odometry (None before the
+first); they own their sockets and talk to the commander themselves.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -48,7 +56,8 @@ class AutopilotProcess:
 
     def __init__(self, gains: Gains, airframe: Airframe, plant: UdpEndpoint, commander,
                  physics_rate_hz: float = 1000.0, dead_after_s: float = 1.0,
-                 exit_after_s: float | None = None, log_path: Path | None = None) -> None:
+                 exit_after_s: float | None = None, log_path: Path | None = None,
+                 ground_stations: Sequence = ()) -> None:
         self.controller = FlightController(gains, airframe, physics_rate_hz)
         self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
         self.plant = plant
@@ -56,6 +65,8 @@ class AutopilotProcess:
         self.dead_after_s = dead_after_s
         self.exit_after_s = exit_after_s
         self.log_path = log_path
+        self.ground_stations = list(ground_stations)
+        self.odometry: np.ndarray | None = None
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
@@ -74,6 +85,7 @@ class AutopilotProcess:
             return
         tick = stamp // self.tick_us
         odom = odometry_array(msg)
+        self.odometry = odom
         ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
         command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
         packet = self.plant.send(actuator_message(self.plant.mav, stamp, command,
@@ -100,8 +112,10 @@ class AutopilotProcess:
         last_heartbeat = 0.0
         reported = False
         while not self.stopping:
-            messages = self.plant.receive(0.05)
+            messages = self.plant.receive(0.01 if self.ground_stations else 0.05)
             now = time.monotonic()
+            for station in self.ground_stations:
+                station.poll(now, self.odometry)
             for msg in messages:
                 if msg.get_type() == "ODOMETRY":
                     self._control(msg, now)

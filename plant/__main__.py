@@ -44,6 +44,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="wind seed")
     p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
     p.add_argument("--realtime", action="store_true", help="run on the wall clock, not lockstep")
+    p.add_argument("--pace", type=float, metavar="FACTOR",
+                   help="lockstep, but at most FACTOR times real time (1 = real time)")
     p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
     return p
 
@@ -58,7 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             physics_rate_hz=args.physics_rate_hz, actuator=args.actuator,
             wind=build(WindParams, args.wind, source="--wind"), seed=args.seed,
             start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
-            duration_s=args.duration_s, realtime=args.realtime, log_path=args.log)
+            duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
+            log_path=args.log)
         config.substeps, config.tick_us  # validate the rates before binding
     except (ConfigError, ValueError) as exc:
         print(f"quadsitl plant: error: {exc}", file=sys.stderr)

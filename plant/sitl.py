@@ -9,7 +9,10 @@ HIL_ACTUATOR_CONTROLS echoing that stamp.
   autopilot answers a repeated tick from its cache, so a datagram lost either way costs one
   timeout, never a stall). An autopilot silent for ``dead_after_s`` is reported on stderr.
 * Real time: ticks follow the wall clock at the control rate; each uses the latest actuator
-  message, held (zero-order) when none came.
+  message, held (zero-order) when none came. If none came for ``motor_timeout_s``, the plant
+  spins the motors down (actuator stream lost).
+* Paced lockstep (``pace``): lockstep, but never faster than ``pace`` times the wall clock, for
+  ground stations and people watching.
 
 The process starts when the autopilot first speaks (any message), from the configured state.
 """
@@ -50,6 +53,7 @@ class PlantConfig:
     ground: bool = True
     duration_s: float | None = None
     realtime: bool = False
+    pace: float | None = None
     gps_rate_hz: float = 10.0
     home: Home = Home()
     resend_s: float = 0.02
@@ -189,6 +193,10 @@ class PlantProcess:
             self.plant.step(self.command, self.substeps)
             self.tick += 1
             self.stats["ticks"] += 1
+            if self.config.pace and not self.config.realtime:
+                ahead = start + self.tick * self.tick_us / 1e6 / self.config.pace - time.monotonic()
+                if ahead > 0:
+                    time.sleep(ahead)
         self.stats["wall_s"] = time.monotonic() - start
         self.stats["round_trip_s"] = round_trips
         if self.config.log_path is not None:
