@@ -14,7 +14,7 @@ from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.mavlink import UdpEndpoint, parse_address
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
-from plant.sitl import install_stop_handlers
+from link.process import install_stop_handlers
 
 
 def parser() -> argparse.ArgumentParser:
@@ -51,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError("--reference is required (ground-station flight comes later)")
         reference = build_tagged(Reference, args.reference, source="--reference")
         plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
-        process = AutopilotProcess(gains, airframe, plant, ReferenceCommander(reference),
+        process = AutopilotProcess(gains, airframe, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
                                    physics_rate_hz=args.physics_rate_hz,
                                    exit_after_s=args.exit_after_s, log_path=args.log)
     except (ConfigError, ValueError) as exc:

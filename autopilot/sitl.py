@@ -31,21 +31,32 @@ import numpy as np
 from autopilot.flight_controller import FlightController
 from autopilot.gains import Gains
 from autopilot.references import Reference
-from link.hil import actuator_message, odometry_array
+from link.hil import actuator_packet, odometry_array
 from link.mavlink import UdpEndpoint, mavlink
 from plant.airframe import Airframe
 
 
 class ReferenceCommander:
-    """Flies one reference trajectory from t = 0, armed from the first tick."""
+    """Flies one reference trajectory from t = 0, armed from the first tick.
 
-    def __init__(self, reference: Reference) -> None:
+    The reference is evaluated ``chunk`` ticks at a time (vectorized) and looked up per tick.
+    """
+
+    def __init__(self, reference: Reference, tick_s: float, chunk: int = 1000) -> None:
         self.reference = reference
         self.armed = True
+        self.tick_s = tick_s
+        self.chunk = chunk
+        self.first = -1
+        self.table = np.empty((0, 18))
 
     def setpoint(self, t_s: float, odometry: np.ndarray) -> tuple[np.ndarray, bool]:
         """(18-value reference, position control on) for time ``t_s``."""
-        return self.reference(np.array([t_s]))[0], self.reference.position_control
+        tick = int(round(t_s / self.tick_s))
+        if not 0 <= tick - self.first < self.table.shape[0]:
+            self.first = tick
+            self.table = self.reference((tick + np.arange(self.chunk)) * self.tick_s)
+        return self.table[tick - self.first], self.reference.position_control
 
     def handle(self, msg, now_s: float) -> None:
         """Messages from ground stations: a reference flight ignores them."""
@@ -59,6 +70,7 @@ class AutopilotProcess:
                  exit_after_s: float | None = None, log_path: Path | None = None,
                  ground_stations: Sequence = ()) -> None:
         self.controller = FlightController(gains, airframe, physics_rate_hz)
+        self.airframe, self.physics_rate_hz = airframe, physics_rate_hz
         self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
         self.plant = plant
         self.commander = commander
@@ -88,8 +100,9 @@ class AutopilotProcess:
         self.odometry = odom
         ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
         command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
-        packet = self.plant.send(actuator_message(self.plant.mav, stamp, command,
-                                                  self.commander.armed, lockstep=True))
+        packet = actuator_packet(self.plant.codec, stamp, command, self.commander.armed,
+                                 lockstep=True)
+        self.plant.send_bytes(packet)
         if self.stats["ticks"]:
             self.stats["periods_s"].append(now - self.last_tick_wall)
         self.last_tick_wall = now
@@ -104,8 +117,16 @@ class AutopilotProcess:
                                ("command", command.copy())):
                 self.log[key].append(value)
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels (numba cache) before the first tick, on a scratch copy."""
+        scratch = FlightController(self.controller.gains, self.airframe, self.physics_rate_hz)
+        odom = np.zeros((1, 13))
+        odom[0, 6] = 1.0
+        scratch.update(0, odom, np.zeros(18), True)
+
     def run(self) -> dict:
         """Serve the plant until stopped; returns the loop statistics."""
+        self.warm_up()
         heartbeat = self.plant.mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR,
                                                     mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
         last_heard = time.monotonic()

@@ -26,21 +26,24 @@ LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 UNKNOWN_COVARIANCE = [math.nan] + [0.0] * 20  # "unknown": NaN in the first element
 
 
-def sensor_message(mav, time_usec: int, specific_force: np.ndarray, rates: np.ndarray,
-                   mag: np.ndarray, pressure_hpa: float, altitude_m: float, temperature_c: float):
+def sensor_packet(codec, time_usec: int, specific_force: np.ndarray, rates: np.ndarray,
+                  mag: np.ndarray, pressure_hpa: float, altitude_m: float,
+                  temperature_c: float) -> bytes:
     """HIL_SENSOR with accelerometer (m/s^2), gyro (rad/s), mag (gauss) and baro filled."""
-    return mav.hil_sensor_encode(time_usec, *map(float, specific_force), *map(float, rates),
-                                 *map(float, mag), pressure_hpa, 0.0, altitude_m, temperature_c,
-                                 SENSOR_FIELDS)
+    return codec.encode(mavlink.MAVLink_hil_sensor_message, time_usec,
+                        *(float(v) for v in specific_force), *(float(v) for v in rates),
+                        *(float(v) for v in mag), pressure_hpa, 0.0, altitude_m, temperature_c,
+                        SENSOR_FIELDS, 0)
 
 
-def odometry_message(mav, time_usec: int, odometry: np.ndarray):
+def odometry_packet(codec, time_usec: int, odometry: np.ndarray) -> bytes:
     """ODOMETRY of ``[pos NED, vel NED, quat wxyz, body rates]``: pose and velocity in LOCAL_NED."""
-    o = [float(v) for v in odometry]
-    return mav.odometry_encode(time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED,
-                               o[0], o[1], o[2], o[6:10], o[3], o[4], o[5], o[10], o[11], o[12],
-                               UNKNOWN_COVARIANCE, UNKNOWN_COVARIANCE, 0,
-                               mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+    o = odometry.tolist()
+    return codec.encode(mavlink.MAVLink_odometry_message, time_usec, o[0], o[1], o[2],
+                        *o[6:10], o[3], o[4], o[5], o[10], o[11], o[12],
+                        *UNKNOWN_COVARIANCE, *UNKNOWN_COVARIANCE,
+                        mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, 0,
+                        mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
 
 
 def odometry_array(msg) -> np.ndarray:
@@ -61,12 +64,13 @@ def gps_message(mav, time_usec: int, odometry: np.ndarray, home: Home):
                               cog, 12)
 
 
-def actuator_message(mav, time_usec: int, command: np.ndarray, armed: bool, lockstep: bool):
+def actuator_packet(codec, time_usec: int, command: np.ndarray, armed: bool,
+                    lockstep: bool) -> bytes:
     """HIL_ACTUATOR_CONTROLS with the four motor commands (zeros when disarmed)."""
-    controls = [float(c) if armed else 0.0 for c in command[:4]] + [0.0] * 12
+    controls = [float(c) for c in command[:4]] if armed else [0.0] * 4
     mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
-    return mav.hil_actuator_controls_encode(time_usec, controls, mode,
-                                            LOCKSTEP_FLAG if lockstep else 0)
+    return codec.encode(mavlink.MAVLink_hil_actuator_controls_message, time_usec,
+                        LOCKSTEP_FLAG if lockstep else 0, *controls, *([0.0] * 12), mode)
 
 
 def actuator_command(msg) -> tuple[np.ndarray, bool]:

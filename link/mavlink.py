@@ -1,7 +1,8 @@
 """MAVLink 2 over UDP: one endpoint per socket, bound to loopback unless told otherwise.
 
-pymavlink's MAVLink 2 dialect encodes and parses; this module only owns the socket, the peer
-address and the select-based receive. An endpoint with no peer answers whoever spoke last
+pymavlink's MAVLink 2 dialect encodes and parses (with ``link.fastcodec`` taking the hot
+lockstep messages); this module only owns the socket, the peer address and the select-based
+receive. An endpoint with no peer answers whoever spoke last
 (like pymavlink's ``udpin``); give each ground station its own endpoint.
 """
 
@@ -12,6 +13,8 @@ import socket
 from typing import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from link.fastcodec import FastCodec
 
 Address = tuple[str, int]
 
@@ -37,6 +40,7 @@ class UdpEndpoint:
         self.sock.setblocking(False)
         self.peer = peer
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.codec = FastCodec(self.mav)
         self.parser = mavlink.MAVLink(None)
         self.parser.robust_parsing = True
         self.sent = 0
@@ -49,6 +53,7 @@ class UdpEndpoint:
     def send(self, msg) -> bytes:
         """Encode and send ``msg`` to the peer; returns the packet (nothing sent without a peer)."""
         packet = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
         self.send_bytes(packet)
         return packet
 
@@ -75,6 +80,11 @@ class UdpEndpoint:
                 break
             if self.peer is None or self.peer != sender:
                 self.peer = sender
+            fast = self.codec.decode_all(data)
+            if fast is not None:
+                self.received += len(fast)
+                out.extend(fast)
+                continue
             for msg in self.parser.parse_buffer(data) or ():
                 if msg.get_type() != "BAD_DATA":
                     self.received += 1

@@ -11,7 +11,8 @@ from typing import Sequence
 from link.config import ConfigError
 from link.mavlink import UdpEndpoint
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
-from plant.sitl import PlantConfig, PlantProcess, install_stop_handlers
+from link.process import install_stop_handlers
+from plant.sitl import PlantConfig, PlantProcess
 from plant.wind import WindParams
 
 BASE_PORT = 4560

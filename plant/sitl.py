@@ -19,7 +19,6 @@ The process starts when the autopilot first speaks (any message), from the confi
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -28,11 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from link.geo import Home
-from link.hil import actuator_command, gps_message, odometry_message, sensor_message
+from link.hil import actuator_command, gps_message, odometry_packet, sensor_packet
 from link.mavlink import UdpEndpoint
 from plant.airframe import Airframe, pack
 from plant.motors import trim_integral
-from plant.sensors import barometer, magnetometer_body, specific_force_body
+from plant.sensors import EARTH_FIELD_NED_GAUSS, barometer, imu
 from plant.state import initial_state
 from plant.vehicle import Plant
 from plant.wind import Wind, WindParams
@@ -95,6 +94,7 @@ class PlantProcess:
         self.tick_us = config.tick_us
         self.gps_every = max(1, round(config.control_rate_hz / config.gps_rate_hz))
         self.command = np.zeros(4)
+        self.imu = np.zeros(6)
         self.tick = 0
         self.stopping = False
         self.stats = {"ticks": 0, "resends": 0, "sensor_messages": 0, "actuator_messages": 0,
@@ -104,19 +104,27 @@ class PlantProcess:
     def stop(self, *_args) -> None:
         self.stopping = True
 
+    def warm_up(self) -> None:
+        """Load the compiled kernels (numba cache) on a scratch copy, so tick 0 is not late."""
+        scratch = Plant(self.config.airframe, self.config.physics_rate_hz,
+                        actuator=self.config.actuator, state=self.plant.state.copy())
+        scratch.step(np.zeros(4), 1)
+        imu(self.plant.state[0], np.zeros(6), self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+
     def _send_tick(self) -> None:
         x = self.plant.state[0]
         time_usec = self.tick * self.tick_us
         wind = self.plant.last_wind
         altitude = self.config.home.alt_m - x[2]
         pressure, temperature = barometer(altitude)
-        mav = self.link.mav
-        self.link.send(sensor_message(mav, time_usec, specific_force_body(x, wind, self.params),
-                                      x[10:13], magnetometer_body(x), pressure, altitude,
-                                      temperature))
-        self.link.send(odometry_message(mav, time_usec, x[:13]))
+        codec = self.link.codec
+        imu(x, wind, self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+        # one datagram per tick: HIL_SENSOR then ODOMETRY (MAVLink allows packets back to back)
+        self.link.send_bytes(sensor_packet(codec, time_usec, self.imu[0:3], x[10:13],
+                                           self.imu[3:6], pressure, altitude, temperature)
+                             + odometry_packet(codec, time_usec, x[:13]))
         if self.tick % self.gps_every == 0:
-            self.link.send(gps_message(mav, time_usec, x[:13], self.config.home))
+            self.link.send(gps_message(self.link.mav, time_usec, x[:13], self.config.home))
         self.stats["sensor_messages"] += 1
 
     def _take_actuators(self, messages: list, tick_us: int | None) -> bool:
@@ -174,6 +182,7 @@ class PlantProcess:
 
     def run(self) -> dict:
         """Fly until stopped or ``duration_s`` of simulated time; returns the link statistics."""
+        self.warm_up()
         self._wait_for_partner()
         self.last_actuator_wall = time.monotonic()
         start = time.monotonic()
@@ -203,9 +212,3 @@ class PlantProcess:
             np.savez(self.config.log_path, **{k: np.array(v) for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats
-
-
-def install_stop_handlers(process) -> None:
-    """SIGINT and SIGTERM end the process's loop cleanly (logs are written, sockets closed)."""
-    signal.signal(signal.SIGINT, process.stop)
-    signal.signal(signal.SIGTERM, process.stop)

@@ -48,6 +48,7 @@ class Plant:
         self.ground_z_m = math.inf if ground_z_m is None else ground_z_m
         self.steps = 0
         self.last_wind = np.zeros(6)
+        self._calm = np.zeros((64, 6))
 
     @property
     def time_s(self) -> float:
@@ -55,8 +56,15 @@ class Plant:
 
     def step(self, command: np.ndarray, n_steps: int) -> None:
         """Hold ``command`` ((4,) or (n_vehicles, 4)) for ``n_steps`` physics steps."""
-        command = np.broadcast_to(np.asarray(command, dtype=float), (self.state.shape[0], 4))
-        wind = np.zeros((n_steps, 6)) if self.wind is None else self.wind.next(n_steps)
+        command = np.asarray(command, dtype=float)
+        if command.shape != (self.state.shape[0], 4):
+            command = np.ascontiguousarray(np.broadcast_to(command, (self.state.shape[0], 4)))
+        if self.wind is not None:
+            wind = self.wind.next(n_steps)
+        elif n_steps <= self._calm.shape[0]:
+            wind = self._calm[:n_steps]
+        else:
+            wind = np.zeros((n_steps, 6))
         self.last_wind = wind[-1]
         step_batch(self.state, command, wind, self.params, self.dt_s, self.ideal, self.ground_z_m)
         self.steps += n_steps

@@ -15,9 +15,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import lfilter
 
 from link.config import limits
+from link.jit import kernel
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,16 @@ class Wind:
             out[:] = self._mean
             return out
         drive = self._sigma * self._drive * self._rng.standard_normal((n, 6))
-        out, _ = lfilter([1.0], [1.0, -self._decay], drive, axis=0,
-                         zi=(self._decay * self._gust)[None, :])
+        _recurse(drive, self._decay, self._gust, out)
         self._gust = out[-1].copy()
         return out + self._mean
+
+
+@kernel
+def _recurse(drive: np.ndarray, decay: float, start: np.ndarray, out: np.ndarray) -> None:
+    """out[k] = decay * out[k - 1] + drive[k], from out[-1] = start (the OU step above)."""
+    previous = start.copy()
+    for k in range(drive.shape[0]):
+        for i in range(drive.shape[1]):
+            previous[i] = decay * previous[i] + drive[k, i]
+            out[k, i] = previous[i]

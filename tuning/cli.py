@@ -12,6 +12,7 @@ import numpy as np
 
 from autopilot.gains import CONTROLLERS, load_gains, preset_names
 from link.config import ConfigError
+from link.launch import LaunchError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.scenarios import load_scenario, scenario_names
 
@@ -22,7 +23,7 @@ def _parser() -> argparse.ArgumentParser:
         "tables, replay motor logs.")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    fly = sub.add_parser("fly", help="fly a scenario in-process and print its metrics")
+    fly = sub.add_parser("fly", help="fly a scenario (plant and autopilot processes over UDP)")
     fly.add_argument("scenario", help=f"built-in name ({', '.join(scenario_names())}) or YAML file")
     fly.add_argument("--controller", choices=CONTROLLERS,
                      help="inner-loop controller (default: the one of --gains, else pd)")
@@ -31,6 +32,11 @@ def _parser() -> argparse.ArgumentParser:
     fly.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
     fly.add_argument("--actuator", choices=("esc", "ideal"), help="override the scenario's actuator")
     fly.add_argument("--seed", type=int, help="override the scenario's wind seed")
+    mode = fly.add_mutually_exclusive_group()
+    mode.add_argument("--inprocess", action="store_true",
+                      help="fly in this process (no MAVLink), the compiled loop")
+    mode.add_argument("--realtime", action="store_true",
+                      help="plant and autopilot on the wall clock instead of lockstep")
     fly.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     fly.add_argument("--csv", metavar="FILE", help="write the flown time series as CSV")
     fly.add_argument("--plot", metavar="FILE", help="draw the flight (PNG, PDF, SVG)")
@@ -69,9 +75,14 @@ def _fly(args: argparse.Namespace) -> int:
     if args.seed is not None:
         scenario = dataclasses.replace(scenario, seed=args.seed)
     gains_name, gains = _resolve_gains(args.controller, args.gains)
-    # load the compiled kernels from numba's cache before the timed flight
-    simulate(dataclasses.replace(scenario, duration_s=0.01), gains, airframe)
-    log = simulate(scenario, gains, airframe, gains_name=gains_name)
+    link = None
+    if args.inprocess:
+        # load the compiled kernels from numba's cache before the timed flight
+        simulate(dataclasses.replace(scenario, duration_s=0.01), gains, airframe)
+        log = simulate(scenario, gains, airframe, gains_name=gains_name)
+    else:
+        from tuning.sitl_flight import fly_over_link
+        log, link = fly_over_link(scenario, gains_name, args.airframe, realtime=args.realtime)
     result = score(log)
     if args.csv:
         from tuning.export import write_flight_csv
@@ -85,20 +96,22 @@ def _fly(args: argparse.Namespace) -> int:
             "duration_s": scenario.duration_s, "wall_s": log.wall_s,
             "J": result.objective.total, "J_loops": result.objective.per_loop,
             "u1_convention": result.u1_convention, "diverged": result.diverged,
-            "metrics": {axis: m.as_dict() for axis, m in result.metrics.items()}}))
+            "metrics": {axis: m.as_dict() for axis, m in result.metrics.items()},
+            **({"link": link} if link is not None else {})}))
     else:
-        print(format_table(log, result))
+        print(format_table(log, result, link))
     return 0
 
 
-def format_table(log, result) -> str:
+def format_table(log, result, link: dict | None = None) -> str:
     """Human-readable metrics table of a scored flight."""
     def cell(value, digits):
         return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
     s = log.scenario
-    lines = [f"{s.name}: {log.controller} with {log.gains_name}, {s.duration_s:g} s simulated in "
-             f"{log.wall_s:.3f} s ({s.duration_s / log.wall_s:.0f}x real time)"
+    how = "in-process" if link is None else f"{link['mode']} over UDP"
+    lines = [f"{s.name}: {log.controller} with {log.gains_name}, {how}, {s.duration_s:g} s "
+             f"simulated in {log.wall_s:.3f} s ({s.duration_s / log.wall_s:.0f}x real time)"
              + ("  DIVERGED" if result.diverged else ""),
              f"{'axis':<6}{'rise_s':>9}{'overshoot_%':>13}{'settling_s':>12}{'ITAE':>11}"
              f"{'MSE':>11}{'NRMSE_%':>10}{'goodness_%':>12}"]
@@ -109,6 +122,11 @@ def format_table(log, result) -> str:
     loops = "  ".join(f"{k} {v:.3f}" for k, v in result.objective.per_loop.items())
     lines.append(f"J (eq. 56, U1 {result.u1_convention}): total {result.objective.total:.3f}  "
                  f"[{loops}]")
+    if link is not None:
+        lines.append(f"link: {link['ticks']} ticks, {link['sensor_messages']} sensor / "
+                     f"{link['actuator_messages']} actuator messages, {link['resends']} resends; "
+                     f"round trip p50 {link['round_trip_p50_s'] * 1e6:.0f} us, "
+                     f"p99 {link['round_trip_p99_s'] * 1e6:.0f} us")
     return "\n".join(lines)
 
 
@@ -136,7 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers = {"fly": _fly, "report": _report, "replay": _replay}
     try:
         return handlers[args.command](args)
-    except ConfigError as exc:
+    except (ConfigError, LaunchError) as exc:
         print(f"quadsitl: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
