@@ -18,6 +18,7 @@ from link.process import install_stop_handlers
 
 
 def parser() -> argparse.ArgumentParser:
+    """The command-line parser of the autopilot process."""
     p = argparse.ArgumentParser(prog="quadsitl autopilot", description=(
         "Run the nested-loop autopilot against a plant process over MAVLink: one "
         "HIL_ACTUATOR_CONTROLS per sensor tick."))

@@ -26,6 +26,7 @@ def _triple(text: str) -> tuple[float, float, float]:
 
 
 def parser() -> argparse.ArgumentParser:
+    """The command-line parser of the plant process."""
     p = argparse.ArgumentParser(prog="quadsitl plant", description=(
         "Simulate the ST-450 and serve it over MAVLink (HIL_SENSOR, ODOMETRY, HIL_GPS out; "
         "HIL_ACTUATOR_CONTROLS in). Starts when the autopilot first speaks."))
