@@ -28,17 +28,17 @@ import socket
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Callable, Iterator
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from link.mavlink import Address, parse_address
 from link.tlog import TlogWriter, wall_clock_us
 
-__all__ = ["LogSummary", "parse_connect", "run_logger", "stop_on_signals", "GCS_SYSTEM_ID",
-           "GCS_COMPONENT_ID"]
+__all__ = ["GCS_COMPONENT_ID", "GCS_SYSTEM_ID", "LogSummary", "parse_connect", "run_logger",
+           "stop_on_signals"]
 
 GCS_SYSTEM_ID = 255
 GCS_COMPONENT_ID = mavlink.MAV_COMP_ID_MISSIONPLANNER
@@ -175,7 +175,9 @@ def _loop(sock: socket.socket, writer: TlogWriter, summary: LogSummary, peer: Ad
                 summary.heartbeats_sent += 1
             except OSError:
                 pass
-            next_heartbeat = max(next_heartbeat + HEARTBEAT_PERIOD_S, now)
+            next_heartbeat += HEARTBEAT_PERIOD_S
+            if next_heartbeat <= now:  # first contact, or a stall: 1 Hz from now on
+                next_heartbeat = now + HEARTBEAT_PERIOD_S
         wait = POLL_S if deadline is None else min(POLL_S, max(0.0, deadline - now))
         if select.select([sock], [], [], wait)[0]:
             receive_all()

@@ -33,15 +33,14 @@ import os
 import struct
 import time
 from pathlib import Path
-from typing import Union
 
-__all__ = ["TlogWriter", "read_tlog", "wall_clock_us", "TIMESTAMP"]
+__all__ = ["TIMESTAMP", "TlogWriter", "read_tlog", "wall_clock_us"]
 
 #: the record header: microseconds since the Unix epoch, unsigned 64-bit big-endian.
 TIMESTAMP = struct.Struct(">Q")
 
 _MAX_US = (1 << 64) - 1
-BytesLike = Union[bytes, bytearray, memoryview]
+BytesLike = bytes | bytearray | memoryview
 
 
 def wall_clock_us() -> int:
@@ -138,7 +137,7 @@ class TlogWriter:
             os.close(self._fd)
             self._fd = None
 
-    def __enter__(self) -> "TlogWriter":
+    def __enter__(self) -> TlogWriter:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -147,7 +146,7 @@ class TlogWriter:
     def __del__(self) -> None:  # a writer dropped without close() still keeps its records
         try:
             self.close()
-        except Exception:
+        except (OSError, AttributeError):  # at interpreter exit, or a half-built writer
             pass
 
     def __repr__(self) -> str:

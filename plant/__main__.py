@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from link.config import ConfigError
+from link.config import ConfigError, build
+from link.shaping import Impairment
 from link.mavlink import UdpEndpoint
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from link.process import install_stop_handlers
@@ -48,22 +49,36 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true", help="run on the wall clock, not lockstep")
     p.add_argument("--pace", type=float, metavar="FACTOR",
                    help="lockstep, but at most FACTOR times real time (1 = real time)")
+    for side in ("sensor", "actuator"):
+        p.add_argument(f"--{side}-delay-s", type=float, default=0.0,
+                       help=f"{side}-direction link delay, s")
+        p.add_argument(f"--{side}-jitter-s", type=float, default=0.0,
+                       help=f"{side}-direction extra delay, uniform in [0, J] s")
+        p.add_argument(f"--{side}-loss", type=float, default=0.0,
+                       help=f"{side}-direction loss probability, 0..1")
+    p.add_argument("--link-seed", type=int, default=0, help="seed of the link impairments")
     p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
     return p
+
+
+def _impairment(args: argparse.Namespace, side: str) -> Impairment:
+    return build(Impairment, {"delay_s": getattr(args, f"{side}_delay_s"),
+                              "jitter_s": getattr(args, f"{side}_jitter_s"),
+                              "loss": getattr(args, f"{side}_loss")}, source=f"--{side}-*")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the plant process; returns the exit code."""
     args = parser().parse_args(argv)
     try:
-        from link.config import build
         config = PlantConfig(
             airframe=load_airframe(args.airframe), control_rate_hz=args.rate_hz,
             physics_rate_hz=args.physics_rate_hz, actuator=args.actuator,
             wind=build(WindParams, args.wind, source="--wind"), seed=args.seed,
             start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
             duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
-            log_path=args.log)
+            sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
+            link_seed=args.link_seed, log_path=args.log)
         config.substeps, config.tick_us  # validate the rates before binding
     except (ConfigError, ValueError) as exc:
         print(f"quadsitl plant: error: {exc}", file=sys.stderr)

@@ -14,6 +14,15 @@ HIL_ACTUATOR_CONTROLS echoing that stamp.
 * Paced lockstep (``pace``): lockstep, but never faster than ``pace`` times the wall clock, for
   ground stations and people watching.
 
+Link impairments (``sensor_link``, ``actuator_link``: delay, jitter, loss per direction, seeded
+by ``link_seed``) act at the plant's edge: in lockstep in simulated time, so a seed gives the
+same flight; in real time on the wall clock. In lockstep a delayed or lost sample means no
+message that tick (the motors hold their last command); a sample that arrives late is sent
+stamped with the current tick, so the autopilot's clock stays the plant's while its data is
+old. Delayed actuator answers take effect at the physics step their delay ends in. The loop
+latency of every applied command (simulated time from the sensor sample it was computed from
+to the moment it takes effect) is recorded.
+
 The process starts when the autopilot first speaks (any message), from the configured state.
 """
 
@@ -29,12 +38,16 @@ import numpy as np
 from link.geo import Home
 from link.hil import actuator_command, gps_message, odometry_packet, sensor_packet
 from link.mavlink import UdpEndpoint
+from link.shaping import DelayLine, Impairment
 from plant.airframe import Airframe, pack
 from plant.motors import trim_integral
 from plant.sensors import EARTH_FIELD_NED_GAUSS, barometer, imu
 from plant.state import initial_state
 from plant.vehicle import Plant
 from plant.wind import Wind, WindParams
+
+
+DIVERGED = 1e5  # m, m/s: a state this far out is a crashed simulation, not a flight
 
 
 @dataclass(frozen=True)
@@ -58,6 +71,9 @@ class PlantConfig:
     resend_s: float = 0.02
     dead_after_s: float = 1.0
     motor_timeout_s: float = 0.5
+    sensor_link: Impairment = Impairment()
+    actuator_link: Impairment = Impairment()
+    link_seed: int = 0
     log_path: Path | None = None
 
     @property
@@ -93,13 +109,23 @@ class PlantProcess:
         self.substeps = config.substeps
         self.tick_us = config.tick_us
         self.gps_every = max(1, round(config.control_rate_hz / config.gps_rate_hz))
+        self.impaired = not (config.sensor_link.perfect and config.actuator_link.perfect)
+        self.sensor_line = DelayLine(config.sensor_link, config.link_seed)
+        self.actuator_line = DelayLine(config.actuator_link, config.link_seed + 1)
         self.command = np.zeros(4)
         self.imu = np.zeros(6)
         self.tick = 0
         self.stopping = False
+        self.sample_of_stamp: dict[int, float] = {}
         self.stats = {"ticks": 0, "resends": 0, "sensor_messages": 0, "actuator_messages": 0,
-                      "stale_actuator_messages": 0}
+                      "stale_actuator_messages": 0, "sensor_lost": 0, "actuator_lost": 0,
+                      "diverged": False}
+        self.latencies: list[float] = []
         self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
+
+    @property
+    def time_s(self) -> float:
+        return self.tick * self.tick_us / 1e6
 
     def stop(self, *_args) -> None:
         self.stopping = True
@@ -111,104 +137,158 @@ class PlantProcess:
         scratch.step(np.zeros(4), 1)
         imu(self.plant.state[0], np.zeros(6), self.params, EARTH_FIELD_NED_GAUSS, self.imu)
 
-    def _send_tick(self) -> None:
-        x = self.plant.state[0]
-        time_usec = self.tick * self.tick_us
-        wind = self.plant.last_wind
+    # -- messages -------------------------------------------------------------------------
+
+    def _send_sample(self, stamp_us: int, x: np.ndarray, sample_s: float) -> None:
+        """Send HIL_SENSOR + ODOMETRY of state ``x`` (sampled at ``sample_s``) stamped ``stamp_us``."""
         altitude = self.config.home.alt_m - x[2]
         pressure, temperature = barometer(altitude)
         codec = self.link.codec
-        imu(x, wind, self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+        imu(x, self.plant.last_wind, self.params, EARTH_FIELD_NED_GAUSS, self.imu)
         # one datagram per tick: HIL_SENSOR then ODOMETRY (MAVLink allows packets back to back)
-        self.link.send_bytes(sensor_packet(codec, time_usec, self.imu[0:3], x[10:13],
+        self.link.send_bytes(sensor_packet(codec, stamp_us, self.imu[0:3], x[10:13],
                                            self.imu[3:6], pressure, altitude, temperature)
-                             + odometry_packet(codec, time_usec, x[:13]))
-        if self.tick % self.gps_every == 0:
-            self.link.send(gps_message(self.link.mav, time_usec, x[:13], self.config.home))
+                             + odometry_packet(codec, stamp_us, x[:13]))
+        if (stamp_us // self.tick_us) % self.gps_every == 0:
+            self.link.send(gps_message(self.link.mav, stamp_us, x[:13], self.config.home))
+        self.sample_of_stamp[stamp_us] = sample_s
         self.stats["sensor_messages"] += 1
 
-    def _take_actuators(self, messages: list, tick_us: int | None) -> bool:
-        """Apply actuator messages; True when one answers ``tick_us`` (any, if None)."""
-        answered = False
+    def _answers(self, messages: list) -> list[tuple[int, np.ndarray]]:
+        """(stamp, motor commands) of the actuator messages among ``messages``."""
+        out = []
         for msg in messages:
-            if msg.get_type() != "HIL_ACTUATOR_CONTROLS":
-                continue
-            self.stats["actuator_messages"] += 1
-            if tick_us is not None and msg.time_usec != tick_us:
-                self.stats["stale_actuator_messages"] += 1
-                continue
-            self.command, _armed = actuator_command(msg)
-            self.last_actuator_wall = time.monotonic()
-            answered = True
-        return answered
+            if msg.get_type() == "HIL_ACTUATOR_CONTROLS":
+                self.stats["actuator_messages"] += 1
+                out.append((msg.time_usec, actuator_command(msg)[0]))
+        return out
 
-    def _wait_for_partner(self) -> None:
-        while not self.stopping and not self.link.receive(0.1):
-            pass
+    def _apply(self, stamp_us: int, command: np.ndarray, now_s: float) -> None:
+        self.command = command
+        sample_s = self.sample_of_stamp.pop(stamp_us, None)
+        if sample_s is not None:
+            self.latencies.append(now_s - sample_s)
 
-    def _lockstep_tick(self) -> bool:
-        """Send this tick and wait for its answer; False if stopped first."""
-        self._send_tick()
+    # -- lockstep ---------------------------------------------------------------------------
+
+    def _exchange(self, stamp_us: int, x: np.ndarray, sample_s: float) -> np.ndarray | None:
+        """Send a sample and wait for its answer (resending on timeout); None if stopped."""
+        self._send_sample(stamp_us, x, sample_s)
         began = last_send = time.monotonic()
         reported = False
         while not self.stopping:
-            if self._take_actuators(self.link.receive(self.config.resend_s), self.tick * self.tick_us):
-                if reported:
-                    print("plant: autopilot answering again", file=sys.stderr, flush=True)
-                return True
+            for stamp, command in self._answers(self.link.receive(self.config.resend_s)):
+                if stamp == stamp_us:
+                    if reported:
+                        print("plant: autopilot answering again", file=sys.stderr, flush=True)
+                    return command
+                self.stats["stale_actuator_messages"] += 1
             now = time.monotonic()
             if now - last_send >= self.config.resend_s:
                 self.stats["resends"] += 1
-                self._send_tick()
+                self._send_sample(stamp_us, x, sample_s)
                 last_send = now
             if not reported and now - began >= self.config.dead_after_s:
                 print(f"plant: no answer from the autopilot for {now - began:.1f} s "
-                      f"(tick {self.tick}, t = {self.tick * self.tick_us / 1e6:.3f} s)",
-                      file=sys.stderr, flush=True)
+                      f"(tick {self.tick}, t = {self.time_s:.3f} s)", file=sys.stderr, flush=True)
                 reported = True
-        return False
+        return None
+
+    def _lockstep_tick(self) -> bool:
+        """One control tick in lockstep; False if stopped."""
+        stamp = self.tick * self.tick_us
+        x = self.plant.state[0]
+        if not self.impaired:
+            command = self._exchange(stamp, x, self.time_s)
+            if command is None:
+                return False
+            self._apply(stamp, command, self.time_s)
+            self.plant.step(self.command, self.substeps)
+            return True
+        self.sensor_line.push(self.time_s, (self.time_s, x.copy()))
+        arrived = self.sensor_line.pop(self.time_s)
+        if arrived:
+            sample_s, sample = arrived[-1]
+            command = self._exchange(stamp, sample, sample_s)
+            if command is None:
+                return False
+            self.actuator_line.push(self.time_s, (stamp, command))
+        dt = self.plant.dt_s
+        for i in range(self.substeps):  # an answer takes effect at the step its delay ends in
+            for answer_stamp, command in self.actuator_line.pop(self.time_s + i * dt):
+                self._apply(answer_stamp, command, self.time_s + i * dt)
+            self.plant.step(self.command, 1)
+        return True
+
+    # -- real time --------------------------------------------------------------------------
 
     def _realtime_tick(self, start: float) -> bool:
-        self._send_tick()
+        """One control tick on the wall clock: sample, integrate the held command, wait."""
+        stamp = self.tick * self.tick_us
+        now = time.monotonic()
+        for answer_stamp, command in self.actuator_line.pop(now):
+            self._apply(answer_stamp, command, self.time_s)
+        if now - self.last_actuator_wall > self.config.motor_timeout_s:
+            self.command = np.zeros(4)  # actuator stream lost: spin the motors down
+        self.sensor_line.push(now, (stamp, self.plant.state[0].copy(), self.time_s))
+        self.plant.step(self.command, self.substeps)
         deadline = start + (self.tick + 1) * self.tick_us / 1e6
         while not self.stopping:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            self._take_actuators(self.link.receive(remaining), None)
-        if time.monotonic() - self.last_actuator_wall > self.config.motor_timeout_s:
-            self.command = np.zeros(4)  # actuator stream lost: spin the motors down
-        return not self.stopping
+            now = time.monotonic()
+            for sample_stamp, x, sample_s in self.sensor_line.pop(now):
+                self._send_sample(sample_stamp, x, sample_s)
+            if now >= deadline:
+                return True
+            wake = deadline if self.sensor_line.next_delivery() is None else min(
+                deadline, self.sensor_line.next_delivery())
+            for answer in self._answers(self.link.receive(max(0.0, wake - now))):
+                self.last_actuator_wall = time.monotonic()
+                self.actuator_line.push(self.last_actuator_wall, answer)
+        return False
+
+    # -- the loop ---------------------------------------------------------------------------
 
     def run(self) -> dict:
         """Fly until stopped or ``duration_s`` of simulated time; returns the link statistics."""
         self.warm_up()
-        self._wait_for_partner()
+        while not self.stopping and not self.link.receive(0.1):
+            pass  # the autopilot speaks first, so the plant learns where it is
         self.last_actuator_wall = time.monotonic()
         start = time.monotonic()
         end_tick = (None if self.config.duration_s is None
                     else int(round(self.config.duration_s * 1e6 / self.tick_us)))
         round_trips = []
         while not self.stopping and (end_tick is None or self.tick < end_tick):
+            x = self.plant.state[0]
+            if not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED):
+                print(f"plant: the vehicle diverged at t = {self.time_s:.3f} s; flight ended",
+                      file=sys.stderr, flush=True)
+                self.stats["diverged"] = True
+                break
+            if self.config.log_path is not None:
+                self.log["t_us"].append(self.tick * self.tick_us)
+                self.log["state"].append(self.plant.state[0].copy())
             began = time.monotonic()
             ok = self._realtime_tick(start) if self.config.realtime else self._lockstep_tick()
             round_trips.append(time.monotonic() - began)
             if not ok:
                 break
             if self.config.log_path is not None:
-                self.log["t_us"].append(self.tick * self.tick_us)
-                self.log["state"].append(self.plant.state[0].copy())
                 self.log["command"].append(self.command.copy())
-            self.plant.step(self.command, self.substeps)
             self.tick += 1
             self.stats["ticks"] += 1
             if self.config.pace and not self.config.realtime:
-                ahead = start + self.tick * self.tick_us / 1e6 / self.config.pace - time.monotonic()
+                ahead = start + self.time_s / self.config.pace - time.monotonic()
                 if ahead > 0:
                     time.sleep(ahead)
-        self.stats["wall_s"] = time.monotonic() - start
-        self.stats["round_trip_s"] = round_trips
+            if len(self.sample_of_stamp) > 1000:  # answers that never came
+                for stamp in sorted(self.sample_of_stamp)[:500]:
+                    del self.sample_of_stamp[stamp]
+        self.stats.update(wall_s=time.monotonic() - start, round_trip_s=round_trips,
+                          loop_latency_s=self.latencies, sensor_lost=self.sensor_line.lost,
+                          actuator_lost=self.actuator_line.lost)
         if self.config.log_path is not None:
-            np.savez(self.config.log_path, **{k: np.array(v) for k, v in self.log.items()},
+            n = len(self.log["command"])
+            np.savez(self.config.log_path, **{k: np.array(v[:n]) for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats

@@ -17,27 +17,33 @@ import numpy as np
 
 from autopilot.gains import load_gains
 from link.launch import LaunchError, ProcessPair
+from link.shaping import Impairment
 from plant.airframe import load_airframe
 from tuning.flight import FlightLog
 from tuning.scenarios import Scenario
 
 
 def _plant_args(scenario: Scenario, inner_rate_hz: float, airframe: str, log: Path,
-                realtime: bool) -> list[str]:
+                realtime: bool, sensor: Impairment, actuator: Impairment, link_seed: int) -> list[str]:
     start = ",".join(f"{v:.17g}" for v in scenario.start_position())
     args = ["--airframe", airframe, "--rate-hz", f"{inner_rate_hz:g}",
             "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--actuator", scenario.actuator,
             f"--start-ned={start}", "--hover", "--no-ground",
             "--wind", json.dumps(dataclasses.asdict(scenario.wind)), "--seed", str(scenario.seed),
             "--duration-s", f"{scenario.duration_s:.17g}", "--log", str(log)]
-    return args + (["--realtime"] if realtime else [])
+    for side, imp in (("sensor", sensor), ("actuator", actuator)):
+        args += [f"--{side}-delay-s", f"{imp.delay_s:.17g}", f"--{side}-jitter-s",
+                 f"{imp.jitter_s:.17g}", f"--{side}-loss", f"{imp.loss:.17g}"]
+    return args + ["--link-seed", str(link_seed)] + (["--realtime"] if realtime else [])
 
 
 def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bool = False,
-                  timeout_s: float | None = None) -> tuple[FlightLog, dict]:
+                  sensor: Impairment = Impairment(), actuator: Impairment = Impairment(),
+                  link_seed: int = 0, timeout_s: float | None = None) -> tuple[FlightLog, dict]:
     """Fly ``scenario`` with a plant and an autopilot process; (flight log, link statistics).
 
-    ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept.
+    ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept;
+    ``sensor`` and ``actuator`` impair the two directions of the link (seeded by ``link_seed``).
     """
     loaded = load_gains(gains)
     af = load_airframe(airframe)
@@ -47,7 +53,8 @@ def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bo
         plant_log, ap_log = Path(tmp) / "plant.npz", Path(tmp) / "autopilot.npz"
         reference = json.dumps(dataclasses.asdict(scenario.reference))
         with ProcessPair(
-                _plant_args(scenario, loaded.options.inner_rate_hz, airframe, plant_log, realtime),
+                _plant_args(scenario, loaded.options.inner_rate_hz, airframe, plant_log, realtime,
+                            sensor, actuator, link_seed),
                 ["--gains", gains, "--airframe", airframe, "--reference", reference,
                  "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--exit-after-s", "0.5",
                  "--log", str(ap_log)]) as pair:
@@ -56,21 +63,61 @@ def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bo
             if code != 0:
                 raise LaunchError(f"{name} exited with {code}: {err.strip()}")
         plant, ap = dict(np.load(plant_log)), dict(np.load(ap_log))
-    n = min(plant["t_us"].size, ap["t_us"].size)
-    if n == 0 or not np.array_equal(plant["t_us"][:n], ap["t_us"][:n]):
-        raise LaunchError("plant and autopilot logs do not cover the same ticks")
-    state = plant["state"][:n]
-    log = FlightLog(scenario, loaded.controller, gains, plant["t_us"][:n] / 1e6,
-                    state[:, None, :13], ap["reference"][:n], ap["attitude_ref"][:n, None],
-                    ap["u"][:n, None], ap["command"][:n, None], state[:, None, 13:17],
-                    float(plant["stats_wall_s"]), af.hover_thrust_n)
-    round_trip = plant["stats_round_trip_s"]
-    link = {"mode": "realtime" if realtime else "lockstep", "ticks": int(n),
-            "sensor_messages": int(plant["stats_sensor_messages"]),
-            "actuator_messages": int(plant["stats_actuator_messages"]),
-            "resends": int(plant["stats_resends"]), "repeats": int(ap["stats_repeats"]),
-            "loop_latency_sim_s": 0.0,
-            "round_trip_p50_s": float(np.percentile(round_trip, 50)),
-            "round_trip_p99_s": float(np.percentile(round_trip, 99)),
-            "round_trip_max_s": float(round_trip.max())}
-    return log, link
+    n = plant["t_us"].size
+    if n == 0 or ap["t_us"].size == 0:
+        raise LaunchError("the flight logged no ticks")
+    # the autopilot's latest computation at or before each plant tick (it skips ticks whose
+    # sample the link delayed or lost; its inputs are held meanwhile)
+    latest = np.clip(np.searchsorted(ap["t_us"], plant["t_us"], side="right") - 1, 0, None)
+    # a diverged flight ends early: pad with NaN so it scores as diverged over the full duration
+    total = int(round(scenario.duration_s * loaded.options.inner_rate_hz))
+    tick_s = 1.0 / loaded.options.inner_rate_hz
+
+    def full(a: np.ndarray) -> np.ndarray:
+        return a if a.shape[0] >= total else np.concatenate(
+            [a, np.full((total - a.shape[0],) + a.shape[1:], np.nan)])
+
+    state = full(plant["state"])
+    reference = scenario.reference(np.arange(total) * tick_s)
+    log = FlightLog(scenario, loaded.controller, gains, np.arange(total) * tick_s,
+                    state[:, None, :13], reference, full(ap["attitude_ref"][latest])[:, None],
+                    full(ap["u"][latest])[:, None], full(plant["command"])[:, None],
+                    state[:, None, 13:17], float(plant["stats_wall_s"]), af.hover_thrust_n)
+    return log, link_statistics(plant, ap, realtime, int(n))
+
+
+def _percentiles(values: np.ndarray, name: str) -> dict:
+    if values.size == 0:
+        return {}
+    return {f"{name}_p50_s": float(np.percentile(values, 50)),
+            f"{name}_p99_s": float(np.percentile(values, 99)), f"{name}_max_s": float(values.max())}
+
+
+def link_statistics(plant: dict, ap: dict, realtime: bool, ticks: int) -> dict:
+    """The ``link`` object of ``quadsitl fly --json``: message counts, losses and latencies.
+
+    ``loop_latency_*``: simulated time from a sensor sample to the moment the actuator answer
+    computed from it takes effect in the plant; ``round_trip_*``: wall time per tick of the
+    plant (lockstep: send, autopilot, answer); ``period_*``/``jitter_*``: the autopilot loop
+    on the wall clock (real time).
+    """
+    out = {"mode": "realtime" if realtime else "lockstep", "ticks": ticks,
+           "diverged": bool(plant["stats_diverged"]),
+           "sensor_messages": int(plant["stats_sensor_messages"]),
+           "actuator_messages": int(plant["stats_actuator_messages"]),
+           "resends": int(plant["stats_resends"]), "repeats": int(ap["stats_repeats"]),
+           "sensor_lost": int(plant["stats_sensor_lost"]),
+           "actuator_lost": int(plant["stats_actuator_lost"]),
+           "latency_samples": int(plant["stats_loop_latency_s"].size)}
+    out.update(_percentiles(plant["stats_loop_latency_s"], "loop_latency"))
+    out.update(_percentiles(plant["stats_round_trip_s"], "round_trip"))
+    if realtime:
+        periods = ap["stats_periods_s"]
+        if periods.size:
+            nominal = float(np.median(periods))
+            jitter = np.abs(periods - nominal)
+            out.update({"period_p50_s": nominal, "jitter_p50_s": float(np.percentile(jitter, 50)),
+                        "jitter_p99_s": float(np.percentile(jitter, 99)),
+                        "jitter_max_s": float(jitter.max()),
+                        "missed_deadlines": int((periods > 1.5 * nominal).sum())})
+    return out
