@@ -46,10 +46,37 @@ def _parser() -> argparse.ArgumentParser:
     report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
     report.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
 
+    sweep = sub.add_parser("latency-sweep", help="metrics against link delay, per controller")
+    sweep.add_argument("scenario", help="built-in name or scenario file")
+    sweep.add_argument("--controllers", default="pd,smc,bsc", help="comma list (GA presets)")
+    sweep.add_argument("--delays", default="0,2,5,10,20,40ms",
+                       help="one-way delays applied to each direction, e.g. 0,2,5,10ms")
+    sweep.add_argument("--jitter", default="0ms", help="extra delay, uniform in [0, J]")
+    sweep.add_argument("--loss", default="0", help="loss per direction, e.g. 0,5%%")
+    sweep.add_argument("--seed", type=int, default=0, help="seed of the link impairments")
+    sweep.add_argument("--jobs", type=int, default=2, help="pairs flown at once")
+    sweep.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+    sweep.add_argument("--json", action="store_true", help="print one JSON object")
+    sweep.add_argument("--plot", metavar="FILE", help="draw goodness and latency against delay")
+
     replay = sub.add_parser("replay", help="open-loop replay of a motor log through the plant")
     replay.add_argument("input", help="CSV with t,w1..w4 (rad/s) or t,u1..u4 (normalized)")
     replay.add_argument("-o", "--output", required=True, help="output CSV of the flown state")
     replay.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+
+    log = sub.add_parser("log", help="ground-station-style telemetry logger: write a .tlog",
+                         description="Listen for MAVLink on UDP, answer the sender with a GCS "
+                         "heartbeat at 1 Hz, write every received packet to a .tlog; stops on "
+                         "SIGINT/SIGTERM or after --duration-s and prints a summary.")
+    log.add_argument("--connect", default="udp:127.0.0.1:14550",
+                     help="udp:HOST:PORT or udpin:HOST:PORT (bind and answer the last sender; "
+                          "port 0 picks a free one), or udpout:HOST:PORT (default %(default)s)")
+    log.add_argument("-o", "--output", required=True, help="tlog file to write (truncated)")
+    log.add_argument("--duration-s", type=float, metavar="S", help="stop after S seconds")
+
+    plot = sub.add_parser("plot", help="draw the flown path and attitudes of a .tlog")
+    plot.add_argument("tlog", help="telemetry log (.tlog)")
+    plot.add_argument("-o", "--output", help="figure file (PNG, PDF, SVG); default TLOG.png")
     return parser
 
 
@@ -140,6 +167,42 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _latency_sweep(args: argparse.Namespace) -> int:
+    from tuning import latency_sweep as ls
+
+    try:
+        delays, jitter = ls.parse_durations(args.delays), ls.parse_durations(args.jitter)[0]
+        losses = ls.parse_fractions(args.loss)
+    except (ValueError, IndexError) as exc:
+        raise ConfigError(f"latency-sweep: {exc}") from exc
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    unknown = sorted(set(controllers) - set(CONTROLLERS))
+    if unknown:
+        raise ConfigError(f"--controllers: unknown {', '.join(unknown)} "
+                          f"(accepted: {', '.join(CONTROLLERS)})")
+    scenario = load_scenario(args.scenario)
+    points = ls.sweep(scenario, controllers, delays, jitter, losses, args.airframe, args.seed,
+                      args.jobs)
+    if args.plot:
+        ls.plot_sweep(points, args.plot)
+    if args.json:
+        best = ls.largest_survived(points)
+        print(json.dumps({
+            "scenario": scenario.name, "jitter_s": jitter, "seed": args.seed,
+            "points": [{"controller": p.controller, "delay_s": p.delay_s, "loss": p.loss,
+                        "loop_latency_p50_s": p.loop_latency_p50_s, "diverged": p.diverged,
+                        "survived": p.survived, "J": p.objective if np.isfinite(p.objective) else None,
+                        "goodness_pct": {a: (g if np.isfinite(g) else None)
+                                         for a, g in p.goodness_pct.items()}} for p in points],
+            "largest_delay_survived_s": {c: {f"{loss:g}": d for loss, d in v.items()}
+                                         for c, v in best.items()}}))
+    else:
+        print(f"{scenario.name}: lockstep flights, delay and jitter on both directions, "
+              f"seed {args.seed}")
+        print(ls.format_sweep(points, jitter))
+    return 0
+
+
 def _replay(args: argparse.Namespace) -> int:
     from plant.replay import replay
 
@@ -148,10 +211,40 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _log(args: argparse.Namespace) -> int:
+    from link.logger import run_logger
+
+    def ready(address) -> None:
+        print(f"quadsitl log: listening on {address[0]}:{address[1]}, writing {args.output}",
+              file=sys.stderr, flush=True)
+
+    try:
+        summary = run_logger(args.connect, args.output, duration_s=args.duration_s,
+                             handle_signals=True, on_ready=ready)
+    except (ValueError, OSError) as exc:
+        print(f"quadsitl: error: log {args.connect}: {exc}", file=sys.stderr)
+        return 2
+    print(summary.line(), flush=True)
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from tuning.log_plots import NoPositionError, plot_tlog
+
+    try:
+        out = plot_tlog(args.tlog, args.output)
+    except (NoPositionError, FileNotFoundError) as exc:
+        print(f"quadsitl: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``quadsitl`` with ``argv`` (default: the command line); returns the exit code."""
     args = _parser().parse_args(argv)
-    handlers = {"fly": _fly, "report": _report, "replay": _replay}
+    handlers = {"fly": _fly, "report": _report, "replay": _replay, "log": _log, "plot": _plot,
+                "latency-sweep": _latency_sweep}
     try:
         return handlers[args.command](args)
     except (ConfigError, LaunchError) as exc:
