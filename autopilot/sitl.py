@@ -11,12 +11,15 @@ What to fly comes from a commander, any object with
 
 * ``armed`` (bool) and ``setpoint(t_s, odometry) -> (reference (18,), position_control)``,
   asked once per control tick with the plant's time and the 13-value odometry;
-* ``handle(msg, now_s)``, given every non-ODOMETRY message from the plant.
+* ``handle(msg, now_s)``, given every non-ODOMETRY message from the plant;
+* optionally ``sensors_lost(text)``, called once when the sensor stream has been silent for
+  ``dead_after_s`` (0.5 s), so it can switch to its failsafe.
 
 ``ReferenceCommander`` flies a reference trajectory from t = 0, armed (the scenario flights).
 Ground stations are objects with ``poll(now_s, odometry)``, called on every pass of the loop
 (at least every 10 ms) with the wall-clock time and the latest odometry (None before the
-first); they own their sockets and talk to the commander themselves.
+first), and optionally ``notify(text)`` on failsafe events; they own their sockets and talk
+to the commander themselves.
 """
 
 from __future__ import annotations
@@ -66,7 +69,7 @@ class AutopilotProcess:
     """The autopilot's loop; ``run`` returns when stopped or the plant falls silent for good."""
 
     def __init__(self, gains: Gains, airframe: Airframe, plant: UdpEndpoint, commander,
-                 physics_rate_hz: float = 1000.0, dead_after_s: float = 1.0,
+                 physics_rate_hz: float = 1000.0, dead_after_s: float = 0.5,
                  exit_after_s: float | None = None, log_path: Path | None = None,
                  ground_stations: Sequence = ()) -> None:
         self.controller = FlightController(gains, airframe, physics_rate_hz)
@@ -145,11 +148,15 @@ class AutopilotProcess:
             if messages:
                 last_heard = now
                 if reported:
-                    print("autopilot: plant data again", file=sys.stderr, flush=True)
+                    print("autopilot: sensor stream back", file=sys.stderr, flush=True)
                     reported = False
             elif self.stats["ticks"] and now - last_heard >= self.dead_after_s and not reported:
-                print(f"autopilot: no sensor data from the plant for {now - last_heard:.1f} s",
-                      file=sys.stderr, flush=True)
+                text = f"sensor stream lost for {now - last_heard:.1f} s"
+                print(f"autopilot: {text}", file=sys.stderr, flush=True)
+                for hook in [getattr(self.commander, "sensors_lost", None)] + [
+                        getattr(s, "notify", None) for s in self.ground_stations]:
+                    if hook is not None:
+                        hook(text)
                 reported = True
             if self.exit_after_s is not None and self.stats["ticks"] and now - last_heard > self.exit_after_s:
                 break

@@ -29,7 +29,7 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -115,20 +115,17 @@ def run_logger(connect: str, output: str | os.PathLike, *, duration_s: float | N
         raise ValueError(f"duration must be >= 0 s, got {duration_s}")
     bind, peer = parse_connect(connect)
     stop = stop or threading.Event()
+    # no SO_REUSEADDR: a port another ground station already holds is an error, not a silent share
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind(bind)
         sock.setblocking(False)
-        with TlogWriter(output) as writer:
+        with TlogWriter(output) as writer, \
+                (stop_on_signals(stop) if handle_signals else nullcontext()):
             summary = LogSummary(path=str(output), peer=peer)
             if on_ready is not None:
                 on_ready(sock.getsockname())
-            if handle_signals:
-                with stop_on_signals(stop):
-                    _loop(sock, writer, summary, peer, duration_s, stop)
-            else:
-                _loop(sock, writer, summary, peer, duration_s, stop)
+            _loop(sock, writer, summary, peer, duration_s, stop)
     finally:
         sock.close()
     return summary

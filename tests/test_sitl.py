@@ -1,0 +1,273 @@
+"""The plant and the autopilot as real processes exchanging real MAVLink over real UDP."""
+
+import dataclasses
+import json
+import random
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from autopilot.gains import load_gains
+from link.launch import ProcessPair
+from link.shaping import Impairment
+from plant.airframe import DEFAULT_AIRFRAME
+from tuning.flight import simulate
+from tuning.scenarios import load_scenario
+from tuning.sitl_flight import fly_over_link
+
+AIRFRAME = str(DEFAULT_AIRFRAME)
+
+
+@pytest.fixture(scope="module")
+def helix():
+    return dataclasses.replace(load_scenario("helix"), duration_s=8.0)
+
+
+def test_lockstep_flight_matches_the_in_process_flight(airframe, helix):
+    log, link = fly_over_link(helix, "pd-ga", AIRFRAME)
+    reference = simulate(helix, load_gains("pd-ga"), airframe)
+    # float32 message precision is the only difference
+    assert np.abs(log.odometry[:, 0, :3] - reference.odometry[:, 0, :3]).max() < 0.01
+    ours, theirs = log.score(), reference.score()
+    for axis in "xyz":
+        assert abs(ours.metrics[axis].goodness_pct - theirs.metrics[axis].goodness_pct) < 0.1
+    assert link["ticks"] == 4000 and link["sensor_messages"] == 4000
+    assert link["actuator_messages"] == 4000 and link["loop_latency_max_s"] == 0.0
+
+
+class LossyRelay:
+    """A UDP relay between autopilot and plant that drops datagrams at random (seeded)."""
+
+    def __init__(self, plant_port: int, drop: float, seed: int) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.1)
+        self.plant = ("127.0.0.1", plant_port)
+        self.autopilot = None
+        self.rng = random.Random(seed)
+        self.drop = drop
+        self.dropped = 0
+        self.running = True
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    @property
+    def port(self) -> int:
+        return self.sock.getsockname()[1]
+
+    def _run(self) -> None:
+        while self.running:
+            try:
+                data, sender = self.sock.recvfrom(65535)
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            if sender != self.plant:
+                self.autopilot = sender
+                target = self.plant
+            else:
+                target = self.autopilot
+            if target is None:
+                continue
+            if self.rng.random() < self.drop:
+                self.dropped += 1
+                continue
+            self.sock.sendto(data, target)
+
+    def close(self) -> None:
+        self.running = False
+        self.thread.join(1.0)
+        self.sock.close()
+
+
+class Lines:
+    """Collects the lines of a stream in a thread, each with the time it arrived."""
+
+    def __init__(self, stream) -> None:
+        self.lines: list[tuple[float, str]] = []
+        self.thread = threading.Thread(target=self._run, args=(stream,), daemon=True)
+        self.thread.start()
+
+    def _run(self, stream) -> None:
+        for line in stream:
+            self.lines.append((time.monotonic(), line))
+
+    def first(self, text: str, timeout_s: float) -> float | None:
+        """Arrival time of the first line containing ``text``, waiting up to ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for t, line in list(self.lines):
+                if text in line:
+                    return t
+            time.sleep(0.01)
+        return None
+
+
+def spawn(module: str, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def start_plant(*args: str) -> tuple[subprocess.Popen, int]:
+    plant = spawn("plant", "--port", "0", *args)
+    line = plant.stdout.readline()
+    assert "listening on udp:" in line, line + plant.stderr.read()
+    return plant, int(line.rsplit(":", 1)[1])
+
+
+def reference_args(duration_s: float, log) -> list[str]:
+    return ["--start-ned=0,8,-2", "--hover", "--no-ground", "--actuator", "ideal",
+            "--duration-s", str(duration_s), "--log", str(log)]
+
+
+def test_lost_datagrams_are_resent_and_the_flight_is_unchanged(tmp_path):
+    """10 % of datagrams dropped in each direction: timeouts resend, answers come from the
+    autopilot's cache, and the flown states are bit-for-bit those of a clean link."""
+    flights = {}
+    for drop in (0.0, 0.1):
+        log = tmp_path / f"plant-{drop}.npz"
+        plant, port = start_plant(*reference_args(2.0, log))
+        relay = LossyRelay(port, drop, seed=4)
+        autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{relay.port}", "--reference",
+                          '{"kind": "helix"}', "--exit-after-s", "0.5")
+        try:
+            assert plant.wait(60) == 0 and autopilot.wait(60) == 0
+        finally:
+            relay.close()
+            for p in (plant, autopilot):
+                p.kill() if p.poll() is None else None
+        flights[drop] = (dict(np.load(log)), relay.dropped, autopilot.stdout.read())
+    clean, lossy = flights[0.0][0], flights[0.1][0]
+    assert flights[0.1][1] > 50  # the relay really dropped datagrams
+    assert int(lossy["stats_resends"]) > 20
+    assert "repeated" in flights[0.1][2]
+    np.testing.assert_array_equal(clean["state"], lossy["state"])
+
+
+def test_a_dead_autopilot_is_reported_within_one_second(tmp_path):
+    plant, port = start_plant(*reference_args(30.0, tmp_path / "p.npz"))
+    autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
+                      '{"kind": "helix"}')
+    try:
+        errors = Lines(plant.stderr)
+        time.sleep(3.0)  # flying
+        autopilot.kill()
+        killed = time.monotonic()
+        reported = errors.first("no answer from the autopilot for 1.0 s", 3.0)
+        assert reported is not None and reported - killed < 1.2
+    finally:
+        for p in (plant, autopilot):
+            if p.poll() is None:
+                p.kill()
+
+
+def test_a_dead_plant_is_reported_and_sigterm_stops_cleanly(tmp_path):
+    plant, port = start_plant(*reference_args(30.0, tmp_path / "p.npz"))
+    ap_log = tmp_path / "a.npz"
+    autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
+                      '{"kind": "helix"}', "--log", str(ap_log))
+    try:
+        time.sleep(3.0)
+        plant.kill()
+        time.sleep(1.0)
+        autopilot.send_signal(signal.SIGTERM)
+        out, err = autopilot.communicate(timeout=10)
+        assert autopilot.returncode == 0
+        assert "sensor stream lost for 0.5 s" in err
+        assert "stopped after" in out
+        ticks = np.load(ap_log)["t_us"]
+        assert ticks.size > 100 and np.all(np.diff(ticks) == 2000)  # nothing recorded was lost
+    finally:
+        for p in (plant, autopilot):
+            if p.poll() is None:
+                p.kill()
+
+
+def test_plant_stops_cleanly_on_sigint_and_keeps_its_log(tmp_path):
+    log = tmp_path / "p.npz"
+    plant, port = start_plant(*reference_args(60.0, log))
+    autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
+                      '{"kind": "helix"}', "--exit-after-s", "0.5")
+    try:
+        time.sleep(3.0)
+        plant.send_signal(signal.SIGINT)
+        out, _ = plant.communicate(timeout=10)
+        assert plant.returncode == 0 and "stopped after" in out
+        data = np.load(log)
+        assert data["state"].shape[0] == data["t_us"].size == data["command"].shape[0] > 100
+        assert autopilot.wait(10) == 0
+    finally:
+        for p in (plant, autopilot):
+            if p.poll() is None:
+                p.kill()
+
+
+def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
+    short = dataclasses.replace(helix, duration_s=3.0)
+    imp = Impairment(delay_s=0.002, jitter_s=0.0, loss=0.0)
+    a, link_a = fly_over_link(short, "smc-ga", AIRFRAME, sensor=imp, actuator=imp, link_seed=5)
+    b, _ = fly_over_link(short, "smc-ga", AIRFRAME, sensor=imp, actuator=imp, link_seed=5)
+    np.testing.assert_array_equal(a.odometry, b.odometry)
+    # 2 ms on the sensor side (one 500 Hz tick) plus 2 ms on the actuator side (two 1 kHz steps)
+    assert link_a["loop_latency_p50_s"] == pytest.approx(0.004, abs=1e-9)
+    lossy = Impairment(delay_s=0.0, jitter_s=0.001, loss=0.1)
+    c, link_c = fly_over_link(short, "smc-ga", AIRFRAME, sensor=lossy, actuator=lossy, link_seed=5)
+    d, _ = fly_over_link(short, "smc-ga", AIRFRAME, sensor=lossy, actuator=lossy, link_seed=6)
+    assert 0.05 < link_c["sensor_lost"] / link_c["ticks"] < 0.15
+    assert np.abs(c.odometry - d.odometry).max() > 0  # another seed, another flight
+    assert not c.score().diverged
+    assert np.abs(c.odometry[:, 0, :3] - c.reference[:, :3]).max() < 0.5  # SMC rides it out
+
+
+def test_realtime_flight_keeps_its_rate_and_tracks(airframe, helix):
+    short = dataclasses.replace(helix, duration_s=3.0)
+    log, link = fly_over_link(short, "pd-ga", AIRFRAME, realtime=True)
+    inprocess = simulate(short, load_gains("pd-ga"), airframe)
+    assert link["mode"] == "realtime"
+    assert link["period_p50_s"] == pytest.approx(0.002, rel=0.05)
+    assert link["missed_deadlines"] < 0.05 * link["ticks"]
+    assert link["loop_latency_p50_s"] == pytest.approx(0.002, abs=1e-6)  # answered within a tick
+    # one tick of sampled-data delay is all that separates it from the in-process flight
+    assert np.abs(log.odometry[:, 0, :3] - inprocess.odometry[:, 0, :3]).max() < 0.05
+
+
+def test_actuator_stream_lost_spins_the_motors_down(tmp_path):
+    log = tmp_path / "p.npz"
+    plant, port = start_plant("--realtime", "--duration-s", "4", "--log", str(log), "--hover",
+                              "--no-ground")
+    autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
+                      '{"kind": "steps", "axis": "altitude", "times_s": [0], "values": [0]}')
+    try:
+        time.sleep(2.0)
+        autopilot.kill()
+        assert plant.wait(15) == 0
+        data = np.load(log)
+        command = data["command"]
+        rotor = data["state"][:, 13:17]
+        assert command[10:100].min() > 0.3  # flying on the autopilot's commands
+        assert np.all(command[-200:] == 0.0)  # then stopped, not frozen at the last command
+        assert rotor[-1].max() < 0.5 * rotor[:100].mean()  # the rotors coast down
+    finally:
+        for p in (plant, autopilot):
+            if p.poll() is None:
+                p.kill()
+
+
+def test_cli_fly_over_the_link_reports_the_link(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "tuning.cli", "fly", "step-roll", "--json"],
+                         capture_output=True, text=True, check=True)
+    data = json.loads(out.stdout)
+    assert data["link"]["mode"] == "lockstep" and data["link"]["ticks"] == 1000
+    assert data["link"]["resends"] == 0
+    assert data["metrics"]["roll"]["rise_time_s"] == pytest.approx(0.060, abs=0.002)
+    with ProcessPair(["--duration-s", "0.1"], ["--reference", '{"kind": "helix"}',
+                                               "--exit-after-s", "0.3"]) as pair:
+        results = pair.wait(60)
+    assert results["plant"][0] == 0 and results["autopilot"][0] == 0
