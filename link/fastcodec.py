@@ -36,14 +36,27 @@ def x25_crc(buf: np.ndarray, extra: int) -> int:
 
 
 class FastMessage:
-    """A decoded hot message: its fields as attributes (arrays as lists), and ``get_type()``."""
+    """A decoded hot message: its fields as attributes (arrays as lists), and ``get_type()``.
 
-    def __init__(self, name: str, fields: dict) -> None:
-        self._name = name
-        self.__dict__.update(fields)
+    Fields are looked up in the unpacked tuple on access, so a 49-field ODOMETRY costs nothing
+    for the fields nobody reads.
+    """
+
+    __slots__ = ("_layout", "_values")
+
+    def __init__(self, layout: "_Layout", values: tuple) -> None:
+        self._layout = layout
+        self._values = values
 
     def get_type(self) -> str:
-        return self._name
+        return self._layout.cls.msgname
+
+    def __getattr__(self, name: str):
+        try:
+            start, length = self._layout.offsets[name]
+        except KeyError:
+            raise AttributeError(name) from None
+        return list(self._values[start:start + length]) if length else self._values[start]
 
 
 class _Layout:
@@ -53,18 +66,11 @@ class _Layout:
         self.cls = cls
         self.struct = cls.unpacker
         self.size = cls.unpacker.size
-        self.names = list(zip(cls.ordered_fieldnames, cls.array_lengths))  # both in wire order
-
-    def fields(self, values: tuple) -> dict:
-        out, i = {}, 0
-        for name, length in self.names:
-            if length:
-                out[name] = list(values[i:i + length])
-                i += length
-            else:
-                out[name] = values[i]
-                i += 1
-        return out
+        self.offsets: dict[str, tuple[int, int]] = {}  # name -> (index in the tuple, array length)
+        i = 0
+        for name, length in zip(cls.ordered_fieldnames, cls.array_lengths):  # both in wire order
+            self.offsets[name] = (i, length)
+            i += max(1, length)
 
 
 class FastCodec:
@@ -111,6 +117,6 @@ class FastCodec:
             if crc != (data[end - 2] | data[end - 1] << 8):
                 return None
             payload = data[start + 10:end - 2].ljust(layout.size, b"\x00")
-            out.append(FastMessage(layout.cls.msgname, layout.fields(layout.struct.unpack(payload))))
+            out.append(FastMessage(layout, layout.struct.unpack(payload)))
             start = end
         return out

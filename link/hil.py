@@ -23,27 +23,26 @@ SENSOR_FIELDS = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YA
                  | mavlink.HIL_SENSOR_UPDATED_ZMAG | mavlink.HIL_SENSOR_UPDATED_ABS_PRESSURE
                  | mavlink.HIL_SENSOR_UPDATED_PRESSURE_ALT | mavlink.HIL_SENSOR_UPDATED_TEMPERATURE)
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
+_UNUSED_CONTROLS = (0.0,) * 12
 UNKNOWN_COVARIANCE = [math.nan] + [0.0] * 20  # "unknown": NaN in the first element
+_ODOMETRY_TAIL = (*UNKNOWN_COVARIANCE, *UNKNOWN_COVARIANCE, mavlink.MAV_FRAME_LOCAL_NED,
+                  mavlink.MAV_FRAME_LOCAL_NED, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
 
 
 def sensor_packet(codec, time_usec: int, specific_force: np.ndarray, rates: np.ndarray,
                   mag: np.ndarray, pressure_hpa: float, altitude_m: float,
                   temperature_c: float) -> bytes:
     """HIL_SENSOR with accelerometer (m/s^2), gyro (rad/s), mag (gauss) and baro filled."""
-    return codec.encode(mavlink.MAVLink_hil_sensor_message, time_usec,
-                        *(float(v) for v in specific_force), *(float(v) for v in rates),
-                        *(float(v) for v in mag), pressure_hpa, 0.0, altitude_m, temperature_c,
-                        SENSOR_FIELDS, 0)
+    return codec.encode(mavlink.MAVLink_hil_sensor_message, time_usec, *specific_force.tolist(),
+                        *rates.tolist(), *mag.tolist(), pressure_hpa, 0.0, altitude_m,
+                        temperature_c, SENSOR_FIELDS, 0)
 
 
 def odometry_packet(codec, time_usec: int, odometry: np.ndarray) -> bytes:
     """ODOMETRY of ``[pos NED, vel NED, quat wxyz, body rates]``: pose and velocity in LOCAL_NED."""
     o = odometry.tolist()
-    return codec.encode(mavlink.MAVLink_odometry_message, time_usec, o[0], o[1], o[2],
-                        *o[6:10], o[3], o[4], o[5], o[10], o[11], o[12],
-                        *UNKNOWN_COVARIANCE, *UNKNOWN_COVARIANCE,
-                        mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, 0,
-                        mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+    return codec.encode(mavlink.MAVLink_odometry_message, time_usec, *o[0:3], *o[6:10], *o[3:6],
+                        *o[10:13], *_ODOMETRY_TAIL)
 
 
 def odometry_array(msg) -> np.ndarray:
@@ -67,10 +66,10 @@ def gps_message(mav, time_usec: int, odometry: np.ndarray, home: Home):
 def actuator_packet(codec, time_usec: int, command: np.ndarray, armed: bool,
                     lockstep: bool) -> bytes:
     """HIL_ACTUATOR_CONTROLS with the four motor commands (zeros when disarmed)."""
-    controls = [float(c) for c in command[:4]] if armed else [0.0] * 4
+    controls = command[:4].tolist() if armed else [0.0] * 4
     mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
     return codec.encode(mavlink.MAVLink_hil_actuator_controls_message, time_usec,
-                        LOCKSTEP_FLAG if lockstep else 0, *controls, *([0.0] * 12), mode)
+                        LOCKSTEP_FLAG if lockstep else 0, *controls, *_UNUSED_CONTROLS, mode)
 
 
 def actuator_command(msg) -> tuple[np.ndarray, bool]:
