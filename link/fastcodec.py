@@ -120,3 +120,18 @@ class FastCodec:
             out.append(FastMessage(layout, layout.struct.unpack(payload)))
             start = end
         return out
+
+
+def split_packets(data: bytes) -> list[bytes]:
+    """The MAVLink packets (v1 or v2, signed or not) of a datagram, by their header lengths."""
+    out, start = [], 0
+    while start < len(data):
+        if data[start] == _STX and start + 3 <= len(data):
+            end = start + 12 + data[start + 1] + (13 if data[start + 2] & 0x01 else 0)
+        elif data[start] == 0xFE and start + 2 <= len(data):
+            end = start + 8 + data[start + 1]
+        else:
+            break
+        out.append(data[start:end])
+        start = end
+    return out

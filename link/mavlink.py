@@ -14,7 +14,7 @@ from typing import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import FastCodec
+from link.fastcodec import FastCodec, split_packets
 
 Address = tuple[str, int]
 
@@ -33,7 +33,7 @@ class UdpEndpoint:
     """A MAVLink 2 endpoint on one UDP socket."""
 
     def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None,
-                 system_id: int = 1, component_id: int = 1) -> None:
+                 system_id: int = 1, component_id: int = 1, tap=None) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(bind)
@@ -45,6 +45,7 @@ class UdpEndpoint:
         self.parser.robust_parsing = True
         self.sent = 0
         self.received = 0
+        self.tap = tap  # a link.tlog.TlogWriter that records every packet sent and received
 
     @property
     def address(self) -> Address:
@@ -64,6 +65,9 @@ class UdpEndpoint:
                 self.sent += 1
             except OSError:  # peer gone (ICMP port unreachable): the caller's timeouts notice
                 pass
+            if self.tap is not None:
+                for one in split_packets(packet):
+                    self.tap.write(one)
 
     def receive(self, timeout_s: float = 0.0) -> list:
         """Messages that arrive within ``timeout_s`` (at least one datagram's worth, or none)."""
@@ -80,6 +84,9 @@ class UdpEndpoint:
                 break
             if self.peer is None or self.peer != sender:
                 self.peer = sender
+            if self.tap is not None:
+                for one in split_packets(data):
+                    self.tap.write(one)
             fast = self.codec.decode_all(data)
             if fast is not None:
                 self.received += len(fast)
@@ -93,6 +100,8 @@ class UdpEndpoint:
 
     def close(self) -> None:
         self.sock.close()
+        if self.tap is not None:
+            self.tap.flush()
 
 
 def first_of(messages: Iterable, kind: str):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -17,11 +18,17 @@ from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.scenarios import load_scenario, scenario_names
 
 
+PROCESSES = {"plant": "run the plant process (quadsitl plant --help)",
+             "autopilot": "run the autopilot process (quadsitl autopilot --help)"}
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="quadsitl", description="ST-450 quadrotor SITL: fly the paper's scenarios, compare with its "
-        "tables, replay motor logs.")
+        prog="quadsitl", description="ST-450 quadrotor SITL over MAVLink: plant and autopilot "
+        "processes, the paper's scenarios and tables, telemetry logs, latency sweeps.")
     sub = parser.add_subparsers(dest="command", required=True)
+    for name, text in PROCESSES.items():
+        sub.add_parser(name, help=text, add_help=False)
 
     fly = sub.add_parser("fly", help="fly a scenario (plant and autopilot processes over UDP)")
     fly.add_argument("scenario", help=f"built-in name ({', '.join(scenario_names())}) or YAML file")
@@ -242,6 +249,10 @@ def _plot(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``quadsitl`` with ``argv`` (default: the command line); returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in PROCESSES:  # the long-running processes keep their own parsers
+        module = importlib.import_module(f"{argv[0]}.__main__")
+        return module.main(argv[1:])
     args = _parser().parse_args(argv)
     handlers = {"fly": _fly, "report": _report, "replay": _replay, "log": _log, "plot": _plot,
                 "latency-sweep": _latency_sweep}
