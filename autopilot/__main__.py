@@ -1,4 +1,9 @@
-"""``python -m autopilot`` (also ``quadsitl autopilot``): the autopilot process."""
+"""``python -m autopilot`` (also ``quadsitl autopilot``): the autopilot process.
+
+With ``--reference`` it flies that trajectory from t = 0 (the scenario flights). Without, it is
+a PX4-flavoured vehicle for ground stations: it sends to a GCS on udp 127.0.0.1:14550+instance
+and an API/offboard client on 127.0.0.1:14540+instance, each from its own ephemeral port.
+"""
 
 from __future__ import annotations
 
@@ -8,13 +13,30 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from autopilot.commander import VehicleCommander
 from autopilot.gains import CONTROLLERS, load_gains
+from autopilot.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
+from autopilot.mission import MissionStore
+from autopilot.parameters import Parameters, RunningController
 from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.mavlink import UdpEndpoint, parse_address
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from link.process import install_stop_handlers
+
+GCS_BASE_PORT = 14550
+API_BASE_PORT = 14540
+
+
+def udp_port(text: str) -> int:
+    """A UDP port number from the command line; 'none' (or 0) means the link is off."""
+    if text.lower() == "none":
+        return 0
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be 0..65535 or 'none', got {text!r}")
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -35,7 +57,43 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-after-s", type=float,
                    help="exit when the plant has been silent this long (after it started)")
     p.add_argument("--log", type=Path, help="write what the autopilot saw and did to this .npz")
+    g = p.add_argument_group("ground stations (without --reference)")
+    g.add_argument("--instance", type=int, default=0,
+                   help="instance number: offsets the default GCS and API ports")
+    g.add_argument("--gcs-port", type=udp_port, metavar="PORT",
+                   help=f"send to a GCS on this UDP port (default {GCS_BASE_PORT} + instance; "
+                        "0 or 'none' disables)")
+    g.add_argument("--api-port", type=udp_port, metavar="PORT",
+                   help=f"send to an API/offboard client on this UDP port (default {API_BASE_PORT} "
+                        "+ instance; 0 or 'none' disables)")
+    g.add_argument("--gcs-host", default="127.0.0.1",
+                   help="host of the ground stations (default 127.0.0.1)")
+    g.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     return p
+
+
+def ground_station_vehicle(args, gains, airframe, plant):
+    """The autopilot process as a ground-station vehicle: commander, parameters, links."""
+    params = Parameters(gains)
+    commander = VehicleCommander(params, MissionStore())
+    gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
+    api_port = API_BASE_PORT + args.instance if args.api_port is None else args.api_port
+    links = [(LinkConfig(name, (args.gcs_host, port), rates),
+              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1))
+             for name, port, rates in (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ))
+             if port]
+    stations = GroundStations(links, commander, params, args.system_id)
+    process = AutopilotProcess(gains, airframe, plant, commander,
+                               physics_rate_hz=args.physics_rate_hz,
+                               exit_after_s=args.exit_after_s, log_path=args.log,
+                               ground_stations=[stations])
+    params.apply = RunningController(process, airframe, args.physics_rate_hz)
+    stations.host = process
+    for link in stations.links:
+        host, port = link.endpoint.address
+        print(f"autopilot: {link.config.name} link to udp:{link.config.peer[0]}:{link.config.peer[1]} "
+              f"from udp:{host}:{port}", flush=True)
+    return process, stations
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -48,19 +106,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "
                               f"but --controller is {args.controller}")
         airframe = load_airframe(args.airframe)
+        stations = None
         if args.reference is None:
-            raise ConfigError("--reference is required (ground-station flight comes later)")
-        reference = build_tagged(Reference, args.reference, source="--reference")
-        plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
-        process = AutopilotProcess(gains, airframe, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
-                                   physics_rate_hz=args.physics_rate_hz,
-                                   exit_after_s=args.exit_after_s, log_path=args.log)
-    except (ConfigError, ValueError) as exc:
+            if not 1 <= args.system_id <= 255:
+                raise ConfigError(f"--system-id must be 1..255, got {args.system_id}")
+            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
+            process, stations = ground_station_vehicle(args, gains, airframe, plant)
+        else:
+            reference = build_tagged(Reference, args.reference, source="--reference")
+            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
+            process = AutopilotProcess(gains, airframe, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
+                                       physics_rate_hz=args.physics_rate_hz,
+                                       exit_after_s=args.exit_after_s, log_path=args.log)
+    except (ConfigError, ValueError, OSError) as exc:
         print(f"quadsitl autopilot: error: {exc}", file=sys.stderr)
         return 2
     install_stop_handlers(process)
     stats = process.run()
     plant.close()
+    if stations is not None:
+        stations.close()
     print(f"autopilot: stopped after {stats['ticks']} ticks ({stats['repeats']} repeated)",
           flush=True)
     return 0

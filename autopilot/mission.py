@@ -1,0 +1,234 @@
+"""Missions: the items a ground station uploads, what each one asks the vehicle to fly, and the
+mission protocol (upload, download, clear, set current) of one link.
+
+Items keep their coordinates as numbers (``x``, ``y``: latitude and longitude in degrees in the
+global frames, metres in LOCAL_NED; ``z`` altitude in m or NED down in m) and are turned into
+local NED legs when flown, with the vehicle's home at that moment. Latitude and longitude both
+0 (or NaN) mean "here" (where the vehicle is when the item starts), as PX4 reads takeoff and
+land items.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from link.geo import Home, geodetic_to_ned
+
+GLOBAL_FRAMES = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT)
+RELATIVE_FRAMES = (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+LOCAL_FRAMES = (mavlink.MAV_FRAME_LOCAL_NED,)
+NAV_KINDS = MappingProxyType({mavlink.MAV_CMD_NAV_WAYPOINT: "goto", mavlink.MAV_CMD_NAV_LOITER_UNLIM: "goto",
+             mavlink.MAV_CMD_NAV_LOITER_TIME: "goto", mavlink.MAV_CMD_NAV_TAKEOFF: "takeoff",
+             mavlink.MAV_CMD_NAV_LAND: "land", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "rtl"})
+LAST_NAV_COMMAND = 95  # MAV_CMD_NAV_LAST: ids below are navigation commands
+RETRY_S = 0.5
+RETRIES = 6
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One mission item as uploaded (MISSION_ITEM_INT or MISSION_ITEM, coordinates unscaled)."""
+
+    seq: int
+    frame: int
+    command: int
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = math.nan
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    autocontinue: int = 1
+
+    @classmethod
+    def from_message(cls, msg) -> "MissionItem":
+        """The item of a MISSION_ITEM_INT (x, y scaled by 1e7 or 1e4) or a MISSION_ITEM."""
+        x, y = float(msg.x), float(msg.y)
+        if msg.get_type() == "MISSION_ITEM_INT":
+            scale = 1e4 if msg.frame in LOCAL_FRAMES else 1e7
+            x, y = x / scale, y / scale
+        return cls(msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3,
+                   msg.param4, x, y, float(msg.z), msg.autocontinue)
+
+    def message(self, target_system: int, target_component: int, as_int: bool, current: bool):
+        """This item as MISSION_ITEM_INT (``as_int``) or MISSION_ITEM, addressed to the target."""
+        args = (target_system, target_component, self.seq, self.frame, self.command, int(current),
+                self.autocontinue, self.param1, self.param2, self.param3, self.param4)
+        if as_int:
+            scale = 1e4 if self.frame in LOCAL_FRAMES else 1e7
+            return mavlink.MAVLink_mission_item_int_message(
+                *args, int(round(self.x * scale)), int(round(self.y * scale)), self.z, 0)
+        return mavlink.MAVLink_mission_item_message(*args, self.x, self.y, self.z, 0)
+
+    def check(self) -> int:
+        """MAV_MISSION_ACCEPTED, or why this vehicle cannot fly the item (a MAV_MISSION_RESULT)."""
+        if self.command >= LAST_NAV_COMMAND:
+            return mavlink.MAV_MISSION_ACCEPTED  # DO_/CONDITION_ items: speed is used, others skipped
+        if self.command not in NAV_KINDS:
+            return mavlink.MAV_MISSION_UNSUPPORTED
+        if self.frame not in GLOBAL_FRAMES + RELATIVE_FRAMES + LOCAL_FRAMES:
+            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+        return mavlink.MAV_MISSION_ACCEPTED
+
+
+@dataclass(frozen=True)
+class Leg:
+    """What one item asks: ``kind`` goto, takeoff, land, rtl, speed or skip.
+
+    ``target`` NED m (NaN components: keep the current one), ``yaw`` rad (NaN: keep),
+    ``hold_s`` time to wait at the target, ``radius_m`` acceptance radius (NaN: the default),
+    ``speed_m_s`` for a speed change.
+    """
+
+    kind: str
+    target: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    yaw: float = math.nan
+    hold_s: float = 0.0
+    radius_m: float = math.nan
+    speed_m_s: float = math.nan
+
+
+def leg_of(item: MissionItem, origin: Home, home_ned: np.ndarray) -> Leg:
+    """The leg of ``item`` in local NED; ``origin`` is the NED origin, ``home_ned`` the home point."""
+    if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        return Leg("speed", speed_m_s=item.param2)
+    kind = NAV_KINDS.get(item.command)
+    if kind is None:
+        return Leg("skip")
+    if kind == "rtl":
+        return Leg("rtl")
+    if item.frame in LOCAL_FRAMES:
+        target = (item.x, item.y, item.z)
+    else:
+        here = not (math.isfinite(item.x) and math.isfinite(item.y)) or (item.x == 0 and item.y == 0)
+        x, y, z = geodetic_to_ned(item.x, item.y, item.z, origin) if not here else (math.nan,) * 3
+        if item.frame in RELATIVE_FRAMES:
+            z = float(home_ned[2]) - item.z
+        else:
+            z = origin.alt_m - item.z
+        target = (x, y, z) if not here else (math.nan, math.nan, z)
+    if kind == "land":
+        target = (target[0], target[1], math.nan)
+    yaw = math.radians(item.param4) if math.isfinite(item.param4) else math.nan
+    if item.command == mavlink.MAV_CMD_NAV_LOITER_UNLIM:
+        hold = math.inf
+    elif kind == "goto" and math.isfinite(item.param1):
+        hold = max(0.0, item.param1)
+    else:
+        hold = 0.0
+    radius = item.param2 if item.command == mavlink.MAV_CMD_NAV_WAYPOINT and item.param2 > 0 else math.nan
+    return Leg(kind, target, yaw, hold, radius)
+
+
+class MissionStore:
+    """The vehicle's mission: its items and the current item's index."""
+
+    def __init__(self) -> None:
+        self.items: tuple[MissionItem, ...] = ()
+        self.current = 0
+        self.version = 0
+
+    def replace(self, items) -> None:
+        """A new mission (uploaded or cleared); the current item goes back to the first."""
+        self.items = tuple(items)
+        self.current = 0
+        self.version += 1
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+
+class MissionTransfer:
+    """One link's side of the mission protocol; ``handle`` and ``poll`` return what to send back.
+
+    Upload: MISSION_COUNT -> MISSION_REQUEST_INT for each item (resent after 0.5 s) ->
+    MISSION_ACK. Download: MISSION_REQUEST_LIST -> MISSION_COUNT, then each MISSION_REQUEST_INT
+    (or MISSION_REQUEST) answered with MISSION_ITEM_INT (or MISSION_ITEM). Only the plain
+    mission type is kept: fence and rally lists are empty, uploads of them are refused.
+    """
+
+    def __init__(self, store: MissionStore, on_current=None) -> None:
+        self.store = store
+        self.on_current = on_current
+        self.upload: dict | None = None
+
+    def handle(self, msg, now_s: float) -> list:
+        """Messages answering ``msg`` (a MISSION_* message addressed to this vehicle)."""
+        kind = msg.get_type()
+        sender = (msg.get_srcSystem(), msg.get_srcComponent())
+        mission_type = getattr(msg, "mission_type", 0)
+        if kind == "MISSION_COUNT":
+            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+                return [self._ack(sender, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
+            if msg.count == 0:
+                self.store.replace(())
+                return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
+            self.upload = {"sender": sender, "count": msg.count, "items": [], "sent_s": now_s,
+                           "retries": 0}
+            return [self._request(0)]
+        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            return self._take_item(msg, sender, now_s)
+        if kind == "MISSION_REQUEST_LIST":
+            count = len(self.store) if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
+            return [mavlink.MAVLink_mission_count_message(*sender, count, mission_type)]
+        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION or not 0 <= msg.seq < len(self.store):
+                return [self._ack(sender, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
+            item = self.store.items[msg.seq]
+            return [item.message(*sender, kind == "MISSION_REQUEST_INT", msg.seq == self.store.current)]
+        if kind == "MISSION_CLEAR_ALL":
+            if mission_type in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_ALL):
+                self.store.replace(())
+            return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED, mission_type)]
+        if kind == "MISSION_SET_CURRENT":
+            if 0 <= msg.seq < len(self.store):
+                self.store.current = msg.seq
+                if self.on_current is not None:
+                    self.on_current(msg.seq)
+            return [mavlink.MAVLink_mission_current_message(self.store.current, len(self.store))]
+        return []
+
+    def poll(self, now_s: float) -> list:
+        """The item request again when an upload has waited ``RETRY_S``; gives up after retries."""
+        up = self.upload
+        if up is None or now_s - up["sent_s"] < RETRY_S:
+            return []
+        if up["retries"] >= RETRIES:
+            self.upload = None
+            return [self._ack(up["sender"], mavlink.MAV_MISSION_OPERATION_CANCELLED)]
+        up["retries"] += 1
+        up["sent_s"] = now_s
+        return [self._request(len(up["items"]))]
+
+    def _take_item(self, msg, sender, now_s: float) -> list:
+        up = self.upload
+        if up is None or sender != up["sender"]:
+            return []
+        expected = len(up["items"])
+        if msg.seq != expected:
+            return [self._request(expected)]
+        item = MissionItem.from_message(msg)
+        verdict = item.check()
+        if verdict != mavlink.MAV_MISSION_ACCEPTED:
+            self.upload = None
+            return [self._ack(sender, verdict)]
+        up["items"].append(item)
+        up["sent_s"], up["retries"] = now_s, 0
+        if len(up["items"]) < up["count"]:
+            return [self._request(len(up["items"]))]
+        self.upload = None
+        self.store.replace(up["items"])
+        return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
+
+    def _request(self, seq: int):
+        return mavlink.MAVLink_mission_request_int_message(*self.upload["sender"], seq, 0)
+
+    @staticmethod
+    def _ack(target, result: int, mission_type: int = 0):
+        return mavlink.MAVLink_mission_ack_message(*target, result, mission_type)
