@@ -21,6 +21,7 @@ from autopilot.parameters import Parameters, RunningController
 from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
+from link.tlog import TlogWriter
 from link.mavlink import UdpEndpoint, parse_address
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from link.process import install_stop_handlers
@@ -57,6 +58,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-after-s", type=float,
                    help="exit when the plant has been silent this long (after it started)")
     p.add_argument("--log", type=Path, help="write what the autopilot saw and did to this .npz")
+    p.add_argument("--tlog", type=Path, metavar="FILE",
+                   help="record every packet of the ground-station links to this .tlog")
     g = p.add_argument_group("ground stations (without --reference)")
     g.add_argument("--instance", type=int, default=0,
                    help="instance number: offsets the default GCS and API ports")
@@ -72,14 +75,14 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def ground_station_vehicle(args, gains, airframe, plant):
+def ground_station_vehicle(args, gains, airframe, plant, tap: TlogWriter | None = None):
     """The autopilot process as a ground-station vehicle: commander, parameters, links."""
     params = Parameters(gains)
     commander = VehicleCommander(params, MissionStore())
     gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
     api_port = API_BASE_PORT + args.instance if args.api_port is None else args.api_port
     links = [(LinkConfig(name, (args.gcs_host, port), rates),
-              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1))
+              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap))
              for name, port, rates in (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ))
              if port]
     stations = GroundStations(links, commander, params, args.system_id)
@@ -106,12 +109,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "
                               f"but --controller is {args.controller}")
         airframe = load_airframe(args.airframe)
-        stations = None
+        stations = tap = None
         if args.reference is None:
             if not 1 <= args.system_id <= 255:
                 raise ConfigError(f"--system-id must be 1..255, got {args.system_id}")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
-            process, stations = ground_station_vehicle(args, gains, airframe, plant)
+            tap = TlogWriter(args.tlog) if args.tlog else None
+            process, stations = ground_station_vehicle(args, gains, airframe, plant, tap)
         else:
             reference = build_tagged(Reference, args.reference, source="--reference")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
@@ -126,6 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     plant.close()
     if stations is not None:
         stations.close()
+        if tap is not None:
+            tap.close()
     print(f"autopilot: stopped after {stats['ticks']} ticks ({stats['repeats']} repeated)",
           flush=True)
     return 0
