@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from link.geo import Home, geodetic_to_ned
 from link.tlog import read_tlog
+from tuning.axes3d import set_equal_3d
 
 __all__ = ["NoPositionError", "TlogSeries", "plot_tlog", "tlog_figure", "tlog_series"]
 
@@ -103,16 +103,7 @@ def tlog_series(path: str | os.PathLike) -> TlogSeries:
 
 
 def _equal_3d(ax3, pts: np.ndarray) -> None:
-    lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
-    span = max(float(np.max(hi - lo)), 1.0) * 1.05
-    mid = 0.5 * (lo + hi)
-    ax3.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
-    ax3.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
-    ax3.set_zlim(mid[2] - span / 2, mid[2] + span / 2)
-    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=0.88)
-    ax3.view_init(elev=25, azim=-60)
-    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
+    set_equal_3d(ax3, np.nanmin(pts, axis=0), np.nanmax(pts, axis=0))
 
 
 def tlog_figure(path: str | os.PathLike) -> Figure:

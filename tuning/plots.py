@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from autopilot.model import R_EUL, R_POS
 from link.frames import euler_from_quats
+from tuning.axes3d import set_equal_3d
 from tuning.flight import FlightLog
 from tuning.metrics import step_metrics, tracking_metrics
 from autopilot.references import STEP_AXES, StepsReference
@@ -274,16 +274,7 @@ def _finish_3d(ax3, ref: np.ndarray, *flowns: np.ndarray) -> bool:
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     clipped = bool(np.any(lo < box_lo) or np.any(hi > box_hi)
                    or any(not np.all(np.isfinite(f)) for f in flowns))
-    lo, hi = np.maximum(lo, box_lo), np.minimum(hi, box_hi)
-    span = max(float(np.max(hi - lo)), 1.0) * 1.05
-    mid = 0.5 * (lo + hi)
-    ax3.set_xlim(mid[0] - span / 2, mid[0] + span / 2)
-    ax3.set_ylim(mid[1] - span / 2, mid[1] + span / 2)
-    ax3.set_zlim(mid[2] - span / 2, mid[2] + span / 2)
-    ax3.set_box_aspect((1.0, 1.0, 1.0), zoom=0.88)
-    ax3.view_init(elev=25, azim=-60)
-    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
-        axis.set_major_locator(MaxNLocator(5))
+    set_equal_3d(ax3, np.maximum(lo, box_lo), np.minimum(hi, box_hi))
     return clipped
 
 
