@@ -71,7 +71,7 @@ class AutopilotProcess:
     def __init__(self, gains: Gains, airframe: Airframe, plant: UdpEndpoint, commander,
                  physics_rate_hz: float = 1000.0, dead_after_s: float = 0.5,
                  exit_after_s: float | None = None, log_path: Path | None = None,
-                 ground_stations: Sequence = ()) -> None:
+                 ground_stations: Sequence = (), spin_s: float = 0.0005) -> None:
         self.controller = FlightController(gains, airframe, physics_rate_hz)
         self.airframe, self.physics_rate_hz = airframe, physics_rate_hz
         self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
@@ -81,6 +81,7 @@ class AutopilotProcess:
         self.exit_after_s = exit_after_s
         self.log_path = log_path
         self.ground_stations = list(ground_stations)
+        self.spin_s = 0.0 if self.ground_stations else spin_s  # ground stations need the CPU
         self.odometry: np.ndarray | None = None
         self.stopping = False
         self.last_stamp: int | None = None
@@ -136,7 +137,7 @@ class AutopilotProcess:
         last_heartbeat = 0.0
         reported = False
         while not self.stopping:
-            messages = self.plant.receive(0.01 if self.ground_stations else 0.05)
+            messages = self.plant.receive(0.01 if self.ground_stations else 0.05, self.spin_s)
             now = time.monotonic()
             for station in self.ground_stations:
                 station.poll(now, self.odometry)

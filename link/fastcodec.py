@@ -51,6 +51,11 @@ class FastMessage:
     def get_type(self) -> str:
         return self._layout.cls.msgname
 
+    @property
+    def values(self) -> tuple:
+        """All fields in wire order (``ordered_fieldnames``, arrays flattened)."""
+        return self._values
+
     def __getattr__(self, name: str):
         try:
             start, length = self._layout.offsets[name]

@@ -45,8 +45,14 @@ def odometry_packet(codec, time_usec: int, odometry: np.ndarray) -> bytes:
                         *o[10:13], *_ODOMETRY_TAIL)
 
 
+_ODOMETRY_PICK = (1, 2, 3, 8, 9, 10, 4, 5, 6, 7, 11, 12, 13)  # wire order -> our layout
+
+
 def odometry_array(msg) -> np.ndarray:
-    """The 13-value odometry vector of an ODOMETRY message (inverse of ``odometry_message``)."""
+    """The 13-value odometry vector of an ODOMETRY message (inverse of ``odometry_packet``)."""
+    values = getattr(msg, "values", None)
+    if values is not None:  # a FastMessage: pick straight from the unpacked wire tuple
+        return np.array([values[i] for i in _ODOMETRY_PICK])
     return np.array([msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz, *msg.q,
                      msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
 

@@ -8,8 +8,10 @@ receive. An endpoint with no peer answers whoever spoke last
 
 from __future__ import annotations
 
+import os
 import select
 import socket
+import time
 from typing import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -69,19 +71,38 @@ class UdpEndpoint:
                 for one in split_packets(packet):
                     self.tap.write(one)
 
-    def receive(self, timeout_s: float = 0.0) -> list:
-        """Messages that arrive within ``timeout_s`` (at least one datagram's worth, or none)."""
-        ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s))
-        if not ready:
-            return []
+    def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list:
+        """Messages that arrive within ``timeout_s`` (at least one datagram's worth, or none).
+
+        ``spin_s`` > 0 first polls the socket for that long (yielding the CPU between polls)
+        before sleeping in ``select``: a lockstep partner usually answers within a few hundred
+        microseconds, and waking from a sleep costs about as much again.
+        """
+        first = None
+        if spin_s > 0.0:
+            deadline = time.perf_counter() + min(spin_s, timeout_s)
+            while first is None and time.perf_counter() < deadline:
+                try:
+                    first = self.sock.recvfrom(65535)
+                except (BlockingIOError, InterruptedError):
+                    os.sched_yield()
+                except OSError:
+                    break
+        if first is None:
+            ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s - spin_s))
+            if not ready:
+                return []
         out = []
         while True:
-            try:
-                data, sender = self.sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                break
-            except OSError:
-                break
+            if first is not None:
+                (data, sender), first = first, None
+            else:
+                try:
+                    data, sender = self.sock.recvfrom(65535)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except OSError:
+                    break
             if self.peer is None or self.peer != sender:
                 self.peer = sender
             if self.tap is not None:

@@ -57,6 +57,8 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument(f"--{side}-loss", type=float, default=0.0,
                        help=f"{side}-direction loss probability, 0..1")
     p.add_argument("--link-seed", type=int, default=0, help="seed of the link impairments")
+    p.add_argument("--spin-us", type=float, default=500.0,
+                   help="in lockstep, poll for the answer this long before sleeping (0: never)")
     p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
     return p
 
@@ -78,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
             duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
             sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
-            link_seed=args.link_seed, log_path=args.log)
+            link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log)
         config.substeps, config.tick_us  # validate the rates before binding
     except (ConfigError, ValueError) as exc:
         print(f"quadsitl plant: error: {exc}", file=sys.stderr)

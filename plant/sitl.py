@@ -71,6 +71,7 @@ class PlantConfig:
     resend_s: float = 0.02
     dead_after_s: float = 1.0
     motor_timeout_s: float = 0.5
+    spin_s: float = 0.0005
     sensor_link: Impairment = Impairment()
     actuator_link: Impairment = Impairment()
     link_seed: int = 0
@@ -177,7 +178,8 @@ class PlantProcess:
         began = last_send = time.monotonic()
         reported = False
         while not self.stopping:
-            for stamp, command in self._answers(self.link.receive(self.config.resend_s)):
+            messages = self.link.receive(self.config.resend_s, spin_s=self.config.spin_s)
+            for stamp, command in self._answers(messages):
                 if stamp == stamp_us:
                     if reported:
                         print("plant: autopilot answering again", file=sys.stderr, flush=True)
@@ -260,7 +262,7 @@ class PlantProcess:
         round_trips = []
         while not self.stopping and (end_tick is None or self.tick < end_tick):
             x = self.plant.state[0]
-            if not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED):
+            if self.tick % 50 == 0 and not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED):
                 print(f"plant: the vehicle diverged at t = {self.time_s:.3f} s; flight ended",
                       file=sys.stderr, flush=True)
                 self.stats["diverged"] = True

@@ -58,7 +58,10 @@ class Plant:
         """Hold ``command`` ((4,) or (n_vehicles, 4)) for ``n_steps`` physics steps."""
         command = np.asarray(command, dtype=float)
         if command.shape != (self.state.shape[0], 4):
-            command = np.ascontiguousarray(np.broadcast_to(command, (self.state.shape[0], 4)))
+            if command.shape == (4,) and self.state.shape[0] == 1:
+                command = command.reshape(1, 4)  # a view, no copy: the common case
+            else:
+                command = np.ascontiguousarray(np.broadcast_to(command, (self.state.shape[0], 4)))
         if self.wind is not None:
             wind = self.wind.next(n_steps)
         elif n_steps <= self._calm.shape[0]:
