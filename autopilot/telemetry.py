@@ -80,7 +80,9 @@ def heartbeat(v: VehicleView):
 def sys_status(v: VehicleView):
     """SYS_STATUS: gyro, accel, mag, GPS and the pre-arm check present, enabled and healthy."""
     present = SENSORS | PREARM
-    health = (SENSORS if v.sensors_ok else 0) | (PREARM if v.prearm_ok else 0)
+    # no geofence: its health bit stays set ("not breached"), or MAVProxy announces a breach
+    health = ((SENSORS if v.sensors_ok else 0) | (PREARM if v.prearm_ok else 0)
+              | mavlink.MAV_SYS_STATUS_GEOFENCE)
     return mavlink.MAVLink_sys_status_message(present, present, health, 0, UINT16_MAX, -1, -1,
                                               0, 0, 0, 0, 0, 0)
 
