@@ -24,7 +24,7 @@ SENSOR_FIELDS = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YA
                  | mavlink.HIL_SENSOR_UPDATED_PRESSURE_ALT | mavlink.HIL_SENSOR_UPDATED_TEMPERATURE)
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
 _UNUSED_CONTROLS = (0.0,) * 12
-UNKNOWN_COVARIANCE = [math.nan] + [0.0] * 20  # "unknown": NaN in the first element
+UNKNOWN_COVARIANCE = (math.nan,) + (0.0,) * 20  # "unknown": NaN in the first element
 _ODOMETRY_TAIL = (*UNKNOWN_COVARIANCE, *UNKNOWN_COVARIANCE, mavlink.MAV_FRAME_LOCAL_NED,
                   mavlink.MAV_FRAME_LOCAL_NED, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
 
