@@ -34,7 +34,7 @@ import numpy as np
 from autopilot.flight_controller import FlightController
 from autopilot.gains import Gains
 from autopilot.references import Reference
-from link.hil import actuator_packet, odometry_array
+from link.hil import odometry_array
 from link.mavlink import UdpEndpoint, mavlink
 from plant.airframe import Airframe
 
@@ -81,6 +81,9 @@ class AutopilotProcess:
         self.exit_after_s = exit_after_s
         self.log_path = log_path
         self.ground_stations = list(ground_stations)
+        # a commander that reads HIL_SENSOR/HIL_GPS gets every message; the reference flight
+        # needs only the odometry, which the compiled path reads straight from the datagram
+        self.commander_wants_sensors = not isinstance(commander, ReferenceCommander)
         self.spin_s = 0.0 if self.ground_stations else spin_s  # ground stations need the CPU
         self.odometry: np.ndarray | None = None
         self.stopping = False
@@ -93,19 +96,16 @@ class AutopilotProcess:
     def stop(self, *_args) -> None:
         self.stopping = True
 
-    def _control(self, msg, now: float) -> None:
-        stamp = msg.time_usec
+    def _control(self, stamp: int, odom: np.ndarray, now: float) -> None:
         if stamp == self.last_stamp:
             self.plant.send_bytes(self.last_packet)
             self.stats["repeats"] += 1
             return
         tick = stamp // self.tick_us
-        odom = odometry_array(msg)
         self.odometry = odom
         ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
         command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
-        packet = actuator_packet(self.plant.codec, stamp, command, self.commander.armed,
-                                 lockstep=True)
+        packet = self.plant.hot.actuator_packet(stamp, command, self.commander.armed, lockstep=True)
         self.plant.send_bytes(packet)
         if self.stats["ticks"]:
             self.stats["periods_s"].append(now - self.last_tick_wall)
@@ -127,6 +127,7 @@ class AutopilotProcess:
         odom = np.zeros((1, 13))
         odom[0, 6] = 1.0
         scratch.update(0, odom, np.zeros(18), True)
+        self.plant.hot.warm_up()
 
     def run(self) -> dict:
         """Serve the plant until stopped; returns the loop statistics."""
@@ -137,15 +138,21 @@ class AutopilotProcess:
         last_heartbeat = 0.0
         reported = False
         while not self.stopping:
-            messages = self.plant.receive(0.01 if self.ground_stations else 0.05, self.spin_s)
+            messages = self.plant.receive_datagrams(0.01 if self.ground_stations else 0.05,
+                                                    self.spin_s)
             now = time.monotonic()
             for station in self.ground_stations:
                 station.poll(now, self.odometry)
-            for msg in messages:
-                if msg.get_type() == "ODOMETRY":
-                    self._control(msg, now)
-                else:
-                    self.commander.handle(msg, now)
+            for data in messages:
+                fast = self.plant.hot.odometry(data)
+                if fast is not None and not self.commander_wants_sensors:
+                    self._control(*fast, now)
+                    continue
+                for msg in self.plant.parse(data):
+                    if msg.get_type() == "ODOMETRY":
+                        self._control(msg.time_usec, odometry_array(msg), now)
+                    else:
+                        self.commander.handle(msg, now)
             if messages:
                 last_heard = now
                 if reported:

@@ -140,3 +140,187 @@ def split_packets(data: bytes) -> list[bytes]:
         out.append(data[start:end])
         start = end
     return out
+
+
+# -- compiled whole-packet paths for the lockstep loop ------------------------------------------
+#
+# The Python path above costs a few microseconds per layer (struct, bytes, numpy views, the
+# checksum call); at 250-500 ticks per second on both sides of the link that glue is most of a
+# round trip. These kernels write or read a whole packet in one call, byte for byte what
+# ``FastCodec.encode`` and pymavlink produce (tested).
+
+_ODOMETRY = mavlink.MAVLink_odometry_message
+_SENSOR = mavlink.MAVLink_hil_sensor_message
+_ACTUATORS = mavlink.MAVLink_hil_actuator_controls_message
+
+
+@kernel
+def encode_into(buf: np.ndarray, start: int, seq: int, system_id: int, component_id: int,
+                msg_id: int, crc_extra: int, head: np.ndarray, floats: np.ndarray,
+                tail: np.ndarray) -> int:
+    """Write one MAVLink 2 packet at ``buf[start:]``; returns the index after it.
+
+    Payload: the uint64 values ``head``, then ``floats`` as float32, then the bytes ``tail``
+    (all little-endian, the wire order of the message), trailing zero bytes trimmed.
+    """
+    p = start + 10
+    for v in head:
+        for b in range(8):
+            buf[p + b] = (v >> np.uint64(8 * b)) & np.uint64(0xFF)
+        p += 8
+    scratch = np.empty(1, np.float32)
+    bits = scratch.view(np.uint32)
+    for f in floats:
+        scratch[0] = f
+        u = bits[0]
+        buf[p] = u & 0xFF
+        buf[p + 1] = (u >> 8) & 0xFF
+        buf[p + 2] = (u >> 16) & 0xFF
+        buf[p + 3] = (u >> 24) & 0xFF
+        p += 4
+    for t in tail:
+        buf[p] = t
+        p += 1
+    length = p - (start + 10)
+    while length > 1 and buf[start + 9 + length] == 0:
+        length -= 1
+    buf[start] = 0xFD
+    buf[start + 1] = length
+    buf[start + 2] = 0
+    buf[start + 3] = 0
+    buf[start + 4] = seq
+    buf[start + 5] = system_id
+    buf[start + 6] = component_id
+    buf[start + 7] = msg_id & 0xFF
+    buf[start + 8] = (msg_id >> 8) & 0xFF
+    buf[start + 9] = (msg_id >> 16) & 0xFF
+    crc = x25_crc(buf[start + 1:start + 10 + length], crc_extra)
+    buf[start + 10 + length] = crc & 0xFF
+    buf[start + 11 + length] = crc >> 8
+    return start + 12 + length
+
+
+@kernel
+def read_floats(buf: np.ndarray, start: int, end: int, payload_size: int, crc_extra: int,
+                offset: int, count: int, out: np.ndarray) -> int:
+    """Check the packet ``buf[start:end]`` and read ``count`` float32 fields at payload ``offset``.
+
+    Returns the packet's first uint64 field (its ``time_usec``), or -1 if the checksum fails.
+    Trimmed trailing bytes read as zero, as MAVLink 2 requires.
+    """
+    length = buf[start + 1]
+    if x25_crc(buf[start + 1:start + 10 + length], crc_extra) != (
+            buf[start + 10 + length] | (buf[start + 11 + length] << 8)):
+        return -1
+    payload = np.zeros(payload_size, np.uint8)
+    payload[:length] = buf[start + 10:start + 10 + length]
+    stamp = 0
+    for b in range(8):
+        stamp |= np.int64(payload[b]) << (8 * b)
+    values = payload[offset:offset + 4 * count].view(np.float32)
+    for i in range(count):
+        out[i] = values[i]
+    return stamp
+
+
+class HotPath:
+    """The lockstep messages through the compiled kernels, sharing an endpoint's sequence."""
+
+    SENSOR_TAIL = np.frombuffer(struct.pack("<IB", 0x1BFF, 0), np.uint8).copy()
+
+    def __init__(self, mav) -> None:
+        self.mav = mav
+        self.buf = np.zeros(512, np.uint8)
+        self.head = np.zeros(2, np.uint64)
+        self.sensor_floats = np.zeros(13)
+        self.odometry_floats = np.zeros(55)
+        self.odometry_floats[13] = np.nan  # pose covariance unknown
+        self.odometry_floats[34] = np.nan  # velocity covariance unknown
+        self.odometry_tail = np.array([mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, 0,
+                                       mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100], np.uint8)
+        self.controls = np.zeros(16)
+        self.mode = np.zeros(1, np.uint8)
+        self.out = np.zeros(16)
+
+    def warm_up(self) -> None:
+        """Run every kernel once (loads them from numba's cache), leaving the sequence as it was."""
+        seq = self.mav.seq
+        odometry = np.zeros(13)
+        odometry[6] = 1.0
+        self.odometry(self.sensor_datagram(0, np.zeros(13), odometry, 0x1BFF))
+        self.actuators(self.actuator_packet(0, np.zeros(4), True, True))
+        self.mav.seq = seq
+
+    def _seq(self) -> int:
+        seq = self.mav.seq
+        self.mav.seq = (seq + 1) % 256
+        return seq
+
+    def sensor_datagram(self, time_usec: int, sensor13: np.ndarray, odometry: np.ndarray,
+                        fields_updated: int) -> np.ndarray:
+        """HIL_SENSOR (13 floats: accel, gyro, mag, abs and diff pressure, pressure altitude,
+        temperature) then ODOMETRY of ``[pos, vel, quat, rates]``, as one datagram (a view)."""
+        mav = self.mav
+        self.head[0] = time_usec
+        self.sensor_floats[:] = sensor13
+        tail = self.SENSOR_TAIL
+        if fields_updated != 0x1BFF:
+            tail = np.frombuffer(struct.pack("<IB", fields_updated, 0), np.uint8).copy()
+        end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent, _SENSOR.id,
+                          _SENSOR.crc_extra, self.head[:1], self.sensor_floats, tail)
+        f = self.odometry_floats
+        f[0:3], f[3:7], f[7:10], f[10:13] = odometry[0:3], odometry[6:10], odometry[3:6], odometry[10:13]
+        end = encode_into(self.buf, end, self._seq(), mav.srcSystem, mav.srcComponent, _ODOMETRY.id,
+                          _ODOMETRY.crc_extra, self.head[:1], f, self.odometry_tail)
+        return self.buf[:end].tobytes()
+
+    def actuator_packet(self, time_usec: int, command: np.ndarray, armed: bool,
+                        lockstep: bool) -> np.ndarray:
+        """HIL_ACTUATOR_CONTROLS."""
+        mav = self.mav
+        self.head[0], self.head[1] = time_usec, 1 if lockstep else 0
+        self.controls[:4] = command[:4] if armed else 0.0
+        self.mode[0] = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
+        end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent,
+                          _ACTUATORS.id, _ACTUATORS.crc_extra, self.head, self.controls, self.mode)
+        return self.buf[:end].tobytes()
+
+    @staticmethod
+    def find(data: bytes, msg_id: int) -> tuple[int, int]:
+        """(start, end) of the first unsigned MAVLink 2 packet of ``msg_id`` in a datagram."""
+        start, n = 0, len(data)
+        while start + 12 <= n and data[start] == _STX:
+            signed = data[start + 2] & 1
+            end = start + 12 + data[start + 1] + (13 if signed else 0)
+            if (data[start + 7] | data[start + 8] << 8 | data[start + 9] << 16) == msg_id \
+                    and not signed and end <= n:
+                return start, end
+            start = end
+        return -1, -1
+
+    def odometry(self, datagram: bytes) -> tuple[int, np.ndarray] | None:
+        """(time_usec, 13-value odometry) of the ODOMETRY in a datagram, or None."""
+        start, end = self.find(datagram, _ODOMETRY.id)
+        data = np.frombuffer(datagram, np.uint8)
+        if start < 0:
+            return None
+        raw = np.empty(13)
+        stamp = read_floats(data, start, end, _ODOMETRY.unpacker.size, _ODOMETRY.crc_extra, 8, 13, raw)
+        if stamp < 0:
+            return None
+        return stamp, np.concatenate([raw[0:3], raw[7:10], raw[3:7], raw[10:13]])
+
+    def actuators(self, datagram: bytes) -> tuple[int, np.ndarray, bool] | None:
+        """(time_usec, four motor commands, armed) of a HIL_ACTUATOR_CONTROLS datagram, or None."""
+        start, end = self.find(datagram, _ACTUATORS.id)
+        data = np.frombuffer(datagram, np.uint8)
+        if start < 0 or end != data.shape[0]:
+            return None
+        stamp = read_floats(data, start, end, _ACTUATORS.unpacker.size, _ACTUATORS.crc_extra, 16,
+                            16, self.out)
+        if stamp < 0:
+            return None
+        length = datagram[start + 1]
+        mode = datagram[start + 10 + 80] if length > 80 else 0
+        armed = bool(mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        return stamp, (self.out[:4].copy() if armed else np.zeros(4)), armed

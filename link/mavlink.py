@@ -16,7 +16,7 @@ from typing import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import FastCodec, split_packets
+from link.fastcodec import FastCodec, HotPath, split_packets
 
 Address = tuple[str, int]
 
@@ -43,6 +43,7 @@ class UdpEndpoint:
         self.peer = peer
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.codec = FastCodec(self.mav)
+        self.hot = HotPath(self.mav)
         self.parser = mavlink.MAVLink(None)
         self.parser.robust_parsing = True
         self.sent = 0
@@ -71,8 +72,8 @@ class UdpEndpoint:
                 for one in split_packets(packet):
                     self.tap.write(one)
 
-    def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list:
-        """Messages that arrive within ``timeout_s`` (at least one datagram's worth, or none).
+    def receive_datagrams(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list[bytes]:
+        """Raw datagrams that arrive within ``timeout_s`` (at least one, or none).
 
         ``spin_s`` > 0 first polls the socket for that long (yielding the CPU between polls)
         before sleeping in ``select``: a lockstep partner usually answers within a few hundred
@@ -108,16 +109,25 @@ class UdpEndpoint:
             if self.tap is not None:
                 for one in split_packets(data):
                     self.tap.write(one)
-            fast = self.codec.decode_all(data)
-            if fast is not None:
-                self.received += len(fast)
-                out.extend(fast)
-                continue
-            for msg in self.parser.parse_buffer(data) or ():
-                if msg.get_type() != "BAD_DATA":
-                    self.received += 1
-                    out.append(msg)
+            out.append(data)
         return out
+
+    def parse(self, data: bytes) -> list:
+        """The messages of one datagram (the lean codec for hot messages, else pymavlink)."""
+        fast = self.codec.decode_all(data)
+        if fast is not None:
+            self.received += len(fast)
+            return fast
+        out = []
+        for msg in self.parser.parse_buffer(data) or ():
+            if msg.get_type() != "BAD_DATA":
+                self.received += 1
+                out.append(msg)
+        return out
+
+    def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list:
+        """Messages that arrive within ``timeout_s`` (see ``receive_datagrams``)."""
+        return [msg for data in self.receive_datagrams(timeout_s, spin_s) for msg in self.parse(data)]
 
     def close(self) -> None:
         self.sock.close()

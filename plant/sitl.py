@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from link.geo import Home
-from link.hil import actuator_command, gps_message, odometry_packet, sensor_packet
+from link.hil import SENSOR_FIELDS, actuator_command, gps_message
 from link.mavlink import UdpEndpoint
 from link.shaping import DelayLine, Impairment
 from plant.airframe import Airframe, pack
@@ -115,6 +115,7 @@ class PlantProcess:
         self.actuator_line = DelayLine(config.actuator_link, config.link_seed + 1)
         self.command = np.zeros(4)
         self.imu = np.zeros(6)
+        self.sensor_values = np.zeros(13)  # HIL_SENSOR's floats in wire order
         self.tick = 0
         self.stopping = False
         self.sample_of_stamp: dict[int, float] = {}
@@ -137,6 +138,7 @@ class PlantProcess:
                         actuator=self.config.actuator, state=self.plant.state.copy())
         scratch.step(np.zeros(4), 1)
         imu(self.plant.state[0], np.zeros(6), self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+        self.link.hot.warm_up()
 
     # -- messages -------------------------------------------------------------------------
 
@@ -144,24 +146,28 @@ class PlantProcess:
         """Send HIL_SENSOR + ODOMETRY of state ``x`` (sampled at ``sample_s``) stamped ``stamp_us``."""
         altitude = self.config.home.alt_m - x[2]
         pressure, temperature = barometer(altitude)
-        codec = self.link.codec
         imu(x, self.plant.last_wind, self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+        s = self.sensor_values
+        s[0:3], s[3:6], s[6:9] = self.imu[0:3], x[10:13], self.imu[3:6]
+        s[9], s[11], s[12] = pressure, altitude, temperature
         # one datagram per tick: HIL_SENSOR then ODOMETRY (MAVLink allows packets back to back)
-        self.link.send_bytes(sensor_packet(codec, stamp_us, self.imu[0:3], x[10:13],
-                                           self.imu[3:6], pressure, altitude, temperature)
-                             + odometry_packet(codec, stamp_us, x[:13]))
+        self.link.send_bytes(self.link.hot.sensor_datagram(stamp_us, s, x[:13], SENSOR_FIELDS))
         if (stamp_us // self.tick_us) % self.gps_every == 0:
             self.link.send(gps_message(self.link.mav, stamp_us, x[:13], self.config.home))
         self.sample_of_stamp[stamp_us] = sample_s
         self.stats["sensor_messages"] += 1
 
-    def _answers(self, messages: list) -> list[tuple[int, np.ndarray]]:
-        """(stamp, motor commands) of the actuator messages among ``messages``."""
+    def _answers(self, datagrams: list[bytes]) -> list[tuple[int, np.ndarray]]:
+        """(stamp, motor commands) of the actuator messages among ``datagrams``."""
         out = []
-        for msg in messages:
-            if msg.get_type() == "HIL_ACTUATOR_CONTROLS":
-                self.stats["actuator_messages"] += 1
-                out.append((msg.time_usec, actuator_command(msg)[0]))
+        for data in datagrams:
+            fast = self.link.hot.actuators(data)
+            if fast is not None:
+                out.append(fast[:2])
+            else:
+                out += [(m.time_usec, actuator_command(m)[0]) for m in self.link.parse(data)
+                        if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
+        self.stats["actuator_messages"] += len(out)
         return out
 
     def _apply(self, stamp_us: int, command: np.ndarray, now_s: float) -> None:
@@ -178,8 +184,8 @@ class PlantProcess:
         began = last_send = time.monotonic()
         reported = False
         while not self.stopping:
-            messages = self.link.receive(self.config.resend_s, spin_s=self.config.spin_s)
-            for stamp, command in self._answers(messages):
+            datagrams = self.link.receive_datagrams(self.config.resend_s, self.config.spin_s)
+            for stamp, command in self._answers(datagrams):
                 if stamp == stamp_us:
                     if reported:
                         print("plant: autopilot answering again", file=sys.stderr, flush=True)
@@ -243,7 +249,7 @@ class PlantProcess:
                 return True
             wake = deadline if self.sensor_line.next_delivery() is None else min(
                 deadline, self.sensor_line.next_delivery())
-            for answer in self._answers(self.link.receive(max(0.0, wake - now))):
+            for answer in self._answers(self.link.receive_datagrams(max(0.0, wake - now))):
                 self.last_actuator_wall = time.monotonic()
                 self.actuator_line.push(self.last_actuator_wall, answer)
         return False
@@ -253,7 +259,7 @@ class PlantProcess:
     def run(self) -> dict:
         """Fly until stopped or ``duration_s`` of simulated time; returns the link statistics."""
         self.warm_up()
-        while not self.stopping and not self.link.receive(0.1):
+        while not self.stopping and not self.link.receive_datagrams(0.1):
             pass  # the autopilot speaks first, so the plant learns where it is
         self.last_actuator_wall = time.monotonic()
         start = time.monotonic()

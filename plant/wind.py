@@ -39,6 +39,8 @@ class WindParams:
 class Wind:
     """Seeded wind sample stream at a fixed step; ``next(n)`` returns the next n samples (n, 6)."""
 
+    CHUNK = 4096  # samples drawn at a time; the stream does not depend on it
+
     def __init__(self, params: WindParams, step_s: float, seed: int) -> None:
         self.params = params
         self._mean = np.array(params.mean_force_n + params.mean_moment_nm, dtype=float)
@@ -47,13 +49,19 @@ class Wind:
         self._drive = math.sqrt(1.0 - self._decay ** 2)
         self._rng = np.random.default_rng(seed)
         self._gust = self._sigma * self._rng.standard_normal(6)
+        self._ahead = np.empty((0, 6))  # drawn but not yet handed out (draws are chunk-invariant)
 
     def next(self, n: int) -> np.ndarray:
         """The next ``n`` wind samples, shape (n, 6)."""
-        out = np.empty((n, 6))
         if not self._sigma.any():
-            out[:] = self._mean
-            return out
+            return np.tile(self._mean, (n, 1))
+        if self._ahead.shape[0] < n:
+            self._ahead = np.concatenate([self._ahead, self._draw(max(n, self.CHUNK))])
+        out, self._ahead = self._ahead[:n], self._ahead[n:]
+        return out
+
+    def _draw(self, n: int) -> np.ndarray:
+        out = np.empty((n, 6))
         drive = self._sigma * self._drive * self._rng.standard_normal((n, 6))
         _recurse(drive, self._decay, self._gust, out)
         self._gust = out[-1].copy()
