@@ -8,7 +8,8 @@ Figures printed:
   scenario measured in this run (the baseline), with the wall time per tick;
 * the per-tick cost of the parts of a lockstep round trip, measured one by one in this process:
   physics (4 steps), encoding the sensor datagram, decoding it, control, encoding and decoding
-  the answer, and a bare UDP ping-pong between two processes (the socket floor);
+  the answer (the compiled codec of ``link.fastcodec.HotPath``), and a bare UDP ping-pong
+  between two processes (the socket floor);
 * stock pymavlink encoding and decoding of the same three messages, for comparison;
 * real time at 250 Hz and 500 Hz: the autopilot's loop period jitter (p50, p99, max) and the
   deadlines it missed (periods over 1.5x nominal).
@@ -76,28 +77,28 @@ def breakdown() -> dict[str, float]:
 
     from autopilot.flight_controller import FlightController
     from autopilot.gains import load_gains
-    from link.fastcodec import FastCodec
-    from link.hil import actuator_packet, odometry_packet, sensor_packet
+    from link.fastcodec import HotPath
     from plant.airframe import load_airframe
     from plant.vehicle import Plant
 
     af = load_airframe()
     plant = Plant(af, 1000.0, actuator="ideal")
-    codec = FastCodec(mavlink.MAVLink(None, srcSystem=1, srcComponent=1))
+    hot = HotPath(mavlink.MAVLink(None, srcSystem=1, srcComponent=1))
+    hot.warm_up()
     x = plant.state[0]
     v3 = np.array([0.1, 0.2, -9.8])
-    sensor = sensor_packet(codec, 1, v3, v3, v3, 1000.0, 10.0, 15.0) + odometry_packet(codec, 1, x[:13])
-    answer = actuator_packet(codec, 1, np.full(4, 0.4), True, True)
+    s13 = np.concatenate([v3, v3, v3, [1000.0, 0.0, 10.0, 15.0]])
+    sensor = hot.sensor_datagram(1, s13, x[:13], 0x1BFF)
+    answer = hot.actuator_packet(1, np.full(4, 0.4), True, True)
     controller = FlightController(load_gains("pd-ga"), af, 1000.0)
     odom, ref = x[None, :13].copy(), np.zeros(18)
     out = {
         "physics (4 steps)": per_us(lambda: plant.step(np.full(4, 0.426), 4)),
-        "encode sensor datagram": per_us(lambda: sensor_packet(codec, 1, v3, v3, v3, 1000.0, 10.0, 15.0)
-                                         + odometry_packet(codec, 1, x[:13])),
-        "decode sensor datagram": per_us(lambda: codec.decode_all(sensor)),
+        "encode sensor datagram": per_us(lambda: hot.sensor_datagram(1, s13, x[:13], 0x1BFF)),
+        "decode sensor datagram (odometry)": per_us(lambda: hot.odometry(sensor)),
         "control": per_us(lambda: controller.update(0, odom, ref, True)),
-        "encode answer": per_us(lambda: actuator_packet(codec, 1, np.full(4, 0.4), True, True)),
-        "decode answer": per_us(lambda: codec.decode_all(answer)),
+        "encode answer": per_us(lambda: hot.actuator_packet(1, np.full(4, 0.4), True, True)),
+        "decode answer": per_us(lambda: hot.actuators(answer)),
         "UDP ping-pong (socket floor)": udp_ping_pong_us(),
     }
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
