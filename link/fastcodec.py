@@ -1,11 +1,11 @@
 """A lean MAVLink 2 codec for the hot lockstep messages, byte-for-byte identical to pymavlink.
 
 pymavlink builds a message object per packet and computes the X.25 checksum in a Python loop;
-at 250-500 ticks a second that is most of a lockstep round trip. Here the payload is packed with
-pymavlink's own ``struct`` layout of the message class, trailing zero bytes are trimmed as
-MAVLink 2 requires, and the checksum (with the message's CRC_EXTRA) runs compiled. Decoding
-verifies the checksum the same way and returns a light ``FastMessage`` with the message's field
-names. Signed packets and other messages go through pymavlink unchanged.
+at 250-500 ticks a second that is most of a lockstep round trip. ``HotPath`` writes and reads
+whole packets in one compiled call (payload in the message's wire order, trailing zero bytes
+trimmed as MAVLink 2 requires, checksum with the message's CRC_EXTRA); ``FastCodec`` decodes
+any hot message into a light ``FastMessage`` with pymavlink's field names, using pymavlink's own
+``struct`` layout. Signed packets and other messages go through pymavlink unchanged.
 """
 
 from __future__ import annotations
@@ -79,26 +79,10 @@ class _Layout:
 
 
 class FastCodec:
-    """Encoder/decoder of HIL_SENSOR, ODOMETRY and HIL_ACTUATOR_CONTROLS sharing ``mav``'s sequence.
+    """Decoder of HIL_SENSOR, ODOMETRY and HIL_ACTUATOR_CONTROLS into ``FastMessage`` objects."""
 
-    ``mav`` is the pymavlink ``MAVLink`` object of the endpoint, so packets from either path
-    carry one continuous sequence number and the same system and component ids.
-    """
-
-    def __init__(self, mav) -> None:
-        self.mav = mav
+    def __init__(self) -> None:
         self.layouts = {cls.id: _Layout(cls) for cls in HOT_MESSAGES}
-
-    def encode(self, cls, *values) -> bytes:
-        """Packet of message class ``cls`` from its field values in wire order (``ordered_fieldnames``)."""
-        payload = cls.unpacker.pack(*values).rstrip(b"\x00") or b"\x00"
-        mav = self.mav
-        header = _HEADER.pack(_STX, len(payload), 0, 0, mav.seq, mav.srcSystem, mav.srcComponent,
-                              cls.id & 0xFFFF, cls.id >> 16)
-        body = header + payload
-        crc = x25_crc(np.frombuffer(body, dtype=np.uint8)[1:], cls.crc_extra)
-        mav.seq = (mav.seq + 1) % 256
-        return body + struct.pack("<H", crc)
 
     def decode(self, packet: bytes) -> FastMessage | None:
         """The message in ``packet`` if it is exactly one unsigned hot message with a valid CRC."""

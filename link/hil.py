@@ -5,6 +5,9 @@ what is filled) and ODOMETRY (the true state, local NED, float32) with the same 
 HIL_GPS at a lower rate. Autopilot -> plant: exactly one HIL_ACTUATOR_CONTROLS per tick, echoing
 ``time_usec``, motors in ``controls[0..3]`` (0..1, zero when disarmed), the armed bit in ``mode``
 and the lockstep bit in ``flags``.
+
+The hot messages are written by ``link.fastcodec.HotPath`` (compiled, byte for byte what
+pymavlink writes); this module holds the layout facts and the readers for everything else.
 """
 
 from __future__ import annotations
@@ -23,33 +26,14 @@ SENSOR_FIELDS = (mavlink.HIL_SENSOR_UPDATED_XACC | mavlink.HIL_SENSOR_UPDATED_YA
                  | mavlink.HIL_SENSOR_UPDATED_ZMAG | mavlink.HIL_SENSOR_UPDATED_ABS_PRESSURE
                  | mavlink.HIL_SENSOR_UPDATED_PRESSURE_ALT | mavlink.HIL_SENSOR_UPDATED_TEMPERATURE)
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
-_UNUSED_CONTROLS = (0.0,) * 12
-UNKNOWN_COVARIANCE = (math.nan,) + (0.0,) * 20  # "unknown": NaN in the first element
-_ODOMETRY_TAIL = (*UNKNOWN_COVARIANCE, *UNKNOWN_COVARIANCE, mavlink.MAV_FRAME_LOCAL_NED,
-                  mavlink.MAV_FRAME_LOCAL_NED, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
 
-
-def sensor_packet(codec, time_usec: int, specific_force: np.ndarray, rates: np.ndarray,
-                  mag: np.ndarray, pressure_hpa: float, altitude_m: float,
-                  temperature_c: float) -> bytes:
-    """HIL_SENSOR with accelerometer (m/s^2), gyro (rad/s), mag (gauss) and baro filled."""
-    return codec.encode(mavlink.MAVLink_hil_sensor_message, time_usec, *specific_force.tolist(),
-                        *rates.tolist(), *mag.tolist(), pressure_hpa, 0.0, altitude_m,
-                        temperature_c, SENSOR_FIELDS, 0)
-
-
-def odometry_packet(codec, time_usec: int, odometry: np.ndarray) -> bytes:
-    """ODOMETRY of ``[pos NED, vel NED, quat wxyz, body rates]``: pose and velocity in LOCAL_NED."""
-    o = odometry.tolist()
-    return codec.encode(mavlink.MAVLink_odometry_message, time_usec, *o[0:3], *o[6:10], *o[3:6],
-                        *o[10:13], *_ODOMETRY_TAIL)
 
 
 _ODOMETRY_PICK = (1, 2, 3, 8, 9, 10, 4, 5, 6, 7, 11, 12, 13)  # wire order -> our layout
 
 
 def odometry_array(msg) -> np.ndarray:
-    """The 13-value odometry vector of an ODOMETRY message (inverse of ``odometry_packet``)."""
+    """The 13-value odometry vector ``[pos NED, vel NED, quat wxyz, body rates]`` of an ODOMETRY."""
     values = getattr(msg, "values", None)
     if values is not None:  # a FastMessage: pick straight from the unpacked wire tuple
         return np.array([values[i] for i in _ODOMETRY_PICK])
@@ -67,15 +51,6 @@ def gps_message(mav, time_usec: int, odometry: np.ndarray, home: Home):
                               int(round(alt * 1000)), 50, 80, int(round(ground * 100)),
                               int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)),
                               cog, 12)
-
-
-def actuator_packet(codec, time_usec: int, command: np.ndarray, armed: bool,
-                    lockstep: bool) -> bytes:
-    """HIL_ACTUATOR_CONTROLS with the four motor commands (zeros when disarmed)."""
-    controls = command[:4].tolist() if armed else [0.0] * 4
-    mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
-    return codec.encode(mavlink.MAVLink_hil_actuator_controls_message, time_usec,
-                        LOCKSTEP_FLAG if lockstep else 0, *controls, *_UNUSED_CONTROLS, mode)
 
 
 def actuator_command(msg) -> tuple[np.ndarray, bool]:

@@ -42,7 +42,7 @@ class UdpEndpoint:
         self.sock.setblocking(False)
         self.peer = peer
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
-        self.codec = FastCodec(self.mav)
+        self.codec = FastCodec()
         self.hot = HotPath(self.mav)
         self.parser = mavlink.MAVLink(None)
         self.parser.robust_parsing = True
