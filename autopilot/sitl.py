@@ -175,16 +175,3 @@ class AutopilotProcess:
             np.savez(self.log_path, **{k: np.array(v) for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats
-
-
-def loop_timing(periods_s: list[float], nominal_s: float) -> dict:
-    """Period statistics of a real-time loop: p50, p99, max and deadlines missed (> 1.5 periods)."""
-    if not periods_s:
-        return {"samples": 0}
-    p = np.asarray(periods_s)
-    jitter = np.abs(p - nominal_s)
-    return {"samples": int(p.size), "period_p50_s": float(np.median(p)),
-            "jitter_p50_s": float(np.percentile(jitter, 50)),
-            "jitter_p99_s": float(np.percentile(jitter, 99)), "jitter_max_s": float(jitter.max()),
-            "missed_deadlines": int((p > 1.5 * nominal_s).sum())}
-

@@ -84,11 +84,6 @@ class FastCodec:
     def __init__(self) -> None:
         self.layouts = {cls.id: _Layout(cls) for cls in HOT_MESSAGES}
 
-    def decode(self, packet: bytes) -> FastMessage | None:
-        """The message in ``packet`` if it is exactly one unsigned hot message with a valid CRC."""
-        messages = self.decode_all(packet)
-        return messages[0] if messages is not None and len(messages) == 1 else None
-
     def decode_all(self, data: bytes) -> list[FastMessage] | None:
         """All messages of a datagram if every packet in it is an unsigned hot message with a
         valid CRC; otherwise None (leave the datagram to pymavlink)."""

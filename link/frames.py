@@ -25,20 +25,6 @@ def quat_to_euler(q: np.ndarray) -> tuple[float, float, float]:
 
 
 @kernel
-def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of ZYX Euler angles in rad (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    q = np.empty(4)
-    q[0] = cr * cp * cy + sr * sp * sy
-    q[1] = sr * cp * cy - cr * sp * sy
-    q[2] = cr * sp * cy + sr * cp * sy
-    q[3] = cr * cp * sy - sr * sp * cy
-    return q
-
-
-@kernel
 def euler_rates(roll: float, pitch: float, p: float, q: float, r: float) -> tuple[float, float, float]:
     """Euler-angle rates (rad/s) from FRD body rates (p, q, r): the inverse of the paper's eq. (2).
 
@@ -50,16 +36,6 @@ def euler_rates(roll: float, pitch: float, p: float, q: float, r: float) -> tupl
     pitch_rate = q * cr - r * sr
     yaw_rate = (q * sr + r * cr) / cp
     return roll_rate, pitch_rate, yaw_rate
-
-
-def quat_to_rotation(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix R (body FRD -> earth NED) of the unit quaternion q = (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 @kernel

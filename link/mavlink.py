@@ -12,7 +12,6 @@ import os
 import select
 import socket
 import time
-from typing import Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -133,8 +132,3 @@ class UdpEndpoint:
         self.sock.close()
         if self.tap is not None:
             self.tap.flush()
-
-
-def first_of(messages: Iterable, kind: str):
-    """The first message of type ``kind`` in ``messages``, or None."""
-    return next((m for m in messages if m.get_type() == kind), None)

@@ -52,13 +52,3 @@ def trim_integral(speed_rad_s: float, airframe: Airframe) -> float:
     if airframe.esc.ki_pwm_per_rad == 0.0 or speed_rad_s <= 0.0:
         return 0.0
     return speed_rad_s / airframe.motor.dc_gain_rad_s_per_pwm / airframe.esc.ki_pwm_per_rad
-
-
-def command_to_speed(command, speed_max_rad_s: float):
-    """Rotor-speed setpoint (rad/s) of a normalized motor command; 0 for commands <= 0."""
-    return np.maximum(np.asarray(command, dtype=float), 0.0) * speed_max_rad_s
-
-
-def speed_to_command(speed_rad_s, speed_max_rad_s: float):
-    """Normalized motor command of a rotor-speed setpoint (inverse of ``command_to_speed``)."""
-    return np.asarray(speed_rad_s, dtype=float) / speed_max_rad_s
