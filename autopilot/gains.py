@@ -172,3 +172,20 @@ def rate_divisors(options: Options, physics_rate_hz: float) -> tuple[int, int]:
     sub = ratio(physics_rate_hz, options.inner_rate_hz, "options.inner_rate_hz")
     outer = ratio(options.inner_rate_hz, options.outer_rate_hz, "options.outer_rate_hz")
     return sub, outer
+
+
+def gains_mapping(gains: Gains) -> dict:
+    """The gain file's mapping of ``gains`` (the inverse of ``gains_from_mapping``)."""
+    import dataclasses
+    data = dataclasses.asdict(gains)
+    order = ("controller", "source", "roll", "pitch", "yaw", "altitude", "x", "y", "options")
+    return {key: data[key] for key in order}
+
+
+def write_gains(gains: Gains, path: str | Path, header: str = "") -> Path:
+    """Write ``gains`` as a gain file that ``load_gains`` (and ``--gains``) reads back."""
+    import yaml
+    path = Path(path)
+    comment = "".join(f"# {line}\n" for line in header.splitlines())
+    path.write_text(comment + yaml.safe_dump(gains_mapping(gains), sort_keys=False))
+    return path

@@ -7,12 +7,14 @@ times:
   height above the start in metres, so a climb is a positive value); the step and up-down-up
   tests of the paper's Figures 7-14. The attitude steps fly without the position loop.
 * ``helix``: eq. (58), x = A sin(w t), y = A cos(w t), z = c t + b (NED).
+* ``point``: a position step from one NED point to another (the outer loop's tuning step).
 * ``triangle``: the curved triangle of eq. (57), x = A sin(w t), y = -A sin(w t) cos(w t),
   z = A cos(w t) + b (NED). The print's ``cos(omega t)`` has no omega defined; w is used.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -50,6 +52,18 @@ class StepsReference:
 
     def start_position(self) -> np.ndarray:
         return np.zeros(3)
+
+    def step(self, axis: str) -> tuple[float, float, float, float] | None:
+        """(start time s, end time s, initial, target) of the first step, None off its axis.
+
+        The window ends at the next step; values in SI (rad, NED z in m).
+        """
+        if axis != AXIS_OF_LOOP[self.axis]:
+            return None
+        t0 = self.times_s[0]
+        t1 = self.times_s[1] if len(self.times_s) > 1 else math.inf
+        initial = self.level(np.array([t0 - 1e-9]))[0] if t0 > 0 else 0.0
+        return t0, t1, initial, self.level(np.array([t0]))[0]
 
     def level(self, t_s: np.ndarray) -> np.ndarray:
         """The commanded value in SI (rad, or NED z in m) at each time."""
@@ -116,7 +130,34 @@ class TriangleReference:
         return ref
 
 
-Reference = Union[StepsReference, HelixReference, TriangleReference]
+@dataclass(frozen=True)
+class PointReference:
+    """A position step: hold ``start_ned_m`` until ``time_s``, then ``target_ned_m`` (NED, m).
+
+    The outer position loop is tuned on it (``step-position``); yaw is held at 0.
+    """
+
+    start_ned_m: tuple[float, float, float] = (0.0, 0.0, -2.0)
+    target_ned_m: tuple[float, float, float] = (0.5, 0.5, -2.0)
+    time_s: float = field(default=0.0, metadata=limits(ge=0))
+    kind: str = "point"
+    axes = ("x", "y", "z")
+    position_control = True
+
+    def start_position(self) -> np.ndarray:
+        return np.array(self.start_ned_m, dtype=float)
+
+    def step(self, axis: str) -> tuple[float, float, float, float] | None:
+        """(start time s, end time s, initial, target) of ``axis``'s step, None if it holds."""
+        i = "xyz".index(axis)
+        a, b = self.start_ned_m[i], self.target_ned_m[i]
+        return None if a == b else (self.time_s, math.inf, a, b)
+
+    def __call__(self, t_s: np.ndarray) -> np.ndarray:
+        ref = np.zeros((t_s.size, N_REF))
+        after = (np.asarray(t_s) >= self.time_s)[:, None]
+        ref[:, R_POS:R_POS + 3] = np.where(after, self.target_ned_m, self.start_ned_m)
+        return ref
 
 
-Reference = Union[StepsReference, HelixReference, TriangleReference]
+Reference = Union[StepsReference, HelixReference, TriangleReference, PointReference]

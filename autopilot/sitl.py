@@ -24,6 +24,7 @@ to the commander themselves.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -135,11 +136,14 @@ class AutopilotProcess:
         heartbeat = self.plant.mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR,
                                                     mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
         last_heard = time.monotonic()
-        last_heartbeat = 0.0
+        last_heartbeat = -math.inf
         reported = False
         while not self.stopping:
-            messages = self.plant.receive_datagrams(0.01 if self.ground_stations else 0.05,
-                                                    self.spin_s)
+            if not self.stats["ticks"] and time.monotonic() - last_heartbeat > 0.2:
+                self.plant.send(heartbeat)  # lets the plant learn where we are
+                last_heartbeat = time.monotonic()
+            # short waits: a stop signal is seen within 5 ms (select resumes after a handler)
+            messages = self.plant.receive_datagrams(0.005, self.spin_s)
             now = time.monotonic()
             for station in self.ground_stations:
                 station.poll(now, self.odometry)
@@ -168,9 +172,6 @@ class AutopilotProcess:
                 reported = True
             if self.exit_after_s is not None and self.stats["ticks"] and now - last_heard > self.exit_after_s:
                 break
-            if not self.stats["ticks"] and now - last_heartbeat > 0.2:
-                self.plant.send(heartbeat)  # lets the plant learn where we are
-                last_heartbeat = now
         if self.log_path is not None:
             np.savez(self.log_path, **{k: np.array(v) for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})

@@ -4,15 +4,26 @@ The plant binds an ephemeral port and prints it (``plant: listening on udp:HOST:
 autopilot is started pointing at it. Both are children of the caller: ``close`` (or leaving the
 ``with`` block) sends SIGTERM, waits, and kills what is still alive, so no child outlives its
 pair.
+
+``ProcessPair`` starts two fresh interpreters (most of a second here: imports and the numba
+cache). ``ForkedPair`` forks them from the calling process instead, which must be a warm
+template that has already imported and compiled everything (``tuning.template``): a pair then
+starts in milliseconds. Forked children die with their parent (``die_with_parent``).
 """
 
 from __future__ import annotations
 
 import os
+import select
+import signal
 import subprocess
 import sys
 import time
-from typing import Sequence
+import traceback
+from pathlib import Path
+from typing import Callable, Sequence
+
+from link.process import die_with_parent
 
 
 class LaunchError(RuntimeError):
@@ -65,6 +76,132 @@ class ProcessPair:
                 proc.communicate()
 
     def __enter__(self) -> "ProcessPair":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+
+Main = Callable[[Sequence[str]], int]
+
+
+def _fork(main: Main, argv: Sequence[str], stdout_fd: int, stderr_path: Path) -> int:
+    """Fork a child that runs ``main(argv)`` and exits with its return code; the child's pid."""
+    pid = os.fork()
+    if pid:
+        return pid
+    code = 1
+    try:  # the child: never return into the caller's stack
+        die_with_parent()
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        err = os.open(stderr_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(err, 2)
+        os.dup2(stdout_fd, 1)
+        sys.stdout = os.fdopen(1, "w", buffering=1, closefd=False)
+        sys.stderr = os.fdopen(2, "w", buffering=1, closefd=False)
+        code = int(main(list(argv)) or 0)
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        finally:
+            os._exit(code)
+
+
+class ForkedPair:
+    """A plant and an autopilot forked from this (warm) process, talking over loopback UDP.
+
+    ``plant_main`` and ``autopilot_main`` are the processes' ``main(argv)`` functions; the plant
+    is given ``--port 0`` and the autopilot ``--plant HOST:PORT``. ``start_s`` is the wall time
+    from the first fork to the autopilot forked with the plant listening. Output goes to files
+    in ``workdir`` (the plant's stdout is read through a pipe for its address).
+    """
+
+    def __init__(self, plant_main: Main, plant_args: Sequence[str], autopilot_main: Main,
+                 autopilot_args: Sequence[str], workdir: Path, start_timeout_s: float = 10.0) -> None:
+        self.workdir = Path(workdir)
+        self.pids: dict[str, int] = {}
+        self.codes: dict[str, int] = {}
+        t0 = time.perf_counter()
+        read_fd, write_fd = os.pipe()
+        try:
+            self.pids["plant"] = _fork(plant_main, ["--port", "0", *plant_args], write_fd,
+                                       self.workdir / "plant.err")
+            os.close(write_fd)
+            line = self._read_line(read_fd, start_timeout_s)
+        finally:
+            os.close(read_fd)
+        if "listening on udp:" not in line:
+            self.close()
+            raise LaunchError(f"plant did not start: {line}{self.stderr('plant')}")
+        self.plant_address = line.strip().rsplit("udp:", 1)[1]
+        with open(self.workdir / "autopilot.out", "w") as out:
+            self.pids["autopilot"] = _fork(autopilot_main, ["--plant", self.plant_address,
+                                                            *autopilot_args], out.fileno(),
+                                           self.workdir / "autopilot.err")
+        self.start_s = time.perf_counter() - t0
+
+    @staticmethod
+    def _read_line(fd: int, timeout_s: float) -> str:
+        data, deadline = b"", time.monotonic() + timeout_s
+        while b"\n" not in data:
+            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+            chunk = os.read(fd, 4096) if ready else b""
+            if not chunk:
+                break
+            data += chunk
+        return data.decode(errors="replace").split("\n", 1)[0]
+
+    def stderr(self, name: str) -> str:
+        """What process ``name`` wrote to its standard error so far."""
+        path = self.workdir / f"{name}.err"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    def _reap(self, name: str, block: bool) -> bool:
+        """Collect ``name``'s exit code; True once it has exited."""
+        if name in self.codes:
+            return True
+        pid = self.pids.get(name)
+        if pid is None:
+            return True
+        done, status = os.waitpid(pid, 0 if block else os.WNOHANG)
+        if done:
+            self.codes[name] = os.waitstatus_to_exitcode(status)
+        return bool(done)
+
+    def wait(self, name: str, timeout_s: float) -> int | None:
+        """Wait up to ``timeout_s`` for process ``name`` to exit; its exit code, or None."""
+        if self._reap(name, block=False):
+            return self.codes[name]
+        fd = os.pidfd_open(self.pids[name])  # readable once the process has exited
+        try:
+            select.select([fd], [], [], max(0.0, timeout_s))
+        finally:
+            os.close(fd)
+        return self.codes[name] if self._reap(name, block=False) else None
+
+    def terminate(self, name: str, grace_s: float = 2.0) -> int:
+        """SIGTERM ``name`` (it stops cleanly and writes its log), SIGKILL after ``grace_s``."""
+        if not self._reap(name, block=False):
+            os.kill(self.pids[name], signal.SIGTERM)
+            if self.wait(name, grace_s) is None:
+                os.kill(self.pids[name], signal.SIGKILL)
+                self._reap(name, block=True)
+        return self.codes[name]
+
+    def close(self) -> None:
+        """Kill whatever is still running and reap it: no child outlives the pair."""
+        for name in self.pids:
+            if not self._reap(name, block=False):
+                os.kill(self.pids[name], signal.SIGKILL)
+                self._reap(name, block=True)
+
+    def __enter__(self) -> "ForkedPair":
         return self
 
     def __exit__(self, *_exc) -> None:

@@ -9,3 +9,17 @@ def install_stop_handlers(process) -> None:
     """SIGINT and SIGTERM call ``process.stop()``: its loop ends, logs are written, sockets closed."""
     signal.signal(signal.SIGINT, process.stop)
     signal.signal(signal.SIGTERM, process.stop)
+
+
+def die_with_parent(sig: int = signal.SIGKILL) -> None:
+    """Ask Linux to send ``sig`` to this process when its parent dies (``PR_SET_PDEATHSIG``).
+
+    Forked pairs and warm templates call it first, so no child outlives a killed tuner. It is a
+    no-op where ``prctl`` is not available.
+    """
+    import ctypes
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass

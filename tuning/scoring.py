@@ -1,8 +1,8 @@
 """Scores of a flown scenario: per-axis step, integral and tracking metrics, and the objective J.
 
 Axes are ``x, y, z`` (NED, m) and ``roll, pitch, yaw`` (rad). A step scenario is scored on its
-commanded axis: step metrics of its first step (over the window up to the next step), error
-integrals and tracking metrics over the whole flight. Trajectories are scored on x, y, z.
+commanded axes: step metrics of the first step (over the window up to the next step, as the
+reference's ``step`` gives it), error integrals and tracking metrics over the whole flight. Trajectories are scored on x, y, z.
 J (eq. 56) has one term per inner loop, with the attitude errors taken against the references
 the inner loop was given (from the outer loop on trajectories); U1 enters as the scenario's
 ``u1_convention`` says.
@@ -19,7 +19,6 @@ from link.frames import euler_from_quats
 from tuning.flight import FlightLog
 from tuning.metrics import (Objective, effort_u1, error_integrals, objective, step_metrics,
                             tracking_metrics)
-from autopilot.references import StepsReference
 
 ANGLE_AXES = ("roll", "pitch", "yaw")
 DIVERGED_ERROR_M = 50.0
@@ -83,12 +82,10 @@ def score(log: FlightLog, vehicle: int = 0) -> FlightScore:
         integrals = error_integrals(t, e)
         tracking = tracking_metrics(ref, flown)
         step = (None, None, None)
-        if isinstance(reference, StepsReference) and not diverged:
-            t0 = reference.times_s[0]
-            t1 = reference.times_s[1] if len(reference.times_s) > 1 else math.inf
+        window_spec = reference.step(axis) if hasattr(reference, "step") and not diverged else None
+        if window_spec is not None:
+            t0, t1, initial, target = window_spec
             window = (t >= t0) & (t < t1)
-            target = reference.level(np.array([t0]))[0]
-            initial = reference.level(np.array([t0 - 1e-9]))[0] if t0 > 0 else 0.0
             if window.sum() >= 2:
                 sm = step_metrics(t[window], flown[window], initial, target)
                 step = (sm.rise_time_s, sm.overshoot_pct, sm.settling_time_s)

@@ -11,12 +11,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 from autopilot.gains import load_gains
-from link.launch import LaunchError, ProcessPair
+from link.launch import ForkedPair, LaunchError, ProcessPair
 from link.shaping import Impairment
 from plant.airframe import load_airframe
 from tuning.flight import FlightLog
@@ -37,13 +38,52 @@ def _plant_args(scenario: Scenario, inner_rate_hz: float, airframe: str, log: Pa
     return args + ["--link-seed", str(link_seed)] + (["--realtime"] if realtime else [])
 
 
+class PairTimeout(LaunchError):
+    """The pair did not finish its flight within the timeout (both processes were killed)."""
+
+
+def _run_pair(plant_args: list[str], autopilot_args: list[str], workdir: Path, timeout_s: float,
+              fork: bool) -> float:
+    """Fly one pair to the end of the plant's duration; the pair's start cost in seconds.
+
+    ``fork``: fork both processes from this (warm) process (``link.launch.ForkedPair``), and
+    stop the autopilot as soon as the plant is done; otherwise start two interpreters.
+    """
+    if not fork:
+        t0 = time.perf_counter()
+        with ProcessPair(plant_args, autopilot_args + ["--exit-after-s", "0.5"]) as pair:
+            start_s = time.perf_counter() - t0
+            try:
+                results = pair.wait(timeout_s)
+            except LaunchError as exc:
+                raise PairTimeout(str(exc)) from None
+        for name, (code, _out, err) in results.items():
+            if code != 0:
+                raise LaunchError(f"{name} exited with {code}: {err.strip()}")
+        return start_s
+    from autopilot.__main__ import main as autopilot_main
+    from plant.__main__ import main as plant_main
+    with ForkedPair(plant_main, plant_args, autopilot_main, autopilot_args, workdir) as pair:
+        if pair.wait("plant", timeout_s) is None:
+            raise PairTimeout(f"the pair did not finish within {timeout_s:g} s")
+        pair.terminate("autopilot")
+        for name, code in pair.codes.items():
+            if code != 0:
+                raise LaunchError(f"{name} exited with {code}: {pair.stderr(name).strip()}")
+        return pair.start_s
+
+
 def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bool = False,
                   sensor: Impairment = Impairment(), actuator: Impairment = Impairment(),
-                  link_seed: int = 0, timeout_s: float | None = None) -> tuple[FlightLog, dict]:
+                  link_seed: int = 0, timeout_s: float | None = None,
+                  fork: bool = False) -> tuple[FlightLog, dict]:
     """Fly ``scenario`` with a plant and an autopilot process; (flight log, link statistics).
 
     ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept;
     ``sensor`` and ``actuator`` impair the two directions of the link (seeded by ``link_seed``).
+    ``fork`` forks the pair from this process (which should be warm, ``tuning.template``)
+    instead of starting two interpreters. Raises ``PairTimeout`` after ``timeout_s`` and
+    ``LaunchError`` when a process fails; the statistics include the pair's ``start_s``.
     """
     loaded = load_gains(gains)
     af = load_airframe(airframe)
@@ -52,16 +92,12 @@ def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bo
     with tempfile.TemporaryDirectory(prefix="quadsitl-") as tmp:
         plant_log, ap_log = Path(tmp) / "plant.npz", Path(tmp) / "autopilot.npz"
         reference = json.dumps(dataclasses.asdict(scenario.reference))
-        with ProcessPair(
-                _plant_args(scenario, loaded.options.inner_rate_hz, airframe, plant_log, realtime,
-                            sensor, actuator, link_seed),
-                ["--gains", gains, "--airframe", airframe, "--reference", reference,
-                 "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--exit-after-s", "0.5",
-                 "--log", str(ap_log)]) as pair:
-            results = pair.wait(timeout_s)
-        for name, (code, _out, err) in results.items():
-            if code != 0:
-                raise LaunchError(f"{name} exited with {code}: {err.strip()}")
+        start_s = _run_pair(
+            _plant_args(scenario, loaded.options.inner_rate_hz, airframe, plant_log, realtime,
+                        sensor, actuator, link_seed),
+            ["--gains", gains, "--airframe", airframe, "--reference", reference,
+             "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--log", str(ap_log)],
+            Path(tmp), timeout_s, fork)
         plant, ap = dict(np.load(plant_log)), dict(np.load(ap_log))
     n = plant["t_us"].size
     if n == 0 or ap["t_us"].size == 0:
@@ -83,7 +119,7 @@ def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bo
                     state[:, None, :13], reference, full(ap["attitude_ref"][latest])[:, None],
                     full(ap["u"][latest])[:, None], full(plant["command"])[:, None],
                     state[:, None, 13:17], float(plant["stats_wall_s"]), af.hover_thrust_n)
-    return log, link_statistics(plant, ap, realtime, int(n))
+    return log, {**link_statistics(plant, ap, realtime, int(n)), "start_s": start_s}
 
 
 def _percentiles(values: np.ndarray, name: str) -> dict:

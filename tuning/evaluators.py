@@ -1,0 +1,132 @@
+"""Evaluators: J of a population of candidates, flown in-process or through SITL pairs.
+
+* ``batch``: the whole population in one vectorized in-process flight (``tuning.flight``), the
+  same physics and control kernels the processes run.
+* ``sitl``: every candidate in a fresh plant process and a fresh autopilot process, connected
+  over UDP in lockstep, forked from the calling process (which should be warm:
+  ``tuning.template.warm_template``). A pair still flying after ``timeout_s`` is killed
+  (``timeout``); a pair whose process fails is recorded as ``crashed``; neither stops the run,
+  both get the finite ``DIVERGED_PENALTY``.
+
+``evaluate`` is what executors send to their workers; it returns an ``Evaluation``.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.gains import write_gains
+from link.launch import LaunchError
+from plant.airframe import load_airframe
+from tuning.flight import FlightLog, simulate
+from tuning.objective import DIVERGED_PENALTY, TuningProblem
+from tuning.sitl_flight import PairTimeout, fly_over_link
+
+EVALUATORS = ("sitl", "batch")
+STATUSES = ("ok", "diverged", "timeout", "crashed")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Objective values (P,), a status per candidate (``STATUSES``), and per-pair start costs.
+
+    ``start_s`` is the wall time to start each SITL pair (NaN for batch), ``wall_s`` the wall
+    time the evaluation took where it ran.
+    """
+
+    objective: np.ndarray
+    status: tuple[str, ...]
+    start_s: np.ndarray
+    wall_s: float
+
+    @property
+    def failed(self) -> np.ndarray:
+        return np.array([s != "ok" for s in self.status], dtype=bool)
+
+    @staticmethod
+    def concatenate(parts: list["Evaluation"], wall_s: float) -> "Evaluation":
+        return Evaluation(np.concatenate([p.objective for p in parts]),
+                          tuple(s for p in parts for s in p.status),
+                          np.concatenate([p.start_s for p in parts]), wall_s)
+
+
+def default_timeout_s(problem: TuningProblem) -> float:
+    """Timeout of one lockstep pair: 10 s plus the flight's duration (pairs run >= 10x real time)."""
+    return 10.0 + problem.scenario.duration_s
+
+
+def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation:
+    """J of every candidate, flown together as one vectorized in-process flight."""
+    t0 = time.perf_counter()
+    candidates = np.atleast_2d(candidates)
+    matrix = problem.gain_matrix(candidates)
+    log = simulate(problem.scenario, problem.base, load_airframe(problem.airframe),
+                   n_vehicles=matrix.shape[0], gain_matrix=matrix)
+    j, diverged = problem.cost(log)
+    return Evaluation(j, tuple("diverged" if d else "ok" for d in diverged),
+                      np.full(j.size, math.nan), time.perf_counter() - t0)
+
+
+def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray,
+                       timeout_s: float | None = None) -> tuple[FlightLog, dict]:
+    """Fly one candidate through a forked plant-autopilot pair; (flight log, link statistics)."""
+    with tempfile.TemporaryDirectory(prefix="quadsitl-candidate-") as tmp:
+        gains = write_gains(problem.gains(x), Path(tmp) / "gains.yaml")
+        return fly_over_link(problem.scenario, str(gains), problem.airframe, fork=True,
+                             timeout_s=timeout_s or default_timeout_s(problem))
+
+
+def evaluate_sitl(problem: TuningProblem, candidates: np.ndarray,
+                  timeout_s: float | None = None) -> Evaluation:
+    """J of every candidate, each flown by its own forked SITL pair, one after the other."""
+    t0 = time.perf_counter()
+    candidates = np.atleast_2d(candidates)
+    j = np.full(candidates.shape[0], DIVERGED_PENALTY)
+    start = np.full(candidates.shape[0], math.nan)
+    status = []
+    for i, x in enumerate(candidates):
+        try:
+            log, stats = fly_candidate_sitl(problem, x, timeout_s)
+        except PairTimeout:
+            status.append("timeout")
+            continue
+        except (LaunchError, OSError, ValueError):
+            status.append("crashed")
+            continue
+        cost, diverged = problem.cost(log)
+        j[i], start[i] = cost[0], stats["start_s"]
+        status.append("diverged" if diverged[0] else "ok")
+    return Evaluation(j, tuple(status), start, time.perf_counter() - t0)
+
+
+def evaluate(problem: TuningProblem, candidates: np.ndarray, evaluator: str,
+             timeout_s: float | None = None) -> Evaluation:
+    """J of ``candidates`` with the named evaluator (``EVALUATORS``)."""
+    if evaluator == "batch":
+        return evaluate_batch(problem, candidates)
+    if evaluator == "sitl":
+        return evaluate_sitl(problem, candidates, timeout_s)
+    raise ValueError(f"evaluator must be one of {', '.join(EVALUATORS)}, got {evaluator!r}")
+
+
+def fly_best(problem: TuningProblem, x: np.ndarray, evaluator: str,
+             timeout_s: float | None = None) -> dict:
+    """Step metrics of candidate ``x`` on the loop's axes, flown with ``evaluator``.
+
+    Returns ``{axis: {"rise_time_s", "overshoot_pct", "settling_time_s"}}`` for every axis the
+    scenario steps (roll, pitch, yaw, z; x and y for the position loop).
+    """
+    if evaluator == "sitl":
+        log, _ = fly_candidate_sitl(problem, x, timeout_s)
+    else:
+        log = simulate(problem.scenario, problem.gains(x), load_airframe(problem.airframe))
+    score = log.score()
+    keys = ("rise_time_s", "overshoot_pct", "settling_time_s")
+    return {axis: {k: m.as_dict()[k] for k in keys} for axis, m in score.metrics.items()
+            if m.rise_time_s is not None}
