@@ -82,11 +82,11 @@ class ProcessPair:
         self.close()
 
 
-Main = Callable[[Sequence[str]], int]
+Run = Callable[[], int]
 
 
-def _fork(main: Main, argv: Sequence[str], stdout_fd: int, stderr_path: Path) -> int:
-    """Fork a child that runs ``main(argv)`` and exits with its return code; the child's pid."""
+def _fork(run: Run, stdout_path: Path, stderr_path: Path) -> int:
+    """Fork a child that calls ``run()`` and exits with its return code; the child's pid."""
     pid = os.fork()
     if pid:
         return pid
@@ -95,12 +95,11 @@ def _fork(main: Main, argv: Sequence[str], stdout_fd: int, stderr_path: Path) ->
         die_with_parent()
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        err = os.open(stderr_path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        os.dup2(err, 2)
-        os.dup2(stdout_fd, 1)
+        for fd, path in ((1, stdout_path), (2, stderr_path)):
+            os.dup2(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
         sys.stdout = os.fdopen(1, "w", buffering=1, closefd=False)
         sys.stderr = os.fdopen(2, "w", buffering=1, closefd=False)
-        code = int(main(list(argv)) or 0)
+        code = int(run() or 0)
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
     except BaseException:
@@ -116,46 +115,19 @@ def _fork(main: Main, argv: Sequence[str], stdout_fd: int, stderr_path: Path) ->
 class ForkedPair:
     """A plant and an autopilot forked from this (warm) process, talking over loopback UDP.
 
-    ``plant_main`` and ``autopilot_main`` are the processes' ``main(argv)`` functions; the plant
-    is given ``--port 0`` and the autopilot ``--plant HOST:PORT``. ``start_s`` is the wall time
-    from the first fork to the autopilot forked with the plant listening. Output goes to files
-    in ``workdir`` (the plant's stdout is read through a pipe for its address).
+    ``plant`` and ``autopilot`` are the two processes' loops, already built in this process
+    with their sockets bound (so the pair needs no start-up handshake): each child calls its
+    function and exits with the returned code. ``start_s`` is the wall time of the two forks.
+    Output goes to ``NAME.out`` / ``NAME.err`` in ``workdir``.
     """
 
-    def __init__(self, plant_main: Main, plant_args: Sequence[str], autopilot_main: Main,
-                 autopilot_args: Sequence[str], workdir: Path, start_timeout_s: float = 10.0) -> None:
+    def __init__(self, plant: Run, autopilot: Run, workdir: Path) -> None:
         self.workdir = Path(workdir)
-        self.pids: dict[str, int] = {}
         self.codes: dict[str, int] = {}
         t0 = time.perf_counter()
-        read_fd, write_fd = os.pipe()
-        try:
-            self.pids["plant"] = _fork(plant_main, ["--port", "0", *plant_args], write_fd,
-                                       self.workdir / "plant.err")
-            os.close(write_fd)
-            line = self._read_line(read_fd, start_timeout_s)
-        finally:
-            os.close(read_fd)
-        if "listening on udp:" not in line:
-            self.close()
-            raise LaunchError(f"plant did not start: {line}{self.stderr('plant')}")
-        self.plant_address = line.strip().rsplit("udp:", 1)[1]
-        with open(self.workdir / "autopilot.out", "w") as out:
-            self.pids["autopilot"] = _fork(autopilot_main, ["--plant", self.plant_address,
-                                                            *autopilot_args], out.fileno(),
-                                           self.workdir / "autopilot.err")
+        self.pids = {name: _fork(run, self.workdir / f"{name}.out", self.workdir / f"{name}.err")
+                     for name, run in (("plant", plant), ("autopilot", autopilot))}
         self.start_s = time.perf_counter() - t0
-
-    @staticmethod
-    def _read_line(fd: int, timeout_s: float) -> str:
-        data, deadline = b"", time.monotonic() + timeout_s
-        while b"\n" not in data:
-            ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
-            chunk = os.read(fd, 4096) if ready else b""
-            if not chunk:
-                break
-            data += chunk
-        return data.decode(errors="replace").split("\n", 1)[0]
 
     def stderr(self, name: str) -> str:
         """What process ``name`` wrote to its standard error so far."""
@@ -166,10 +138,7 @@ class ForkedPair:
         """Collect ``name``'s exit code; True once it has exited."""
         if name in self.codes:
             return True
-        pid = self.pids.get(name)
-        if pid is None:
-            return True
-        done, status = os.waitpid(pid, 0 if block else os.WNOHANG)
+        done, status = os.waitpid(self.pids[name], 0 if block else os.WNOHANG)
         if done:
             self.codes[name] = os.waitstatus_to_exitcode(status)
         return bool(done)

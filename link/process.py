@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ctypes
 import signal
+
+_LIBC = ctypes.CDLL(None, use_errno=True)  # loaded once: forked children call prctl at start
 
 
 def install_stop_handlers(process) -> None:
@@ -17,9 +20,7 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
     Forked pairs and warm templates call it first, so no child outlives a killed tuner. It is a
     no-op where ``prctl`` is not available.
     """
-    import ctypes
     try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
-    except (OSError, AttributeError):
+        _LIBC.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except AttributeError:
         pass

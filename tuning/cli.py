@@ -1,4 +1,4 @@
-"""The ``quadsitl`` command: fly scenarios, report against the paper, replay motor logs."""
+"""The ``quadsitl`` command: fly scenarios, tune gains, report against the paper, replay logs."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from autopilot.gains import CONTROLLERS, load_gains, preset_names
 from link.config import ConfigError
 from link.launch import LaunchError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from tuning import tune_cli
 from tuning.scenarios import load_scenario, scenario_names
 
 
@@ -49,9 +50,14 @@ def _parser() -> argparse.ArgumentParser:
     fly.add_argument("--plot", metavar="FILE", help="draw the flight (PNG, PDF, SVG)")
 
     report = sub.add_parser("report", help="compare with the paper's tables")
-    report.add_argument("what", choices=("paper",))
+    report.add_argument("what", choices=("paper", "tuning"),
+                        help="paper: fly the presets against Tables 6-9, 13, 14; tuning RUN_DIR: "
+                             "a tuning run against Tables 6-12")
+    report.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="tuning run directory")
     report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
     report.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+
+    tune_cli.add_parser(sub)
 
     sweep = sub.add_parser("latency-sweep", help="metrics against link delay, per controller")
     sweep.add_argument("scenario", help="built-in name or scenario file")
@@ -165,9 +171,17 @@ def format_table(log, result, link: dict | None = None) -> str:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from tuning.report import paper_report
-
-    text = paper_report(load_airframe(args.airframe))
+    if args.what == "tuning":
+        from tuning.tuning_report import report_tuning
+        if not args.run_dir:
+            raise ConfigError("report tuning: give the RUN_DIR of a tuning run")
+        try:
+            text = report_tuning(args.run_dir) + "\n"
+        except FileNotFoundError as exc:
+            raise ConfigError(str(exc)) from None
+    else:
+        from tuning.report import paper_report
+        text = paper_report(load_airframe(args.airframe))
     print(text, end="")
     if args.markdown:
         Path(args.markdown).write_text(text)
@@ -255,7 +269,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return module.main(argv[1:])
     args = _parser().parse_args(argv)
     handlers = {"fly": _fly, "report": _report, "replay": _replay, "log": _log, "plot": _plot,
-                "latency-sweep": _latency_sweep}
+                "latency-sweep": _latency_sweep, "tune": tune_cli.run}
     try:
         return handlers[args.command](args)
     except (ConfigError, LaunchError) as exc:

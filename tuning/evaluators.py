@@ -14,16 +14,12 @@
 from __future__ import annotations
 
 import math
-import tempfile
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from autopilot.gains import write_gains
 from link.launch import LaunchError
-from plant.airframe import load_airframe
 from tuning.flight import FlightLog, simulate
 from tuning.objective import DIVERGED_PENALTY, TuningProblem
 from tuning.sitl_flight import PairTimeout, fly_over_link
@@ -66,7 +62,7 @@ def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation
     t0 = time.perf_counter()
     candidates = np.atleast_2d(candidates)
     matrix = problem.gain_matrix(candidates)
-    log = simulate(problem.scenario, problem.base, load_airframe(problem.airframe),
+    log = simulate(problem.scenario, problem.base, problem.airframe,
                    n_vehicles=matrix.shape[0], gain_matrix=matrix)
     j, diverged = problem.cost(log)
     return Evaluation(j, tuple("diverged" if d else "ok" for d in diverged),
@@ -76,10 +72,8 @@ def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation
 def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray,
                        timeout_s: float | None = None) -> tuple[FlightLog, dict]:
     """Fly one candidate through a forked plant-autopilot pair; (flight log, link statistics)."""
-    with tempfile.TemporaryDirectory(prefix="quadsitl-candidate-") as tmp:
-        gains = write_gains(problem.gains(x), Path(tmp) / "gains.yaml")
-        return fly_over_link(problem.scenario, str(gains), problem.airframe, fork=True,
-                             timeout_s=timeout_s or default_timeout_s(problem))
+    return fly_over_link(problem.scenario, problem.gains(x), problem.airframe, fork=True,
+                         timeout_s=timeout_s or default_timeout_s(problem))
 
 
 def evaluate_sitl(problem: TuningProblem, candidates: np.ndarray,
@@ -125,7 +119,7 @@ def fly_best(problem: TuningProblem, x: np.ndarray, evaluator: str,
     if evaluator == "sitl":
         log, _ = fly_candidate_sitl(problem, x, timeout_s)
     else:
-        log = simulate(problem.scenario, problem.gains(x), load_airframe(problem.airframe))
+        log = simulate(problem.scenario, problem.gains(x), problem.airframe)
     score = log.score()
     keys = ("rise_time_s", "overshoot_pct", "settling_time_s")
     return {axis: {k: m.as_dict()[k] for k in keys} for axis, m in score.metrics.items()

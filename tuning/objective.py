@@ -30,6 +30,7 @@ from scipy.integrate import trapezoid
 from autopilot.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gains, pack_gains
 from link.config import limits
 from link.frames import euler_from_quats
+from plant.airframe import Airframe
 from tuning.flight import FlightLog
 from tuning.scenarios import Scenario, load_scenario
 from tuning.scoring import DIVERGED_ERROR_M
@@ -57,14 +58,13 @@ class Weights:
 class TuningProblem:
     """One loop search: the base gains, the loop whose gains vary, its scenario and weights.
 
-    ``airframe`` is a path or name the processes' ``--airframe`` accepts. Bounds are the
-    paper's [0, 100] per gain.
+    Bounds are the paper's [0, 100] per gain.
     """
 
     base: Gains
     loop: str
     scenario: Scenario
-    airframe: str
+    airframe: Airframe
     weights: Weights = Weights()
     lower: float = 0.0
     upper: float = 100.0
@@ -74,7 +74,7 @@ class TuningProblem:
             raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {self.loop!r}")
 
     @classmethod
-    def for_loop(cls, base: Gains, loop: str, airframe: str, weights: Weights = Weights(),
+    def for_loop(cls, base: Gains, loop: str, airframe: Airframe, weights: Weights = Weights(),
                  scenario: Scenario | None = None) -> "TuningProblem":
         """The problem of ``loop`` on its standard scenario (``LOOP_SCENARIOS``)."""
         if loop not in LOOPS:

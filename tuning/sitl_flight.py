@@ -16,10 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from autopilot.gains import load_gains
+from autopilot.gains import Gains, load_gains
+from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.launch import ForkedPair, LaunchError, ProcessPair
+from link.mavlink import UdpEndpoint
+from link.process import install_stop_handlers
 from link.shaping import Impairment
-from plant.airframe import load_airframe
+from plant.airframe import Airframe, load_airframe
+from plant.sitl import PlantConfig, PlantProcess
 from tuning.flight import FlightLog
 from tuning.scenarios import Scenario
 
@@ -42,62 +46,105 @@ class PairTimeout(LaunchError):
     """The pair did not finish its flight within the timeout (both processes were killed)."""
 
 
-def _run_pair(plant_args: list[str], autopilot_args: list[str], workdir: Path, timeout_s: float,
-              fork: bool) -> float:
-    """Fly one pair to the end of the plant's duration; the pair's start cost in seconds.
+def _run_pair(plant_args: list[str], autopilot_args: list[str], timeout_s: float) -> float:
+    """Fly a pair of fresh interpreters to the end of the plant's duration; the start cost, s."""
+    t0 = time.perf_counter()
+    with ProcessPair(plant_args, autopilot_args + ["--exit-after-s", "0.5"]) as pair:
+        start_s = time.perf_counter() - t0
+        try:
+            results = pair.wait(timeout_s)
+        except LaunchError as exc:
+            raise PairTimeout(str(exc)) from None
+    for name, (code, _out, err) in results.items():
+        if code != 0:
+            raise LaunchError(f"{name} exited with {code}: {err.strip()}")
+    return start_s
 
-    ``fork``: fork both processes from this (warm) process (``link.launch.ForkedPair``), and
-    stop the autopilot as soon as the plant is done; otherwise start two interpreters.
+
+def _serve(process, endpoint: UdpEndpoint) -> int:
+    """A forked child's life: the process's loop until done or stopped, then close its socket."""
+    install_stop_handlers(process)
+    process.run()
+    endpoint.close()
+    return 0
+
+
+def _run_forked_pair(scenario: Scenario, gains: Gains, airframe: Airframe, workdir: Path,
+                     timeout_s: float, realtime: bool, sensor: Impairment, actuator: Impairment,
+                     link_seed: int) -> float:
+    """Fly a pair forked from this warm process; the start cost (building both loops, forking).
+
+    The loops are built here with the same settings the command lines of ``_plant_args`` give
+    (tests check both paths fly the same flight bit for bit), the plant's socket bound before
+    the autopilot is built, so both children start at once. The autopilot is stopped as soon
+    as the plant has flown the duration.
     """
-    if not fork:
-        t0 = time.perf_counter()
-        with ProcessPair(plant_args, autopilot_args + ["--exit-after-s", "0.5"]) as pair:
+    t0 = time.perf_counter()
+    plant_link = UdpEndpoint(("127.0.0.1", 0))
+    plant = PlantProcess(PlantConfig(
+        airframe=airframe, control_rate_hz=gains.options.inner_rate_hz,
+        physics_rate_hz=scenario.physics_rate_hz, actuator=scenario.actuator,
+        wind=scenario.wind, seed=scenario.seed, start_ned_m=tuple(scenario.start_position()),
+        start_hovering=True, ground=False, duration_s=scenario.duration_s, realtime=realtime,
+        sensor_link=sensor, actuator_link=actuator, link_seed=link_seed,
+        log_path=workdir / "plant.npz"), plant_link)
+    autopilot_link = UdpEndpoint(("127.0.0.1", 0), plant_link.address)
+    autopilot = AutopilotProcess(
+        gains, airframe, autopilot_link,
+        ReferenceCommander(scenario.reference, 1.0 / gains.options.inner_rate_hz),
+        physics_rate_hz=scenario.physics_rate_hz, log_path=workdir / "autopilot.npz")
+    try:
+        with ForkedPair(lambda: _serve(plant, plant_link), lambda: _serve(autopilot, autopilot_link),
+                        workdir) as pair:
             start_s = time.perf_counter() - t0
-            try:
-                results = pair.wait(timeout_s)
-            except LaunchError as exc:
-                raise PairTimeout(str(exc)) from None
-        for name, (code, _out, err) in results.items():
-            if code != 0:
-                raise LaunchError(f"{name} exited with {code}: {err.strip()}")
-        return start_s
-    from autopilot.__main__ import main as autopilot_main
-    from plant.__main__ import main as plant_main
-    with ForkedPair(plant_main, plant_args, autopilot_main, autopilot_args, workdir) as pair:
-        if pair.wait("plant", timeout_s) is None:
-            raise PairTimeout(f"the pair did not finish within {timeout_s:g} s")
-        pair.terminate("autopilot")
-        for name, code in pair.codes.items():
-            if code != 0:
-                raise LaunchError(f"{name} exited with {code}: {pair.stderr(name).strip()}")
-        return pair.start_s
+            plant_link.close()  # the children hold their own copies
+            autopilot_link.close()
+            if pair.wait("plant", timeout_s) is None:
+                raise PairTimeout(f"the pair did not finish within {timeout_s:g} s")
+            pair.terminate("autopilot")
+            for name, code in pair.codes.items():
+                if code != 0:
+                    raise LaunchError(f"{name} exited with {code}: {pair.stderr(name).strip()}")
+    finally:
+        plant_link.close()
+        autopilot_link.close()
+    return start_s
 
 
-def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bool = False,
+def fly_over_link(scenario: Scenario, gains: str | Gains, airframe: str | Airframe, *,
+                  realtime: bool = False,
                   sensor: Impairment = Impairment(), actuator: Impairment = Impairment(),
                   link_seed: int = 0, timeout_s: float | None = None,
                   fork: bool = False) -> tuple[FlightLog, dict]:
     """Fly ``scenario`` with a plant and an autopilot process; (flight log, link statistics).
 
-    ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept;
-    ``sensor`` and ``actuator`` impair the two directions of the link (seeded by ``link_seed``).
-    ``fork`` forks the pair from this process (which should be warm, ``tuning.template``)
-    instead of starting two interpreters. Raises ``PairTimeout`` after ``timeout_s`` and
+    ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept
+    (or, with ``fork``, loaded objects); ``sensor`` and ``actuator`` impair the two directions
+    of the link (seeded by ``link_seed``). ``fork`` forks the pair from this process (which
+    should be warm, ``tuning.template``) instead of starting two interpreters. Raises ``PairTimeout`` after ``timeout_s`` and
     ``LaunchError`` when a process fails; the statistics include the pair's ``start_s``.
     """
-    loaded = load_gains(gains)
-    af = load_airframe(airframe)
+    loaded = gains if not isinstance(gains, (str, Path)) else load_gains(gains)
+    af = airframe if not isinstance(airframe, (str, Path)) else load_airframe(airframe)
+    if fork:
+        gains_name = loaded.source
+    else:
+        gains_name = str(gains)
     if timeout_s is None:
         timeout_s = 60.0 + (scenario.duration_s * 1.5 if realtime else scenario.duration_s)
     with tempfile.TemporaryDirectory(prefix="quadsitl-") as tmp:
         plant_log, ap_log = Path(tmp) / "plant.npz", Path(tmp) / "autopilot.npz"
         reference = json.dumps(dataclasses.asdict(scenario.reference))
-        start_s = _run_pair(
-            _plant_args(scenario, loaded.options.inner_rate_hz, airframe, plant_log, realtime,
-                        sensor, actuator, link_seed),
-            ["--gains", gains, "--airframe", airframe, "--reference", reference,
-             "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--log", str(ap_log)],
-            Path(tmp), timeout_s, fork)
+        if fork:
+            start_s = _run_forked_pair(scenario, loaded, af, Path(tmp), timeout_s, realtime,
+                                       sensor, actuator, link_seed)
+        else:
+            start_s = _run_pair(
+                _plant_args(scenario, loaded.options.inner_rate_hz, str(airframe), plant_log,
+                            realtime, sensor, actuator, link_seed),
+                ["--gains", str(gains), "--airframe", str(airframe), "--reference", reference,
+                 "--physics-rate-hz", f"{scenario.physics_rate_hz:g}", "--log", str(ap_log)],
+                timeout_s)
         plant, ap = dict(np.load(plant_log)), dict(np.load(ap_log))
     n = plant["t_us"].size
     if n == 0 or ap["t_us"].size == 0:
@@ -115,7 +162,7 @@ def fly_over_link(scenario: Scenario, gains: str, airframe: str, *, realtime: bo
 
     state = full(plant["state"])
     reference = scenario.reference(np.arange(total) * tick_s)
-    log = FlightLog(scenario, loaded.controller, gains, np.arange(total) * tick_s,
+    log = FlightLog(scenario, loaded.controller, gains_name, np.arange(total) * tick_s,
                     state[:, None, :13], reference, full(ap["attitude_ref"][latest])[:, None],
                     full(ap["u"][latest])[:, None], full(plant["command"])[:, None],
                     state[:, None, 13:17], float(plant["stats_wall_s"]), af.hover_thrust_n)

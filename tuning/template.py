@@ -9,6 +9,8 @@ cluster.
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 
 from autopilot.gains import CONTROLLERS, load_gains
@@ -41,3 +43,6 @@ def warm_template(airframe: Airframe | None = None) -> None:
             commander.setpoint(0.0, np.zeros(13))
     finally:
         endpoint.close()
+    # keep the template's objects out of the collector's reach: a collection in a forked child
+    # would otherwise touch (and copy) every page holding them
+    gc.freeze()

@@ -35,7 +35,7 @@ import numpy as np
 
 from autopilot.gains import CONTROLLERS, Gains, gains_mapping, load_gains, write_gains
 from link.config import ConfigError, build, limits
-from plant.airframe import DEFAULT_AIRFRAME
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.evaluators import EVALUATORS, STATUSES, fly_best
 from tuning.ga import GaOptions, GeneticAlgorithm
 from tuning.objective import INNER, LOOPS, TuningProblem, Weights
@@ -182,12 +182,12 @@ class TuningRun:
 
     def stage_problem(self, stage: int) -> TuningProblem:
         """The problem of stage ``stage``: the base gains with the earlier stages' best gains."""
-        base = self.config.base_gains()
+        base, airframe = self.config.base_gains(), load_airframe(self.config.airframe)
         for earlier in range(stage):
             best = self.best_trial(earlier)
-            base = TuningProblem.for_loop(base, self.config.stages[earlier], self.config.airframe,
+            base = TuningProblem.for_loop(base, self.config.stages[earlier], airframe,
                                           self.config.weights).gains(np.array(best["best_x"]))
-        return TuningProblem.for_loop(base, self.config.stages[stage], self.config.airframe,
+        return TuningProblem.for_loop(base, self.config.stages[stage], airframe,
                                       self.config.weights)
 
     def trials_of(self, stage: int) -> list[dict]:
