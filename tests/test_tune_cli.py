@@ -1,0 +1,195 @@
+"""``quadsitl tune`` end to end: run directories, resume after a kill, Dask, stops, errors."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from autopilot.gains import load_gains
+from link.config import ConfigError, build
+from tuning.executors import LocalExecutor
+from tuning.tuner import TuneConfig, TuningRun
+
+QUADSITL = [sys.executable, "-m", "tuning.cli"]
+
+
+def _tune(*args, check=True, timeout=300) -> subprocess.CompletedProcess:
+    result = subprocess.run(QUADSITL + ["tune", "--no-progress", *args], capture_output=True,
+                            text=True, timeout=timeout)
+    if check:
+        assert result.returncode == 0, result.stderr
+    return result
+
+
+def _rows(path: Path, drop=("wall_s",)) -> list[dict]:
+    with open(path) as f:
+        return [{k: v for k, v in row.items() if k not in drop} for row in csv.DictReader(f)]
+
+
+def _processes_mentioning(text: str) -> list[str]:
+    """Live processes whose command line contains ``text`` (forked children keep the parent's)."""
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if text in cmdline and int(pid) != os.getpid():
+            found.append(f"{pid}: {cmdline}")
+    return found
+
+
+def test_a_batch_tuning_run_dir_holds_gains_fly_can_use(tmp_path):
+    out = tmp_path / "run"
+    result = _tune("--controller", "pd", "--loop", "roll", "--algo", "ga", "--trials", "2",
+                   "--evaluator", "batch", "--population", "12", "--max-generations", "6",
+                   "--workers", "1", "--out", str(out), "--json")
+    summary = json.loads(result.stdout)
+    [stage] = summary["stages"]
+    assert stage["loop"] == "roll" and stage["trials"] == 2
+    trials = _rows(out / "trials.csv")
+    best_j = [float(t["best_j"]) for t in trials]
+    assert stage["best_j"] == min(best_j) and stage["mean_j"] == pytest.approx(np.mean(best_j))
+    assert stage["std_j"] == pytest.approx(np.std(best_j, ddof=1))
+    # one history row per generation (0..6) of each trial, best J never increasing
+    history = _rows(out / "history.csv")
+    assert len(history) == 2 * 7
+    for trial in ("0", "1"):
+        values = [float(r["best_j"]) for r in history if r["trial"] == trial]
+        assert values == sorted(values, reverse=True)
+    gains = load_gains(out / "best-gains.yaml")
+    assert (gains.roll.kp, gains.roll.kd) == tuple(stage["best_gains"].values())
+    assert gains.yaw == load_gains("pd-ga").yaw  # the other loops keep the base gains
+    assert (out / "convergence.png").stat().st_size > 10_000
+    table = (out / "trials.md").read_text()
+    for column in ("Best J", "Mean J", "Std J", "Avg computing time (min)", "Rise time (s)",
+                   "Overshoot %", "Settling time (s)"):
+        assert column in table
+    # the tuned gains fly as a gain file, with the step metrics the run reported
+    fly = subprocess.run(QUADSITL + ["fly", "step-roll", "--gains", str(out / "best-gains.yaml"),
+                                     "--inprocess", "--json"], capture_output=True, text=True)
+    assert fly.returncode == 0, fly.stderr
+    flown = json.loads(fly.stdout)["metrics"]["roll"]
+    assert flown["rise_time_s"] == pytest.approx(stage["step"]["roll"]["rise_time_s"], rel=1e-9)
+    report = subprocess.run(QUADSITL + ["report", "tuning", str(out)], capture_output=True,
+                            text=True)
+    assert report.returncode == 0 and "paper Table 6" in report.stdout
+    assert "Table 10" in report.stdout
+
+
+def test_resume_after_a_kill_ends_like_an_uninterrupted_run(tmp_path):
+    args = ["--controller", "bsc", "--loop", "yaw", "--algo", "mpso", "--trials", "3",
+            "--evaluator", "batch", "--population", "10", "--max-generations", "25",
+            "--workers", "1", "--seed", "7"]
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    _tune(*args, "--out", str(whole))
+    proc = subprocess.Popen(QUADSITL + ["tune", "--no-progress", *args, "--out", str(killed)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # kill in the middle of the second trial
+        try:
+            state = json.loads((killed / "checkpoint.json").read_text())
+        except (FileNotFoundError, json.JSONDecodeError):
+            state = None
+        if state and state["completed"] and state["current"] and len(state["current"]["history"]) >= 3:
+            break
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    state = json.loads((killed / "checkpoint.json").read_text())
+    assert len(state["completed"]) < 3, "the run finished before it could be killed"
+    _tune("--resume", str(killed))
+    assert _rows(killed / "trials.csv") == _rows(whole / "trials.csv")
+    assert _rows(killed / "history.csv") == _rows(whole / "history.csv")
+    assert (load_gains(killed / "best-gains.yaml").yaw == load_gains(whole / "best-gains.yaml").yaw)
+
+
+def test_a_dask_local_cluster_gives_the_local_result(tmp_path):
+    """Two SITL workers locally and on a two-worker Dask LocalCluster: the same tuning."""
+    args = ["--controller", "pd", "--loop", "roll", "--algo", "ga", "--trials", "1",
+            "--population", "6", "--max-generations", "2", "--seed", "3"]
+    _tune(*args, "--workers", "2", "--out", str(tmp_path / "local"))
+    _tune(*args, "--dask-local", "2", "--out", str(tmp_path / "dask"))
+    assert _rows(tmp_path / "dask" / "history.csv") == _rows(tmp_path / "local" / "history.csv")
+    assert _rows(tmp_path / "dask" / "trials.csv") == _rows(tmp_path / "local" / "trials.csv")
+    summary = json.loads((tmp_path / "dask" / "summary.json").read_text())
+    assert summary["stages"][0]["start_cost_s"]["pairs"] == 6 * 3
+
+
+def test_loop_all_tunes_inner_loops_then_position_with_the_tuned_inner_gains(tmp_path):
+    config = build(TuneConfig, {"controller": "smc", "loop": "all", "algo": "ga", "trials": 1,
+                                "evaluator": "batch", "population": 6, "max_generations": 1,
+                                "budget": 12}, source="test")
+    with LocalExecutor(1) as executor:
+        run = TuningRun.create(tmp_path / "all", config)
+        summary = run.run(executor, progress=False)
+    assert [s["loop"] for s in summary["stages"]] == ["roll", "pitch", "yaw", "altitude",
+                                                      "position"]
+    position = run.stage_problem(4)
+    tuned = load_gains(tmp_path / "all" / "best-gains.yaml")
+    for loop in ("roll", "pitch", "yaw", "altitude"):
+        assert getattr(position.base, loop) == getattr(tuned, loop)
+        assert getattr(tuned, loop) != getattr(load_gains("smc-ga"), loop)
+    assert all(t["evaluations"] <= 12 for t in summary["trials"])
+
+
+def test_the_budget_caps_evaluations_per_trial(tmp_path):
+    config = build(TuneConfig, {"controller": "pd", "loop": "altitude", "algo": "mpso",
+                                "trials": 1, "evaluator": "batch", "budget": 50},
+                   source="test")
+    with LocalExecutor(1) as executor:
+        summary = TuningRun.create(tmp_path / "b", config).run(executor, progress=False)
+    [trial] = summary["trials"]
+    assert trial["evaluations"] == 40 and trial["stop_reason"] == "budget"  # swarm of 20
+
+
+def test_sigint_stops_cleanly_keeps_the_checkpoint_and_leaves_no_process(tmp_path):
+    out = tmp_path / "interrupted"
+    proc = subprocess.Popen(QUADSITL + ["tune", "--no-progress", "--controller", "pd", "--loop",
+                                        "roll", "--algo", "ga", "--population", "8", "--out",
+                                        str(out)], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            if json.loads((out / "checkpoint.json").read_text())["current"]:
+                break
+        except (FileNotFoundError, json.JSONDecodeError):
+            pass
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert f"quadsitl tune --resume {out}" in err
+    assert json.loads((out / "checkpoint.json").read_text())["current"]["history"]
+    time.sleep(0.5)
+    assert _processes_mentioning(str(out)) == []
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--controller", "pd", "--loop", "roll", "--algo", "ga", "--trials", "0"],
+     "key 'trials' must be >= 1, got 0"),
+    (["--controller", "pd", "--loop", "roll"], "--algo required"),
+    (["--resume", "/nonexistent/run"], "not a tuning run directory"),
+    (["--controller", "pd", "--loop", "roll", "--algo", "ga", "--gains", "smc-ga"],
+     "holds smc gains, but --controller is pd"),
+])
+def test_bad_input_names_what_is_wrong(args, message, tmp_path):
+    result = _tune(*args, "--out", str(tmp_path / "r"), check=False)
+    assert result.returncode == 2
+    assert message in result.stderr
+
+
+def test_a_run_dir_is_never_overwritten(tmp_path):
+    config = build(TuneConfig, {"controller": "pd", "loop": "roll", "algo": "ga"}, source="t")
+    TuningRun.create(tmp_path / "r", config)
+    with pytest.raises(ConfigError, match="already holds a tuning run; continue it with"):
+        TuningRun.create(tmp_path / "r", config)
+    assert yaml.safe_load((tmp_path / "r" / "run.json").read_text())["loop"] == "roll"
