@@ -71,7 +71,7 @@ def _serve(process, endpoint: UdpEndpoint) -> int:
 
 def _run_forked_pair(scenario: Scenario, gains: Gains, airframe: Airframe, workdir: Path,
                      timeout_s: float, realtime: bool, sensor: Impairment, actuator: Impairment,
-                     link_seed: int) -> float:
+                     link_seed: int, spin_s: float) -> float:
     """Fly a pair forked from this warm process; the start cost (building both loops, forking).
 
     The loops are built here with the same settings the command lines of ``_plant_args`` give
@@ -86,13 +86,14 @@ def _run_forked_pair(scenario: Scenario, gains: Gains, airframe: Airframe, workd
         physics_rate_hz=scenario.physics_rate_hz, actuator=scenario.actuator,
         wind=scenario.wind, seed=scenario.seed, start_ned_m=tuple(scenario.start_position()),
         start_hovering=True, ground=False, duration_s=scenario.duration_s, realtime=realtime,
-        sensor_link=sensor, actuator_link=actuator, link_seed=link_seed,
+        sensor_link=sensor, actuator_link=actuator, link_seed=link_seed, spin_s=spin_s,
         log_path=workdir / "plant.npz"), plant_link)
     autopilot_link = UdpEndpoint(("127.0.0.1", 0), plant_link.address)
     autopilot = AutopilotProcess(
         gains, airframe, autopilot_link,
         ReferenceCommander(scenario.reference, 1.0 / gains.options.inner_rate_hz),
-        physics_rate_hz=scenario.physics_rate_hz, log_path=workdir / "autopilot.npz")
+        physics_rate_hz=scenario.physics_rate_hz, log_path=workdir / "autopilot.npz",
+        spin_s=spin_s)
     try:
         with ForkedPair(lambda: _serve(plant, plant_link), lambda: _serve(autopilot, autopilot_link),
                         workdir) as pair:
@@ -115,13 +116,15 @@ def fly_over_link(scenario: Scenario, gains: str | Gains, airframe: str | Airfra
                   realtime: bool = False,
                   sensor: Impairment = Impairment(), actuator: Impairment = Impairment(),
                   link_seed: int = 0, timeout_s: float | None = None,
-                  fork: bool = False) -> tuple[FlightLog, dict]:
+                  fork: bool = False, spin_s: float = 0.0005) -> tuple[FlightLog, dict]:
     """Fly ``scenario`` with a plant and an autopilot process; (flight log, link statistics).
 
     ``gains`` and ``airframe`` are what the processes' ``--gains`` and ``--airframe`` accept
     (or, with ``fork``, loaded objects); ``sensor`` and ``actuator`` impair the two directions
     of the link (seeded by ``link_seed``). ``fork`` forks the pair from this process (which
-    should be warm, ``tuning.template``) instead of starting two interpreters. Raises ``PairTimeout`` after ``timeout_s`` and
+    should be warm, ``tuning.template``) instead of starting two interpreters; ``spin_s`` is
+    how long its processes poll their socket before sleeping (the processes' ``--spin-us``;
+    0 when several pairs share a core). Raises ``PairTimeout`` after ``timeout_s`` and
     ``LaunchError`` when a process fails; the statistics include the pair's ``start_s``.
     """
     loaded = gains if not isinstance(gains, (str, Path)) else load_gains(gains)
@@ -137,7 +140,7 @@ def fly_over_link(scenario: Scenario, gains: str | Gains, airframe: str | Airfra
         reference = json.dumps(dataclasses.asdict(scenario.reference))
         if fork:
             start_s = _run_forked_pair(scenario, loaded, af, Path(tmp), timeout_s, realtime,
-                                       sensor, actuator, link_seed)
+                                       sensor, actuator, link_seed, spin_s)
         else:
             start_s = _run_pair(
                 _plant_args(scenario, loaded.options.inner_rate_hz, str(airframe), plant_log,
