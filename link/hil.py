@@ -41,16 +41,29 @@ def odometry_array(msg) -> np.ndarray:
                      msg.rollspeed, msg.pitchspeed, msg.yawspeed], dtype=float)
 
 
+INT16, UINT16, INT32 = (-32768, 32767), (0, 65534), (-2**31, 2**31 - 1)
+
+
+def _field(value: float, scale: float, bounds: tuple[int, int]) -> int:
+    """``value * scale`` rounded and saturated to the wire field's range (NaN reads as 0)."""
+    scaled = value * scale if math.isfinite(value) else 0.0
+    return int(round(min(max(scaled, bounds[0]), bounds[1])))
+
+
 def gps_message(mav, time_usec: int, odometry: np.ndarray, home: Home):
-    """HIL_GPS (3-D fix) of the true position and velocity."""
+    """HIL_GPS (3-D fix) of the true position and velocity.
+
+    Values beyond a field's range (a diverging flight: over 327 m/s) are sent saturated, as a
+    receiver would report them, instead of failing to pack.
+    """
     lat, lon, alt = ned_to_geodetic(odometry[0], odometry[1], odometry[2], home)
     vn, ve, vd = (float(v) for v in odometry[3:6])
     ground = math.hypot(vn, ve)
-    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) if ground > 0.05 else 65535
-    return mav.hil_gps_encode(time_usec, 3, int(round(lat * 1e7)), int(round(lon * 1e7)),
-                              int(round(alt * 1000)), 50, 80, int(round(ground * 100)),
-                              int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)),
-                              cog, 12)
+    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) if 0.05 < ground < math.inf else 65535
+    return mav.hil_gps_encode(time_usec, 3, _field(lat, 1e7, INT32), _field(lon, 1e7, INT32),
+                              _field(alt, 1000, INT32), 50, 80, _field(ground, 100, UINT16),
+                              _field(vn, 100, INT16), _field(ve, 100, INT16),
+                              _field(vd, 100, INT16), cog, 12)
 
 
 def actuator_command(msg) -> tuple[np.ndarray, bool]:

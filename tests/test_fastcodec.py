@@ -62,3 +62,20 @@ def test_decoders_round_trip_and_reject_corruption():
         assert np.allclose(command, 0.25 if armed else 0.0)
         slow, slow_armed = actuator_command(mavlink.MAVLink(None).parse_buffer(packet)[0])
         assert slow_armed == armed and np.array_equal(slow, command)
+
+
+@pytest.mark.parametrize("velocity, expected", [
+    ((1.5, -2.0, 0.25), (150, -200, 25, 250)),
+    ((500.0, -400.0, 1e9), (32767, -32768, 32767, 64031)),  # a diverging flight: saturated
+    ((0.0, 0.0, math.nan), (0, 0, 0, 0)),
+])
+def test_gps_fields_saturate_at_their_wire_range(velocity, expected):
+    from link.geo import Home
+    from link.hil import gps_message
+    mav = mavlink.MAVLink(None)
+    odometry = np.zeros(13)
+    odometry[6] = 1.0
+    odometry[3:6] = velocity
+    msg = gps_message(mav, 1, odometry, Home())
+    decoded = mav.decode(bytearray(msg.pack(mav)))
+    assert (decoded.vn, decoded.ve, decoded.vd, decoded.vel) == expected

@@ -33,13 +33,15 @@ class Evaluation:
     """Objective values (P,), a status per candidate (``STATUSES``), and per-pair start costs.
 
     ``start_s`` is the wall time to start each SITL pair (NaN for batch), ``wall_s`` the wall
-    time the evaluation took where it ran.
+    time the evaluation took where it ran, ``messages`` what went wrong with each candidate
+    that timed out or crashed (empty otherwise).
     """
 
     objective: np.ndarray
     status: tuple[str, ...]
     start_s: np.ndarray
     wall_s: float
+    messages: tuple[str, ...] = ()
 
     @property
     def failed(self) -> np.ndarray:
@@ -49,7 +51,8 @@ class Evaluation:
     def concatenate(parts: list["Evaluation"], wall_s: float) -> "Evaluation":
         return Evaluation(np.concatenate([p.objective for p in parts]),
                           tuple(s for p in parts for s in p.status),
-                          np.concatenate([p.start_s for p in parts]), wall_s)
+                          np.concatenate([p.start_s for p in parts]), wall_s,
+                          tuple(m for p in parts for m in p.messages))
 
 
 def default_timeout_s(problem: TuningProblem) -> float:
@@ -83,20 +86,22 @@ def evaluate_sitl(problem: TuningProblem, candidates: np.ndarray,
     candidates = np.atleast_2d(candidates)
     j = np.full(candidates.shape[0], DIVERGED_PENALTY)
     start = np.full(candidates.shape[0], math.nan)
-    status = []
+    status, messages = [], []
     for i, x in enumerate(candidates):
         try:
             log, stats = fly_candidate_sitl(problem, x, timeout_s)
-        except PairTimeout:
+        except PairTimeout as exc:
             status.append("timeout")
+            messages.append(f"{problem.names}={x.tolist()}: {exc}")
             continue
-        except (LaunchError, OSError, ValueError):
+        except (LaunchError, OSError, ValueError) as exc:
             status.append("crashed")
+            messages.append(f"{problem.names}={x.tolist()}: {type(exc).__name__}: {exc}")
             continue
         cost, diverged = problem.cost(log)
         j[i], start[i] = cost[0], stats["start_s"]
         status.append("diverged" if diverged[0] else "ok")
-    return Evaluation(j, tuple(status), start, time.perf_counter() - t0)
+    return Evaluation(j, tuple(status), start, time.perf_counter() - t0, tuple(messages))
 
 
 def evaluate(problem: TuningProblem, candidates: np.ndarray, evaluator: str,

@@ -26,6 +26,7 @@ import dataclasses
 import json
 import math
 import os
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +39,7 @@ from link.config import ConfigError, build, limits
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.evaluators import EVALUATORS, STATUSES, fly_best
 from tuning.ga import GaOptions, GeneticAlgorithm
-from tuning.objective import INNER, LOOPS, TuningProblem, Weights
+from tuning.objective import INNER, LOOP_SECTIONS, LOOPS, TuningProblem, Weights
 from tuning.pso import ParticleSwarm, PsoOptions
 
 ALGORITHMS = ("ga", "mpso")
@@ -78,8 +79,8 @@ class TuneConfig:
                               f"but --controller is {self.controller}")
         return gains
 
-    def optimizer(self, problem: TuningProblem, seed: int):
-        lower, upper = problem.bounds
+    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int):
+        """A fresh GA or MPSO over the box [lower, upper] with this run's options."""
         if self.algo == "ga":
             options = GaOptions(**_given(population_size=self.population,
                                          max_generations=self.max_generations))
@@ -207,18 +208,20 @@ class TuningRun:
         from tqdm import tqdm
         tqdm.monitor_interval = 0  # no monitor thread: workers fork pairs
         config = self.config
-        slots = len(config.stages) * config.trials
-        first = self.stage_problem(0)
-        per_trial = _max_generations(config.optimizer(first, 0)) + 1
-        with tqdm(total=slots * per_trial, disable=not progress, unit="gen",
+        # each trial's slot on the bar is its largest number of generations
+        slots = []
+        for loop in config.stages:
+            n = 2 * len(LOOP_SECTIONS[loop])
+            slots.append(_max_generations(config.optimizer(np.zeros(n), np.ones(n), 0)) + 1)
+        with tqdm(total=sum(slots) * config.trials, disable=not progress, unit="gen",
                   dynamic_ncols=True, leave=True) as bar:
-            bar.update(len(self.state["completed"]) * per_trial)
+            bar.update(sum(slots[t["stage"]] for t in self.state["completed"]))
             for stage, loop in enumerate(config.stages):
                 for trial in range(config.trials):
                     if any(t["trial"] == trial for t in self.trials_of(stage)):
                         continue
                     done_gens = self._run_trial(stage, trial, executor, bar)
-                    bar.update(max(0, per_trial - done_gens))
+                    bar.update(max(0, slots[stage] - done_gens))
         return self.finish(executor)
 
     def _run_trial(self, stage: int, trial: int, executor, bar) -> int:
@@ -232,8 +235,8 @@ class TuningRun:
             seed = trial_seed(config.seed, stage, trial)
             current = {"stage": stage, "trial": trial, "seed": seed, "history": [],
                        "wall_s": 0.0, "archive": [], "statuses": dict.fromkeys(STATUSES, 0),
-                       "start_s": []}
-            opt = config.optimizer(problem, seed)
+                       "start_s": [], "messages": []}
+            opt = config.optimizer(*problem.bounds, seed)
         keep = max(1, config.verify_top)
         while not opt.done:
             t0 = time.perf_counter()
@@ -247,6 +250,9 @@ class TuningRun:
             for s in evaluation.status:
                 current["statuses"][s] += 1
             current["start_s"] += [s for s in evaluation.start_s.tolist() if math.isfinite(s)]
+            for message in evaluation.messages[:max(0, 5 - len(current["messages"]))]:
+                current["messages"].append(message)
+                bar.write(f"quadsitl tune: {message}", file=sys.stderr)
             ok = ~evaluation.failed
             archive = current["archive"] + [[float(j), x.tolist()] for j, x, good in
                                             zip(evaluation.objective, candidates, ok) if good]
@@ -272,6 +278,7 @@ class TuningRun:
                   "evaluations": _evaluations(opt), "generations": _generation(opt),
                   "stop_reason": opt.stop_reason, "wall_s": current["wall_s"],
                   "statuses": current["statuses"], "metrics": metrics,
+                  "failures": current["messages"],
                   "archive": current["archive"],
                   "start_cost_s": ({"mean": float(starts.mean()), "p50": float(np.median(starts)),
                                     "max": float(starts.max()), "pairs": int(starts.size)}
