@@ -46,7 +46,7 @@ class LocalExecutor:
     """Evaluate on ``workers`` local processes (default: ``os.cpu_count()``)."""
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = int(workers or os.cpu_count() or 1)
+        self.workers = int(os.cpu_count() or 1) if workers is None else int(workers)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
         self.description = f"local, {self.workers} worker{'s' if self.workers > 1 else ''}"
