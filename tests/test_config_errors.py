@@ -274,7 +274,7 @@ def test_default_rates_divide():
 
 # --- scenarios ----------------------------------------------------------------------------------
 
-KINDS = "key 'reference.kind' must be one of steps, helix, triangle"
+KINDS = "key 'reference.kind' must be one of steps, helix, triangle, point"
 HELIX_KEYS = "(accepted keys: climb_m_s, kind, radius_m, rate_rad_s, z0_m)"
 
 SCENARIO_CASES = [

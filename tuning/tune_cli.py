@@ -16,6 +16,7 @@ from tuning.tuner import ALGORITHMS, TuneConfig, TuningRun
 
 
 def add_parser(sub) -> None:
+    """Add the ``tune`` subcommand and its options to ``quadsitl``'s subparsers."""
     tune = sub.add_parser(
         "tune", help="tune a loop's gains with GA or MPSO (trials, checkpoints, statistics)",
         description="Tune gains with the GA or the MPSO on J of eq. (56), each candidate flown "
