@@ -51,9 +51,14 @@ def test_a_batch_tuning_run_dir_holds_gains_fly_can_use(tmp_path):
     out = tmp_path / "run"
     result = _tune("--controller", "pd", "--loop", "roll", "--algo", "ga", "--trials", "2",
                    "--evaluator", "batch", "--population", "12", "--max-generations", "6",
-                   "--workers", "1", "--out", str(out), "--json")
+                   "--workers", "1", "--verify-top", "2", "--out", str(out), "--json")
     summary = json.loads(result.stdout)
     [stage] = summary["stages"]
+    # the two best candidates re-flown on SITL pairs: the same J up to the float32 wire
+    assert [row["status"] for row in stage["verify"]] == ["ok", "ok"]
+    for row in stage["verify"]:
+        assert row["j_sitl"] == pytest.approx(row["j_batch"], rel=1e-3)
+    assert stage["verify"][0]["j_batch"] == stage["best_j"]
     assert stage["loop"] == "roll" and stage["trials"] == 2
     trials = _rows(out / "trials.csv")
     best_j = [float(t["best_j"]) for t in trials]
@@ -71,7 +76,7 @@ def test_a_batch_tuning_run_dir_holds_gains_fly_can_use(tmp_path):
     assert (out / "convergence.png").stat().st_size > 10_000
     table = (out / "trials.md").read_text()
     for column in ("Best J", "Mean J", "Std J", "Avg computing time (min)", "Rise time (s)",
-                   "Overshoot %", "Settling time (s)"):
+                   "Overshoot %", "Settling time (s)", "re-flown on SITL pairs"):
         assert column in table
     # the tuned gains fly as a gain file, with the step metrics the run reported
     fly = subprocess.run(QUADSITL + ["fly", "step-roll", "--gains", str(out / "best-gains.yaml"),

@@ -13,7 +13,8 @@ J of one loop is eq. (56) restricted to that loop, with the effort weighted::
 in SI units (rad, m, N, N m), ``t`` from the start of the step. The paper says "suitable weights
 were chosen" without giving them; ``Weights`` makes them explicit. With ``w = 1`` the effort
 dominates and the optimum is a slow loop (roll kp about 2); the default ``w = 1e-4`` puts the
-optimum near the paper's tuned gains (see docs/tuning.md for the scan). U1 enters relative to
+PD roll and altitude optima near Table 10's gains (docs/tuning.md has the scan; the paper's
+yaw gains match a heavier weight). U1 enters relative to
 hover (``m g``), otherwise the hover thrust alone (about 97 N^2 per second) swamps the error
 terms. A candidate that diverges (non-finite state, or more than 50 m off the reference) gets
 the finite ``DIVERGED_PENALTY``.
