@@ -58,28 +58,20 @@ class CountedObjective:
 
 
 def run_ours_ga(f: CountedObjective, budget: int, population: int, seed: int) -> float:
-    from tuning.ga import GaOptions, GeneticAlgorithm
+    from tuning import ga
 
-    lower, upper = f.problem.bounds
-    options = GaOptions(population_size=population, max_generations=budget // population - 1,
-                        function_tolerance=0.0, max_stall_generations=10**9)
-    ga = GeneticAlgorithm(lower, upper, options, seed=seed)
-    while not ga.done:
-        ga.tell(f(ga.ask()))
-    return ga.best_f
+    options = ga.GaOptions(population_size=population, max_generations=budget // population - 1,
+                           function_tolerance=0.0, max_stall_generations=10**9)
+    return ga.minimize(f, *f.problem.bounds, options, seed=seed).fun
 
 
 def run_ours_mpso(f: CountedObjective, budget: int, population: int, seed: int) -> float:
-    from tuning.pso import ParticleSwarm, PsoOptions
+    from tuning import pso
 
-    lower, upper = f.problem.bounds
-    swarm = PsoOptions().resolved_swarm_size(f.problem.n_vars)  # the default, 10 * n_vars
-    options = PsoOptions(swarm_size=swarm, max_iterations=budget // swarm - 1,
-                         function_tolerance=0.0, max_stall_iterations=10**9)
-    pso = ParticleSwarm(lower, upper, options, seed=seed)
-    while not pso.done:
-        pso.tell(f(pso.ask()))
-    return pso.best_f
+    swarm = pso.PsoOptions().resolved_swarm_size(f.problem.n_vars)  # the default, 10 * n_vars
+    options = pso.PsoOptions(swarm_size=swarm, max_iterations=budget // swarm - 1,
+                             function_tolerance=0.0, max_stall_iterations=10**9)
+    return pso.minimize(f, *f.problem.bounds, options, seed=seed).fun
 
 
 def run_scipy_de(f: CountedObjective, budget: int, population: int, seed: int) -> float:
