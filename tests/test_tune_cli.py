@@ -129,6 +129,45 @@ def test_a_dask_local_cluster_gives_the_local_result(tmp_path):
     assert summary["stages"][0]["start_cost_s"]["pairs"] == 6 * 3
 
 
+def test_a_running_dask_cluster_is_used_through_its_scheduler_address(tmp_path):
+    """A scheduler and two worker processes started as a user would, then --scheduler."""
+    import re
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                                  "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+                                 stderr=subprocess.PIPE, text=True)
+    workers = None
+    try:
+        address = None
+        for line in scheduler.stderr:
+            found = re.search(r"Scheduler at:\s+(tcp://[\d.]+:\d+)", line)
+            if found:
+                address = found.group(1)
+                break
+        assert address, "the scheduler did not print its address"
+        workers = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                                    "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        from distributed import Client
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        result = _tune("--controller", "bsc", "--loop", "pitch", "--algo", "mpso", "--trials",
+                       "1", "--population", "4", "--max-generations", "1", "--scheduler",
+                       address, "--out", str(tmp_path / "cluster"))
+        assert f"dask ({address}), 2 worker threads" in result.stderr
+    finally:
+        for proc in (workers, scheduler):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(timeout=30)
+    history = _rows(tmp_path / "cluster" / "history.csv")
+    assert [r["evaluations"] for r in history] == ["4", "8"]
+    local = _tune("--controller", "bsc", "--loop", "pitch", "--algo", "mpso", "--trials", "1",
+                  "--population", "4", "--max-generations", "1", "--workers", "2",
+                  "--out", str(tmp_path / "local"))
+    assert local.returncode == 0
+    assert _rows(tmp_path / "local" / "history.csv") == history
+
+
 def test_loop_all_tunes_inner_loops_then_position_with_the_tuned_inner_gains(tmp_path):
     config = build(TuneConfig, {"controller": "smc", "loop": "all", "algo": "ga", "trials": 1,
                                 "evaluator": "batch", "population": 6, "max_generations": 1,
