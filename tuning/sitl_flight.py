@@ -98,15 +98,13 @@ def _run_forked_pair(scenario: Scenario, gains: Gains, airframe: Airframe, workd
         with ForkedPair(lambda: _serve(plant, plant_link), lambda: _serve(autopilot, autopilot_link),
                         workdir) as pair:
             start_s = time.perf_counter() - t0
-            plant_link.close()  # the children hold their own copies
-            autopilot_link.close()
             if pair.wait("plant", timeout_s) is None:
                 raise PairTimeout(f"the pair did not finish within {timeout_s:g} s")
             pair.terminate("autopilot")
             for name, code in pair.codes.items():
                 if code != 0:
                     raise LaunchError(f"{name} exited with {code}: {pair.stderr(name).strip()}")
-    finally:
+    finally:  # the children held their own copies
         plant_link.close()
         autopilot_link.close()
     return start_s
@@ -129,10 +127,7 @@ def fly_over_link(scenario: Scenario, gains: str | Gains, airframe: str | Airfra
     """
     loaded = gains if not isinstance(gains, (str, Path)) else load_gains(gains)
     af = airframe if not isinstance(airframe, (str, Path)) else load_airframe(airframe)
-    if fork:
-        gains_name = loaded.source
-    else:
-        gains_name = str(gains)
+    gains_name = str(gains) if isinstance(gains, (str, Path)) else loaded.source
     if timeout_s is None:
         timeout_s = 60.0 + (scenario.duration_s * 1.5 if realtime else scenario.duration_s)
     with tempfile.TemporaryDirectory(prefix="quadsitl-") as tmp:

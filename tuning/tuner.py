@@ -140,6 +140,7 @@ class TuningRun:
         self.run_dir = Path(run_dir)
         self.config = config
         self.state = state
+        self.base, self.airframe = config.base_gains(), load_airframe(config.airframe)
 
     @classmethod
     def create(cls, run_dir: str | Path, config: TuneConfig) -> "TuningRun":
@@ -147,11 +148,10 @@ class TuningRun:
         if (run_dir / "checkpoint.json").exists():
             raise ConfigError(f"{run_dir} already holds a tuning run; continue it with "
                               f"'quadsitl tune --resume {run_dir}' or choose another --out")
-        config.base_gains()  # fail early on a bad gain file
+        run = cls(run_dir, config, {"version": STATE_VERSION, "completed": [], "current": None,
+                                    "history": []})  # fails early on a bad gain file
         run_dir.mkdir(parents=True, exist_ok=True)
         _write_json(run_dir / "run.json", dataclasses.asdict(config))
-        run = cls(run_dir, config, {"version": STATE_VERSION, "completed": [], "current": None,
-                                    "history": []})
         run.save()
         return run
 
@@ -183,12 +183,12 @@ class TuningRun:
 
     def stage_problem(self, stage: int) -> TuningProblem:
         """The problem of stage ``stage``: the base gains with the earlier stages' best gains."""
-        base, airframe = self.config.base_gains(), load_airframe(self.config.airframe)
+        base = self.base
         for earlier in range(stage):
             best = self.best_trial(earlier)
-            base = TuningProblem.for_loop(base, self.config.stages[earlier], airframe,
+            base = TuningProblem.for_loop(base, self.config.stages[earlier], self.airframe,
                                           self.config.weights).gains(np.array(best["best_x"]))
-        return TuningProblem.for_loop(base, self.config.stages[stage], airframe,
+        return TuningProblem.for_loop(base, self.config.stages[stage], self.airframe,
                                       self.config.weights)
 
     def trials_of(self, stage: int) -> list[dict]:
