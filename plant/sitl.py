@@ -261,6 +261,9 @@ class PlantProcess:
         self.warm_up()
         while not self.stopping and not self.link.receive_datagrams(0.1):
             pass  # the autopilot speaks first, so the plant learns where it is
+        if self.link.peer is not None:
+            print(f"plant: autopilot at udp:{self.link.peer[0]}:{self.link.peer[1]}, flying",
+                  flush=True)
         self.last_actuator_wall = time.monotonic()
         start = time.monotonic()
         end_tick = (None if self.config.duration_s is None

@@ -152,12 +152,15 @@ def test_lost_datagrams_are_resent_and_the_flight_is_unchanged(tmp_path):
 
 
 def test_a_dead_autopilot_is_reported_within_one_second(tmp_path):
-    plant, port = start_plant(*reference_args(30.0, tmp_path / "p.npz"))
+    # no duration: the flight lasts until the autopilot dies, however fast this machine is
+    args = reference_args(30.0, tmp_path / "p.npz")
+    del args[args.index("--duration-s"):args.index("--duration-s") + 2]
+    plant, port = start_plant(*args)
     autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
                       '{"kind": "helix"}')
     try:
-        errors = Lines(plant.stderr)
-        time.sleep(3.0)  # flying
+        errors, output = Lines(plant.stderr), Lines(plant.stdout)
+        assert output.first("flying", 60.0) is not None  # the autopilot spoke: ticks run
         autopilot.kill()
         killed = time.monotonic()
         reported = errors.first("no answer from the autopilot for 1.0 s", 3.0)
