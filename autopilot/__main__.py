@@ -13,17 +13,17 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from autopilot.commander import VehicleCommander
-from autopilot.gains import CONTROLLERS, load_gains
-from autopilot.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
-from autopilot.mission import MissionStore
-from autopilot.parameters import Parameters, RunningController
+from autopilot.commander.commander import VehicleCommander
+from autopilot.control.gains import CONTROLLERS, load_gains
+from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
+from autopilot.commander.mission import MissionStore
+from autopilot.gcs.parameters import Parameters, RunningController
+from autopilot.model import DEFAULT_MODEL, load_model
 from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.tlog import TlogWriter
 from link.mavlink import UdpEndpoint, parse_address
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from link.process import install_stop_handlers
 
 GCS_BASE_PORT = 14550
@@ -48,8 +48,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", required=True, metavar="HOST:PORT", help="the plant's UDP address")
     p.add_argument("--controller", choices=CONTROLLERS, help="inner-loop controller")
     p.add_argument("--gains", help="gain preset or file (default CONTROLLER-ga)")
-    p.add_argument("--airframe", default=str(DEFAULT_AIRFRAME),
-                   help="airframe file of the model the autopilot designs against")
+    p.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
+                   help="vehicle model the controllers design against: a file or a built-in "
+                        "name (default: st450, equal to the plant's ST-450)")
     p.add_argument("--physics-rate-hz", type=float, default=1000.0,
                    help="the plant's physics rate (the loop rates must divide it)")
     p.add_argument("--bind", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
@@ -75,7 +76,7 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def ground_station_vehicle(args, gains, airframe, plant, tap: TlogWriter | None = None):
+def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None):
     """The autopilot process as a ground-station vehicle: commander, parameters, links."""
     params = Parameters(gains)
     commander = VehicleCommander(params, MissionStore())
@@ -86,11 +87,11 @@ def ground_station_vehicle(args, gains, airframe, plant, tap: TlogWriter | None 
              for name, port, rates in (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ))
              if port]
     stations = GroundStations(links, commander, params, args.system_id)
-    process = AutopilotProcess(gains, airframe, plant, commander,
+    process = AutopilotProcess(gains, model, plant, commander,
                                physics_rate_hz=args.physics_rate_hz,
                                exit_after_s=args.exit_after_s, log_path=args.log,
                                ground_stations=[stations])
-    params.apply = RunningController(process, airframe, args.physics_rate_hz)
+    params.apply = RunningController(process, model, args.physics_rate_hz)
     stations.host = process
     for link in stations.links:
         host, port = link.endpoint.address
@@ -108,18 +109,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.controller and gains.controller != args.controller:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "
                               f"but --controller is {args.controller}")
-        airframe = load_airframe(args.airframe)
+        model = load_model(args.model)
         stations = tap = None
         if args.reference is None:
             if not 1 <= args.system_id <= 255:
                 raise ConfigError(f"--system-id must be 1..255, got {args.system_id}")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
             tap = TlogWriter(args.tlog) if args.tlog else None
-            process, stations = ground_station_vehicle(args, gains, airframe, plant, tap)
+            process, stations = ground_station_vehicle(args, gains, model, plant, tap)
         else:
             reference = build_tagged(Reference, args.reference, source="--reference")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
-            process = AutopilotProcess(gains, airframe, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
+            process = AutopilotProcess(gains, model, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
                                        physics_rate_hz=args.physics_rate_hz,
                                        exit_after_s=args.exit_after_s, log_path=args.log)
     except (ConfigError, ValueError, OSError) as exc:

@@ -1,58 +1,64 @@
-"""The model the autopilot designs against, and the layouts of its measurement and reference.
+"""The vehicle model the autopilot designs against: its own file, never the plant's.
 
-The autopilot keeps its own copy of the airframe parameters (by default from the same file as
-the plant) so that model mismatch can be studied. Compiled laws read them packed (``M_*``).
-
-Measurement: the paper's state vector of eq. (13), ``[x y z phi theta psi  dx dy dz  dphi
-dtheta dpsi]`` (NED, m, m/s, ZYX Euler angles in rad and their rates in rad/s).
-
-Reference (18 values): position (3), velocity (3), acceleration (3), Euler angles (3), Euler
-rates (3), Euler accelerations (3). With position control on, the outer loop overwrites the
-roll and pitch references (and their derivatives with zero).
+``models/st450.yaml`` holds the keys of the airframe file that a controller needs, equal in
+value to the plant's ST-450 (a test checks), plus the thrust, torque and rotor-speed limits
+the saturation (eq. 17-18) and the mixer design against. Because the autopilot reads only this
+file, its belief can differ from the truth the plant simulates: a model with 30 % more mass,
+or other inertias, gives a model-mismatch flight (``--model FILE``).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from pathlib import Path
 
-import numpy as np
+from link.config import limits, load, resolve
 
-from autopilot.gains import Options
-from plant.airframe import Airframe
-
-(M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
- M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_COUNT) = range(19)
-
-N_MEAS = 12
-N_REF = 18
-R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
+MODEL_DIR = Path(__file__).with_name("models")
+DEFAULT_MODEL = MODEL_DIR / "st450.yaml"
 
 
-def pack_model(airframe: Airframe, options: Options) -> np.ndarray:
-    """Model parameters and limits for the compiled laws (layout ``M_*``).
+@dataclass(frozen=True)
+class VehicleModel:
+    """Rigid-body and rotor parameters and the actuator limits of the model, SI units.
 
-    With airframe saturation, the limits of eq. (17)-(18) follow from the rotor-speed range [Omega_min, Omega_max] of the
-    running ESC: U1 in [4 CT Omega_min^2, 4 CT Omega_max^2], |tau_x|, |tau_y| <= l CT
-    (Omega_max^2 - Omega_min^2), |tau_z| <= 2 CD (Omega_max^2 - Omega_min^2). With thrust
-    saturation only U1 is bounded, to [0, max_thrust_to_weight m g].
+    Rotor order and frames as the plant's (eq. 6-8, FRD). ``torque_max_nm`` is the largest
+    roll, pitch and yaw torque the rotors can give about hover, in N m.
     """
-    out = np.zeros(M_COUNT)
-    out[M_MASS] = airframe.mass_kg
-    out[M_G] = airframe.gravity_m_s2
-    out[M_IX], out[M_IY], out[M_IZ] = airframe.inertia_kg_m2
-    out[M_ARM] = airframe.arm_length_m
-    out[M_CT] = ct = airframe.thrust_coeff_n_s2
-    out[M_CD] = cd = airframe.drag_coeff_nm_s2
-    lo, hi = airframe.motor.speed_min_rad_s, airframe.motor.speed_max_rad_s
-    out[M_SPEED_MIN], out[M_SPEED_MAX] = lo, hi
-    out[M_ATT_SCALE] = 1.0 if options.attitude_input == "torque" else airframe.arm_length_m
-    out[M_SATURATE] = 1.0 if options.saturation == "airframe" else 0.0
-    out[M_TILT_MAX] = math.radians(options.tilt_limit_deg)
-    span = hi ** 2 - lo ** 2
-    if options.saturation == "airframe":
-        out[M_U1_MIN], out[M_U1_MAX] = 4 * ct * lo ** 2, 4 * ct * hi ** 2
-    else:
-        out[M_U1_MAX] = options.max_thrust_to_weight * airframe.mass_kg * airframe.gravity_m_s2
-    out[M_TX_MAX] = out[M_TY_MAX] = airframe.arm_length_m * ct * span
-    out[M_TZ_MAX] = 2 * cd * span
-    return out
+
+    name: str
+    mass_kg: float = field(metadata=limits(gt=0))
+    gravity_m_s2: float = field(metadata=limits(gt=0))
+    arm_length_m: float = field(metadata=limits(gt=0))
+    inertia_kg_m2: tuple[float, float, float] = field(metadata=limits(gt=0))
+    thrust_coeff_n_s2: float = field(metadata=limits(gt=0))
+    drag_coeff_nm_s2: float = field(metadata=limits(gt=0))
+    rotor_speed_min_rad_s: float = field(metadata=limits(ge=0))
+    rotor_speed_max_rad_s: float = field(metadata=limits(gt=0))
+    thrust_min_n: float = field(metadata=limits(ge=0))
+    thrust_max_n: float = field(metadata=limits(gt=0))
+    torque_max_nm: tuple[float, float, float] = field(metadata=limits(gt=0))
+
+    def __post_init__(self) -> None:
+        if self.rotor_speed_max_rad_s <= self.rotor_speed_min_rad_s:
+            raise ValueError(f"rotor_speed_max_rad_s ({self.rotor_speed_max_rad_s:g}) must exceed "
+                             f"rotor_speed_min_rad_s ({self.rotor_speed_min_rad_s:g})")
+        if self.thrust_max_n <= self.thrust_min_n:
+            raise ValueError(f"thrust_max_n ({self.thrust_max_n:g}) must exceed "
+                             f"thrust_min_n ({self.thrust_min_n:g})")
+
+    @property
+    def hover_thrust_n(self) -> float:
+        """The weight m g the collective thrust must carry in hover, N."""
+        return self.mass_kg * self.gravity_m_s2
+
+    @property
+    def hover_speed_rad_s(self) -> float:
+        """Rotor speed at which the four rotors carry the weight, rad/s."""
+        return math.sqrt(self.hover_thrust_n / (4.0 * self.thrust_coeff_n_s2))
+
+
+def load_model(name_or_path: str | Path = DEFAULT_MODEL) -> VehicleModel:
+    """Load a built-in model by name (``st450``) or a model file; errors name file and key."""
+    return load(VehicleModel, resolve(name_or_path, MODEL_DIR, "vehicle model", "models"))

@@ -20,7 +20,7 @@ from typing import Union
 
 import numpy as np
 
-from autopilot.model import N_REF, R_ACC, R_EUL, R_POS, R_VEL
+from autopilot.control.layout import N_REF, R_ACC, R_EUL, R_POS, R_VEL
 from link.config import limits
 
 STEP_AXES = ("roll", "pitch", "yaw", "altitude")

@@ -32,12 +32,12 @@ from typing import Sequence
 
 import numpy as np
 
-from autopilot.flight_controller import FlightController
-from autopilot.gains import Gains
+from autopilot.control.flight_controller import FlightController
+from autopilot.control.gains import Gains
+from autopilot.model import VehicleModel
 from autopilot.references import Reference
 from link.hil import odometry_array
 from link.mavlink import UdpEndpoint, mavlink
-from plant.airframe import Airframe
 
 
 class ReferenceCommander:
@@ -69,12 +69,12 @@ class ReferenceCommander:
 class AutopilotProcess:
     """The autopilot's loop; ``run`` returns when stopped or the plant falls silent for good."""
 
-    def __init__(self, gains: Gains, airframe: Airframe, plant: UdpEndpoint, commander,
+    def __init__(self, gains: Gains, model: VehicleModel, plant: UdpEndpoint, commander,
                  physics_rate_hz: float = 1000.0, dead_after_s: float = 0.5,
                  exit_after_s: float | None = None, log_path: Path | None = None,
                  ground_stations: Sequence = (), spin_s: float = 0.0005) -> None:
-        self.controller = FlightController(gains, airframe, physics_rate_hz)
-        self.airframe, self.physics_rate_hz = airframe, physics_rate_hz
+        self.controller = FlightController(gains, model, physics_rate_hz)
+        self.vehicle_model, self.physics_rate_hz = model, physics_rate_hz
         self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
         self.plant = plant
         self.commander = commander
@@ -124,7 +124,7 @@ class AutopilotProcess:
 
     def warm_up(self) -> None:
         """Load the compiled kernels (numba cache) before the first tick, on a scratch copy."""
-        scratch = FlightController(self.controller.gains, self.airframe, self.physics_rate_hz)
+        scratch = FlightController(self.controller.gains, self.vehicle_model, self.physics_rate_hz)
         odom = np.zeros((1, 13))
         odom[0, 6] = 1.0
         scratch.update(0, odom, np.zeros(18), True)

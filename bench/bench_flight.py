@@ -23,9 +23,10 @@ import numpy as np
 
 
 def helix_flight(duration_s: float, n_vehicles: int = 1, repeat: int = 3) -> dict:
-    from autopilot.gains import load_gains, pack_gains
+    from autopilot.control.gains import load_gains, pack_gains
     from plant.airframe import load_airframe
-    from tuning.flight import simulate
+    from tuning.flights.inprocess import simulate
+    from tuning.flights.setup import FlightSetup
     from tuning.scenarios import load_scenario
 
     airframe = load_airframe()
@@ -33,11 +34,10 @@ def helix_flight(duration_s: float, n_vehicles: int = 1, repeat: int = 3) -> dic
     gains = load_gains("pd-ga")
     rng = np.random.default_rng(0)
     matrix = pack_gains(gains) * rng.uniform(0.9, 1.1, (n_vehicles, 16))
-    simulate(dataclasses.replace(scenario, duration_s=0.01), gains, airframe,
-             n_vehicles=n_vehicles, gain_matrix=matrix)  # load compiled kernels
+    simulate(FlightSetup.of(dataclasses.replace(scenario, duration_s=0.01), gains, airframe), n_vehicles=n_vehicles, gain_matrix=matrix)  # load compiled kernels
     walls = []
     for _ in range(repeat):
-        log = simulate(scenario, gains, airframe, n_vehicles=n_vehicles, gain_matrix=matrix)
+        log = simulate(FlightSetup.of(scenario, gains, airframe), n_vehicles=n_vehicles, gain_matrix=matrix)
         walls.append(log.wall_s)
     wall = min(walls)
     steps = round(duration_s * scenario.physics_rate_hz) * n_vehicles

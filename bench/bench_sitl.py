@@ -30,7 +30,7 @@ import yaml
 
 
 def gains_file(directory: Path, inner_hz: float, outer_hz: float) -> str:
-    from autopilot.gains import PRESET_DIR
+    from autopilot.control.gains import PRESET_DIR
     data = yaml.safe_load((PRESET_DIR / "pd-ga.yaml").read_text())
     data["options"].update(inner_rate_hz=inner_hz, outer_rate_hz=outer_hz)
     path = directory / f"pd-ga-{inner_hz:g}.yaml"
@@ -75,8 +75,8 @@ def udp_ping_pong_us(n: int = 3000) -> float:
 def breakdown() -> dict[str, float]:
     from pymavlink.dialects.v20 import common as mavlink
 
-    from autopilot.flight_controller import FlightController
-    from autopilot.gains import load_gains
+    from autopilot.control.flight_controller import FlightController
+    from autopilot.control.gains import load_gains
     from link.fastcodec import HotPath
     from plant.airframe import load_airframe
     from plant.vehicle import Plant
@@ -123,19 +123,20 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds of helix")
     args = parser.parse_args()
 
-    from autopilot.gains import load_gains
+    from autopilot.control.gains import load_gains
     from plant.airframe import DEFAULT_AIRFRAME, load_airframe
-    from tuning.flight import simulate
+    from tuning.flights.inprocess import simulate
+    from tuning.flights.setup import FlightSetup
     from tuning.scenarios import load_scenario
-    from tuning.sitl_flight import fly_over_link
+    from tuning.flights.pairs import fly_over_link
 
     scenario = dataclasses.replace(load_scenario("helix"), duration_s=args.seconds)
     with tempfile.TemporaryDirectory() as tmp:
         g250 = gains_file(Path(tmp), 250.0, 50.0)
         g500 = gains_file(Path(tmp), 500.0, 100.0)
-        simulate(scenario, load_gains(g250), load_airframe())
-        inprocess = simulate(scenario, load_gains(g250), load_airframe()).wall_s
-        log, link = fly_over_link(scenario, g250, str(DEFAULT_AIRFRAME))
+        simulate(FlightSetup.of(scenario, load_gains(g250), load_airframe()))
+        inprocess = simulate(FlightSetup.of(scenario, load_gains(g250), load_airframe())).wall_s
+        log, link = fly_over_link(FlightSetup.of(scenario, load_gains(g250), gains_name=g250))
         ticks = link["ticks"]
         print(f"lockstep pair, {args.seconds:g} s helix, physics 1 kHz, control 250 Hz, PD")
         print(f"  two processes over UDP: wall {log.wall_s:7.3f} s   real-time factor "
@@ -150,7 +151,7 @@ def main() -> None:
         print("real time (wall clock), 5 s helix:")
         short = dataclasses.replace(scenario, duration_s=5.0)
         for rate, gains in ((250, g250), (500, g500)):
-            _, rt = fly_over_link(short, gains, str(DEFAULT_AIRFRAME), realtime=True)
+            _, rt = fly_over_link(FlightSetup.of(short, load_gains(gains), gains_name=gains), realtime=True)
             print(f"  {rate} Hz: period p50 {rt['period_p50_s'] * 1e3:.3f} ms, jitter p50 "
                   f"{rt['jitter_p50_s'] * 1e3:.3f} ms, p99 {rt['jitter_p99_s'] * 1e3:.3f} ms, "
                   f"max {rt['jitter_max_s'] * 1e3:.3f} ms, missed deadlines "

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from tuning.objective import TuningProblem
+    from tuning.search.problem import TuningProblem
 
 OURS = ("ours GA", "ours MPSO")
 PEERS = ("scipy DE", "pymoo GA")
@@ -51,14 +51,14 @@ class CountedObjective:
         self.n_evaluations = 0
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        from tuning.evaluators import evaluate_batch
+        from tuning.search.evaluators import evaluate_batch
 
         self.n_evaluations += x.shape[0]
         return evaluate_batch(self.problem, x).objective
 
 
 def run_ours_ga(f: CountedObjective, budget: int, population: int, seed: int) -> float:
-    from tuning import ga
+    from tuning.search import ga
 
     options = ga.GaOptions(population_size=population, max_generations=budget // population - 1,
                            function_tolerance=0.0, max_stall_generations=10**9)
@@ -66,7 +66,7 @@ def run_ours_ga(f: CountedObjective, budget: int, population: int, seed: int) ->
 
 
 def run_ours_mpso(f: CountedObjective, budget: int, population: int, seed: int) -> float:
-    from tuning import pso
+    from tuning.search import pso
 
     swarm = pso.PsoOptions().resolved_swarm_size(f.problem.n_vars)  # the default, 10 * n_vars
     options = pso.PsoOptions(swarm_size=swarm, max_iterations=budget // swarm - 1,
@@ -114,11 +114,12 @@ OPTIMIZERS: dict[str, Callable[[CountedObjective, int, int, int], float]] = {
 
 def loop_problem(loop: str) -> TuningProblem:
     """The tuning problem of ``loop`` on the ``pd-ga`` gains and the ST-450 airframe."""
-    from autopilot.gains import load_gains
+    from autopilot.control.gains import load_gains
+    from autopilot.model import load_model
     from plant.airframe import load_airframe
-    from tuning.objective import TuningProblem
+    from tuning.search.problem import TuningProblem
 
-    return TuningProblem.for_loop(load_gains("pd-ga"), loop, load_airframe())
+    return TuningProblem.for_loop(load_gains("pd-ga"), loop, load_airframe(), load_model())
 
 
 def bench_loop(problem: TuningProblem, budget: int, seeds: int,

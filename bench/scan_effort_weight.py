@@ -17,11 +17,13 @@ import sys
 
 import numpy as np
 
-from autopilot.gains import load_gains
+from autopilot.control.gains import load_gains
 from plant.airframe import load_airframe
-from tuning.evaluators import evaluate_batch
-from tuning.objective import TuningProblem, Weights
-from tuning.paper_tables import GAIN_TABLES
+from tuning.search.evaluators import evaluate_batch
+from autopilot.model import load_model
+from tuning.analysis.objective import Weights
+from tuning.search.problem import TuningProblem
+from tuning.analysis.paper_tables import GAIN_TABLES
 
 WEIGHTS = (1.0, 1e-1, 1e-2, 1e-3, 1e-4, 0.0)
 
@@ -39,7 +41,7 @@ def main() -> int:
           f"paper ({table}, GA row) beside each loop")
     for loop in ("roll", "yaw", "altitude"):
         problem = TuningProblem.for_loop(load_gains(f"{args.controller}-ga"), loop, airframe,
-                                         Weights(0.0))
+                                         load_model(), Weights(0.0))
         error_part = evaluate_batch(problem, candidates).objective
         heavy = dataclasses.replace(problem, weights=Weights(1.0))
         effort_part = evaluate_batch(heavy, candidates).objective - error_part

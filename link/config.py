@@ -74,6 +74,24 @@ def load(cls: type[T], path: str | Path) -> T:
     return build(cls, read_yaml(path), source=str(path))
 
 
+def dump(obj: Any, path: str | Path, header: str = "") -> Path:
+    """Write the dataclass ``obj`` as a YAML file that ``load`` reads back to an equal object.
+
+    ``header`` becomes leading comment lines. Floats are written with ``repr``, so they read
+    back bit for bit.
+    """
+    def plain(value: Any) -> Any:
+        if isinstance(value, Mapping):
+            return {k: plain(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [plain(v) for v in value]
+        return value
+    path = Path(path)
+    comment = "".join(f"# {line}\n" for line in header.splitlines())
+    path.write_text(comment + yaml.safe_dump(plain(dataclasses.asdict(obj)), sort_keys=False))
+    return path
+
+
 def build(cls: type[T], data: Mapping[str, Any], *, source: str, prefix: str = "") -> T:
     """Build dataclass ``cls`` from a mapping: no unknown, missing or mistyped keys, values in range.
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -69,19 +70,54 @@ def _impairment(args: argparse.Namespace, side: str) -> Impairment:
                               "loss": getattr(args, f"{side}_loss")}, source=f"--{side}-*")
 
 
+def config_from_args(args: argparse.Namespace) -> PlantConfig:
+    """The ``PlantConfig`` the command line describes (raises ConfigError or ValueError)."""
+    config = PlantConfig(
+        airframe=load_airframe(args.airframe), control_rate_hz=args.rate_hz,
+        physics_rate_hz=args.physics_rate_hz, actuator=args.actuator,
+        wind=build(WindParams, args.wind, source="--wind"), seed=args.seed,
+        start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
+        duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
+        sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
+        link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log)
+    config.substeps, config.tick_us  # validate the rates before binding
+    return config
+
+
+# PlantConfig fields without a flag: a config to be started from a command line keeps them
+_NO_FLAG = ("gps_rate_hz", "home", "resend_s", "dead_after_s", "motor_timeout_s")
+
+
+def arguments(config: PlantConfig, airframe_path: str | Path) -> list[str]:
+    """The command-line flags that make ``python -m plant`` run ``config`` (the inverse of
+    ``config_from_args``); ``airframe_path`` is a file holding ``config.airframe``."""
+    defaults = PlantConfig(airframe=config.airframe)
+    fixed = [name for name in _NO_FLAG if getattr(config, name) != getattr(defaults, name)]
+    if fixed:
+        raise ValueError(f"{', '.join(fixed)} cannot be set from the command line")
+    def number(value: float) -> str:
+        return f"{value:.17g}"
+    args = ["--airframe", str(airframe_path), "--rate-hz", number(config.control_rate_hz),
+            "--physics-rate-hz", number(config.physics_rate_hz), "--actuator", config.actuator,
+            "--start-ned=" + ",".join(number(v) for v in config.start_ned_m),
+            "--wind", json.dumps(dataclasses.asdict(config.wind)), "--seed", str(config.seed),
+            "--link-seed", str(config.link_seed), "--spin-us", number(config.spin_s * 1e6)]
+    for side, imp in (("sensor", config.sensor_link), ("actuator", config.actuator_link)):
+        args += [f"--{side}-delay-s", number(imp.delay_s), f"--{side}-jitter-s",
+                 number(imp.jitter_s), f"--{side}-loss", number(imp.loss)]
+    for flag, on in (("--hover", config.start_hovering), ("--no-ground", not config.ground),
+                     ("--realtime", config.realtime)):
+        args += [flag] if on else []
+    for flag, value in (("--duration-s", config.duration_s), ("--pace", config.pace)):
+        args += [flag, number(value)] if value is not None else []
+    return args + (["--log", str(config.log_path)] if config.log_path is not None else [])
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the plant process; returns the exit code."""
     args = parser().parse_args(argv)
     try:
-        config = PlantConfig(
-            airframe=load_airframe(args.airframe), control_rate_hz=args.rate_hz,
-            physics_rate_hz=args.physics_rate_hz, actuator=args.actuator,
-            wind=build(WindParams, args.wind, source="--wind"), seed=args.seed,
-            start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
-            duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
-            sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
-            link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log)
-        config.substeps, config.tick_us  # validate the rates before binding
+        config = config_from_args(args)
     except (ConfigError, ValueError) as exc:
         print(f"quadsitl plant: error: {exc}", file=sys.stderr)
         return 2

@@ -92,6 +92,16 @@ class PlantConfig:
             raise ValueError(f"control rate {self.control_rate_hz:g} Hz has no whole-microsecond period")
         return int(round(us))
 
+    def initial_state(self, n_vehicles: int | None = None) -> np.ndarray:
+        """The state the flight starts from: at ``start_ned_m``, level, at rest or trimmed in hover."""
+        af = self.airframe
+        hover = af.hover_speed_rad_s if self.start_hovering else 0.0
+        return initial_state(self.start_ned_m, hover, n_vehicles, trim_integral(hover, af))
+
+    def wind_model(self) -> Wind | None:
+        """The seeded wind stream at the physics step (None when calm)."""
+        return None if self.wind.calm else Wind(self.wind, 1.0 / self.physics_rate_hz, self.seed)
+
 
 class PlantProcess:
     """The plant's loop around a ``Plant``; ``run`` returns when stopped or the duration is flown."""
@@ -99,14 +109,10 @@ class PlantProcess:
     def __init__(self, config: PlantConfig, endpoint: UdpEndpoint) -> None:
         self.config = config
         self.link = endpoint
-        af = config.airframe
-        hover = af.hover_speed_rad_s if config.start_hovering else 0.0
-        state = initial_state(config.start_ned_m, hover, esc_integral=trim_integral(hover, af))
-        physics_dt = 1.0 / config.physics_rate_hz
-        wind = None if config.wind.calm else Wind(config.wind, physics_dt, config.seed)
-        self.plant = Plant(af, config.physics_rate_hz, actuator=config.actuator, wind=wind,
-                           state=state, ground_z_m=0.0 if config.ground else None)
-        self.params = pack(af)
+        self.plant = Plant(config.airframe, config.physics_rate_hz, actuator=config.actuator,
+                           wind=config.wind_model(), state=config.initial_state(),
+                           ground_z_m=0.0 if config.ground else None)
+        self.params = pack(config.airframe)
         self.substeps = config.substeps
         self.tick_us = config.tick_us
         self.gps_every = max(1, round(config.control_rate_hz / config.gps_rate_hz))

@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from autopilot.control import control_batch
-from autopilot.gains import load_gains, pack_gains
-from autopilot.mixer import mix, saturate
-from autopilot.model import M_SPEED_MAX, M_SPEED_MIN, R_POS, R_VEL, pack_model
-from autopilot.outer import position_law
-from tuning.flight import simulate
+from autopilot.control.controllers import control_batch
+from autopilot.control.gains import load_gains, pack_gains
+from autopilot.control.mixer import mix, saturate
+from autopilot.control.layout import M_SPEED_MAX, M_SPEED_MIN, R_POS, R_VEL, pack_model
+from autopilot.control.outer import position_law
+from tuning.flights.inprocess import simulate
+from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario
-from tuning.scoring import axis_signals
+from tuning.analysis.scoring import axis_signals
 
 
 def forward_eq8(speed, af):
@@ -31,8 +32,8 @@ def options(preset, **changes):
 
 
 @pytest.mark.parametrize("saturation", ["airframe", "thrust"])
-def test_mixer_inverts_eq8_inside_the_limits(airframe, saturation):
-    model = pack_model(airframe, options("pd-ga", saturation=saturation).options)
+def test_mixer_inverts_eq8_inside_the_limits(airframe, vehicle_model, saturation):
+    model = pack_model(vehicle_model, options("pd-ga", saturation=saturation).options)
     rng = np.random.default_rng(3)
     for _ in range(200):
         u = np.array([rng.uniform(12, 30), *rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.01, 0.01)])
@@ -41,8 +42,8 @@ def test_mixer_inverts_eq8_inside_the_limits(airframe, saturation):
         assert np.allclose(forward_eq8(command * model[M_SPEED_MAX], airframe), u, rtol=1e-9, atol=1e-12)
 
 
-def test_mixer_keeps_every_rotor_in_range_and_finite(airframe):
-    model = pack_model(airframe, options("pd-ga", saturation="airframe").options)
+def test_mixer_keeps_every_rotor_in_range_and_finite(airframe, vehicle_model):
+    model = pack_model(vehicle_model, options("pd-ga", saturation="airframe").options)
     lo, hi = model[M_SPEED_MIN] / model[M_SPEED_MAX], 1.0
     rng = np.random.default_rng(4)
     cases = [rng.normal(0, 1, 4) * [50, 10, 10, 2] for _ in range(500)]
@@ -56,8 +57,8 @@ def test_mixer_keeps_every_rotor_in_range_and_finite(airframe):
         assert (command >= lo - 1e-12).all() and (command <= hi + 1e-12).all()
 
 
-def test_mixer_sacrifices_yaw_before_thrust_and_roll(airframe):
-    model = pack_model(airframe, options("pd-ga", saturation="airframe").options)
+def test_mixer_sacrifices_yaw_before_thrust_and_roll(airframe, vehicle_model):
+    model = pack_model(vehicle_model, options("pd-ga", saturation="airframe").options)
     hover = airframe.hover_thrust_n
     u = np.array([2 * hover, 0.3, 0.0, 5.0])  # yaw demand far beyond what the rotors give
     command = np.empty(4)
@@ -68,9 +69,9 @@ def test_mixer_sacrifices_yaw_before_thrust_and_roll(airframe):
 
 
 @pytest.mark.parametrize("yaw_deg", [0.0, 30.0, -120.0, 179.0])
-def test_outer_loop_inverts_thrust_direction_exactly(airframe, yaw_deg):
+def test_outer_loop_inverts_thrust_direction_exactly(airframe, vehicle_model, yaw_deg):
     gains = load_gains("pd-ga")
-    model = pack_model(airframe, gains.options)
+    model = pack_model(vehicle_model, gains.options)
     g_vec = pack_gains(gains)
     yaw = math.radians(yaw_deg)
     meas = np.zeros(12)
@@ -89,9 +90,9 @@ def test_outer_loop_inverts_thrust_direction_exactly(airframe, yaw_deg):
     assert accel[0] == pytest.approx(ax, rel=1e-12) and accel[1] == pytest.approx(ay, rel=1e-12)
 
 
-def test_outer_loop_respects_the_tilt_limit(airframe):
+def test_outer_loop_respects_the_tilt_limit(airframe, vehicle_model):
     gains = options("pd-ga", tilt_limit_deg=20.0)
-    model = pack_model(airframe, gains.options)
+    model = pack_model(vehicle_model, gains.options)
     ref = np.zeros(18)
     ref[R_POS:R_POS + 2] = [50.0, 40.0]
     roll, pitch = position_law(np.zeros(12), ref, pack_gains(gains), model)
@@ -124,7 +125,7 @@ def test_roll_step_follows_the_designed_error_dynamics(airframe, preset):
         a1, a0 = c1 + c2, 1 + c1 * c2
     gains = dataclasses.replace(gains, options=dataclasses.replace(gains.options, inner_rate_hz=1000.0))
     scenario = dataclasses.replace(load_scenario("step-roll"), duration_s=1.0)
-    log = simulate(scenario, gains, airframe)
+    log = simulate(FlightSetup.of(scenario, gains, airframe))
     ref, roll = axis_signals(log)["roll"]
     expected = linear_step(a1, a0, math.radians(5.0), log.t_s)
     # one control period of ZOH delay is the only difference from the continuous closed loop
@@ -133,7 +134,7 @@ def test_roll_step_follows_the_designed_error_dynamics(airframe, preset):
 
 def test_backstepping_lyapunov_function_decreases(airframe):
     gains = load_gains("bsc-ga")
-    log = simulate(dataclasses.replace(load_scenario("step-yaw"), duration_s=1.0), gains, airframe)
+    log = simulate(FlightSetup.of(dataclasses.replace(load_scenario("step-yaw"), duration_s=1.0), gains, airframe))
     ref, yaw = axis_signals(log)["yaw"]
     e = ref - yaw
     de = -np.gradient(yaw, log.t_s)
@@ -142,9 +143,9 @@ def test_backstepping_lyapunov_function_decreases(airframe):
     assert np.all(np.diff(v2[5:]) <= 1e-9 * v2[0])
 
 
-def test_batch_control_equals_single_vehicle_calls(airframe):
+def test_batch_control_equals_single_vehicle_calls(airframe, vehicle_model):
     gains = load_gains("smc-pso")
-    model = pack_model(airframe, gains.options)
+    model = pack_model(vehicle_model, gains.options)
     rng = np.random.default_rng(5)
     n = 6
     odom = np.zeros((n, 13))

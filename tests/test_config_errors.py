@@ -18,7 +18,7 @@ from typing import Any, Callable
 import pytest
 import yaml
 
-from autopilot.gains import PRESET_DIR, load_gains, preset_names, rate_divisors
+from autopilot.control.gains import PRESET_DIR, load_gains, preset_names, rate_divisors
 from link.config import ConfigError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.scenarios import SCENARIO_DIR, load_scenario, scenario_names

@@ -12,8 +12,8 @@ PACKAGES = ["plant", "autopilot", "link", "tuning"]
 def public_modules():
     for package in PACKAGES:
         yield importlib.import_module(package)
-        for info in pkgutil.iter_modules(importlib.import_module(package).__path__):
-            yield importlib.import_module(f"{package}.{info.name}")
+        for info in pkgutil.walk_packages(importlib.import_module(package).__path__, f"{package}."):
+            yield importlib.import_module(info.name)
 
 
 MODULES = list(public_modules())
@@ -35,9 +35,9 @@ def test_public_objects_have_docstrings(module):
 
 
 def test_control_law_docstrings_state_their_differences_from_the_print():
-    from autopilot.bsc import bsc_law
-    from autopilot.pd import pd_law
-    from autopilot.smc import smc_law
+    from autopilot.control.bsc import bsc_law
+    from autopilot.control.pd import pd_law
+    from autopilot.control.smc import smc_law
     for law in (pd_law, smc_law, bsc_law):
         doc = law.py_func.__doc__
         assert "print" in doc and "eq." in doc, law.py_func.__name__

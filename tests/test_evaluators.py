@@ -9,15 +9,17 @@ import os
 import numpy as np
 import pytest
 
-from autopilot.gains import load_gains
+from autopilot.control.gains import load_gains
+from autopilot.model import load_model
 from link.shaping import Impairment
 from plant.airframe import DEFAULT_AIRFRAME
-from tuning.evaluators import evaluate, evaluate_batch, evaluate_sitl
-from tuning.executors import LocalExecutor, split_population
-from tuning.objective import DIVERGED_PENALTY, TuningProblem
+from tuning.search.evaluators import evaluate, evaluate_batch, evaluate_sitl
+from tuning.search.executors import LocalExecutor, split_population
+from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
 from tuning.scenarios import load_scenario
-from tuning.sitl_flight import fly_over_link
-from tuning.template import warm_template
+from tuning.flights.pairs import fly_over_link
+from tuning.flights.setup import FlightSetup
+from tuning.flights.template import warm_template
 
 
 def _children() -> list[str]:
@@ -43,17 +45,15 @@ def warm():
 
 @pytest.fixture(scope="module")
 def problem(airframe):
-    return TuningProblem.for_loop(load_gains("pd-ga"), "roll", airframe)
+    return TuningProblem.for_loop(load_gains("pd-ga"), "roll", airframe, load_model())
 
 
 def test_forked_pair_flies_bit_for_bit_like_two_fresh_interpreters(warm):
     """The template builds the loops itself; the flight equals the command-line processes'."""
     scenario = dataclasses.replace(load_scenario("helix"), duration_s=1.0)
     impaired = Impairment(delay_s=0.002, jitter_s=0.001, loss=0.02)
-    forked, fstats = fly_over_link(scenario, "smc-ga", str(DEFAULT_AIRFRAME), fork=True,
-                                   sensor=impaired, link_seed=3)
-    spawned, sstats = fly_over_link(scenario, "smc-ga", str(DEFAULT_AIRFRAME), sensor=impaired,
-                                    link_seed=3)
+    forked, fstats = fly_over_link(FlightSetup.of(scenario, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=impaired, link_seed=3), fork=True)
+    spawned, sstats = fly_over_link(FlightSetup.of(scenario, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=impaired, link_seed=3))
     np.testing.assert_array_equal(forked.odometry, spawned.odometry)
     np.testing.assert_array_equal(forked.u, spawned.u)
     assert fstats["sensor_lost"] == sstats["sensor_lost"] > 0

@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from tuning.ga import (
+from tuning.search.ga import (
     GaOptions,
     GeneticAlgorithm,
     minimize,

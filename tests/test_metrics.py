@@ -14,19 +14,15 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from tuning.metrics import (
-    U1_CONVENTIONS,
+from tuning.analysis.metrics import (
     ErrorIntegrals,
-    Objective,
     StepMetrics,
     TrackingMetrics,
-    effort_u1,
     error_integrals,
-    loop_objective,
-    objective,
     step_metrics,
     tracking_metrics,
 )
+from tuning.analysis.objective import U1_CONVENTIONS, Objective, effort_u1, loop_objective, objective
 
 DT = 1e-4  # [s] dense sampling for the continuous-time references
 REL = 1e-5  # observed agreement is ~1e-7; brief asked for <= ~1e-3

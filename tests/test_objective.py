@@ -5,27 +5,29 @@ import dataclasses
 import numpy as np
 import pytest
 
-from autopilot.gains import G_ROLL, G_X, G_Y, G_YAW, load_gains, pack_gains
+from autopilot.model import load_model
+from autopilot.control.gains import G_ROLL, G_X, G_Y, G_YAW, load_gains, pack_gains
 from link.frames import euler_from_quats
-from tuning.flight import simulate
-from tuning.metrics import loop_objective
-from tuning.objective import DIVERGED_PENALTY, LOOPS, TuningProblem, Weights
+from tuning.flights.inprocess import simulate
+from tuning.flights.setup import FlightSetup
+from tuning.analysis.objective import loop_objective
+from tuning.analysis.objective import Weights
+from tuning.search.problem import DIVERGED_PENALTY, LOOPS, TuningProblem
 
 
 def _problem(airframe, loop="roll", preset="pd-ga", effort=1e-4):
-    return TuningProblem.for_loop(load_gains(preset), loop, airframe, Weights(effort))
+    return TuningProblem.for_loop(load_gains(preset), loop, airframe, load_model(), Weights(effort))
 
 
 def test_batch_cost_equals_single_flights_scored_independently(airframe):
     """J of each vehicle of a batch equals eq. (56) of its own flight, integrated by metrics."""
     problem = _problem(airframe, effort=1e-3)
     candidates = np.array([[100.0, 3.21], [60.0, 2.0], [20.0, 1.0]])
-    batch = simulate(problem.scenario, problem.base, airframe, n_vehicles=3,
-                     gain_matrix=problem.gain_matrix(candidates))
+    batch = simulate(FlightSetup.of(problem.scenario, problem.base, airframe), n_vehicles=3, gain_matrix=problem.gain_matrix(candidates))
     j, diverged = problem.cost(batch)
     assert not diverged.any()
     for i, x in enumerate(candidates):
-        single = simulate(problem.scenario, problem.gains(x), airframe)
+        single = simulate(FlightSetup.of(problem.scenario, problem.gains(x), airframe))
         roll = euler_from_quats(single.odometry[:, 0, 6:10])[:, 0]
         error = single.attitude_ref[:, 0, 0] - roll
         # J = int t|e| + w U^2 = loop_objective with the effort scaled by sqrt(w)
@@ -38,7 +40,7 @@ def test_batch_cost_equals_single_flights_scored_independently(airframe):
 
 def test_altitude_effort_is_relative_to_hover(airframe):
     problem = _problem(airframe, "altitude", effort=1.0)
-    log = simulate(problem.scenario, problem.base, airframe)
+    log = simulate(FlightSetup.of(problem.scenario, problem.base, airframe))
     j, _ = problem.cost(log)
     t = log.t_s
     ez = log.reference[:, 2] - log.odometry[:, 0, 2]
@@ -50,7 +52,7 @@ def test_altitude_effort_is_relative_to_hover(airframe):
 
 def test_position_cost_sums_north_and_east(airframe):
     problem = _problem(airframe, "position", effort=0.0)
-    log = simulate(problem.scenario, problem.base, airframe)
+    log = simulate(FlightSetup.of(problem.scenario, problem.base, airframe))
     j, _ = problem.cost(log)
     t = log.t_s
     parts = [loop_objective(t, log.reference[:, i] - log.odometry[:, 0, i], np.zeros(t.size))
@@ -60,8 +62,7 @@ def test_position_cost_sums_north_and_east(airframe):
 
 def test_unstable_candidates_get_a_finite_penalty(airframe):
     problem = _problem(airframe)
-    log = simulate(problem.scenario, problem.base, airframe, n_vehicles=2,
-                   gain_matrix=problem.gain_matrix(np.array([[100.0, 3.21], [100.0, -3.0]])))
+    log = simulate(FlightSetup.of(problem.scenario, problem.base, airframe), n_vehicles=2, gain_matrix=problem.gain_matrix(np.array([[100.0, 3.21], [100.0, -3.0]])))
     j, diverged = problem.cost(log)  # a negative derivative gain destabilizes the roll loop
     assert diverged.tolist() == [False, True]
     assert j[1] == DIVERGED_PENALTY and np.isfinite(j).all()

@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from autopilot.gains import load_gains
-from autopilot.model import R_EUL, R_POS
+from autopilot.control.gains import load_gains
+from autopilot.control.layout import R_EUL, R_POS
 from link.frames import quat_to_euler
 from plant.airframe import load_airframe
-from tuning.flight import simulate
-from tuning.plots import flight_figure, flight_label, flights_figure, plot_flight, plot_flights
+from tuning.flights.inprocess import simulate
+from tuning.flights.setup import FlightSetup
+from tuning.analysis.plots import flight_figure, flight_label, flights_figure, plot_flight, plot_flights
 from tuning.scenarios import load_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -33,7 +34,7 @@ def airframe():
 
 def fly(name: str, duration_s: float, preset: str, airframe):
     scenario = dataclasses.replace(load_scenario(name), duration_s=duration_s)
-    return simulate(scenario, load_gains(preset), airframe, gains_name=preset)
+    return simulate(FlightSetup.of(scenario, load_gains(preset), airframe, gains_name=preset))
 
 
 @pytest.fixture(scope="module")

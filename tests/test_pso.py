@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from tuning.pso import ParticleSwarm, PsoOptions, minimize
+from tuning.search.pso import ParticleSwarm, PsoOptions, minimize
 
 
 def sphere(x):

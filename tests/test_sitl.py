@@ -13,13 +13,15 @@ import time
 import numpy as np
 import pytest
 
-from autopilot.gains import load_gains
+from autopilot.control.gains import load_gains
 from link.launch import ProcessPair
 from link.shaping import Impairment
+from tuning.analysis.scoring import score
 from plant.airframe import DEFAULT_AIRFRAME
-from tuning.flight import simulate
+from tuning.flights.inprocess import simulate
+from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario
-from tuning.sitl_flight import fly_over_link
+from tuning.flights.pairs import fly_over_link
 
 AIRFRAME = str(DEFAULT_AIRFRAME)
 
@@ -30,11 +32,11 @@ def helix():
 
 
 def test_lockstep_flight_matches_the_in_process_flight(airframe, helix):
-    log, link = fly_over_link(helix, "pd-ga", AIRFRAME)
-    reference = simulate(helix, load_gains("pd-ga"), airframe)
+    log, link = fly_over_link(FlightSetup.of(helix, load_gains("pd-ga"), gains_name="pd-ga"))
+    reference = simulate(FlightSetup.of(helix, load_gains("pd-ga"), airframe))
     # float32 message precision is the only difference
     assert np.abs(log.odometry[:, 0, :3] - reference.odometry[:, 0, :3]).max() < 0.01
-    ours, theirs = log.score(), reference.score()
+    ours, theirs = score(log), score(reference)
     for axis in "xyz":
         assert abs(ours.metrics[axis].goodness_pct - theirs.metrics[axis].goodness_pct) < 0.1
     assert link["ticks"] == 4000 and link["sensor_messages"] == 4000
@@ -215,24 +217,24 @@ def test_plant_stops_cleanly_on_sigint_and_keeps_its_log(tmp_path):
 def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
     short = dataclasses.replace(helix, duration_s=3.0)
     imp = Impairment(delay_s=0.002, jitter_s=0.0, loss=0.0)
-    a, link_a = fly_over_link(short, "smc-ga", AIRFRAME, sensor=imp, actuator=imp, link_seed=5)
-    b, _ = fly_over_link(short, "smc-ga", AIRFRAME, sensor=imp, actuator=imp, link_seed=5)
+    a, link_a = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=imp, actuator_link=imp, link_seed=5))
+    b, _ = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=imp, actuator_link=imp, link_seed=5))
     np.testing.assert_array_equal(a.odometry, b.odometry)
     # 2 ms on the sensor side (one 500 Hz tick) plus 2 ms on the actuator side (two 1 kHz steps)
     assert link_a["loop_latency_p50_s"] == pytest.approx(0.004, abs=1e-9)
     lossy = Impairment(delay_s=0.0, jitter_s=0.001, loss=0.1)
-    c, link_c = fly_over_link(short, "smc-ga", AIRFRAME, sensor=lossy, actuator=lossy, link_seed=5)
-    d, _ = fly_over_link(short, "smc-ga", AIRFRAME, sensor=lossy, actuator=lossy, link_seed=6)
+    c, link_c = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=lossy, actuator_link=lossy, link_seed=5))
+    d, _ = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=lossy, actuator_link=lossy, link_seed=6))
     assert 0.05 < link_c["sensor_lost"] / link_c["ticks"] < 0.15
     assert np.abs(c.odometry - d.odometry).max() > 0  # another seed, another flight
-    assert not c.score().diverged
+    assert not score(c).diverged
     assert np.abs(c.odometry[:, 0, :3] - c.reference[:, :3]).max() < 0.5  # SMC rides it out
 
 
 def test_realtime_flight_keeps_its_rate_and_tracks(airframe, helix):
     short = dataclasses.replace(helix, duration_s=3.0)
-    log, link = fly_over_link(short, "pd-ga", AIRFRAME, realtime=True)
-    inprocess = simulate(short, load_gains("pd-ga"), airframe)
+    log, link = fly_over_link(FlightSetup.of(short, load_gains("pd-ga"), gains_name="pd-ga"), realtime=True)
+    inprocess = simulate(FlightSetup.of(short, load_gains("pd-ga"), airframe))
     assert link["mode"] == "realtime"
     assert link["period_p50_s"] == pytest.approx(0.002, rel=0.05)
     assert link["missed_deadlines"] < 0.05 * link["ticks"]

@@ -342,7 +342,7 @@ def test_plot_draws_path_and_attitude_with_units(tmp_path):
     proc = subprocess.Popen(quadsitl("plot", str(path), "-o", str(png)), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT)
 
-    from tuning.log_plots import tlog_figure, tlog_series
+    from tuning.analysis.log_plots import tlog_figure, tlog_series
     fig = tlog_figure(path)
     labels = []
     for ax in fig.axes:
@@ -367,7 +367,7 @@ def test_plot_draws_path_and_attitude_with_units(tmp_path):
 
 
 def test_plot_falls_back_to_global_position(tmp_path):
-    from tuning.log_plots import plot_tlog, tlog_series
+    from tuning.analysis.log_plots import plot_tlog, tlog_series
     path = tmp_path / "global.tlog"
     write_tlog(path, encode(vehicle_messages(5, lat0=47.0)))
     s = tlog_series(path)

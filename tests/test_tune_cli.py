@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import yaml
 
-from autopilot.gains import load_gains
+from autopilot.control.gains import load_gains
 from link.config import ConfigError, build
-from tuning.executors import LocalExecutor
-from tuning.tuner import TuneConfig, TuningRun
+from tuning.search.executors import LocalExecutor
+from tuning.search.tuner import TuneConfig, TuningRun
 
 QUADSITL = [sys.executable, "-m", "tuning.cli"]
 

@@ -1,0 +1,48 @@
+"""The autopilot's fixed-rate nested loops for one vehicle or a batch, without I/O or clocks.
+
+The caller calls ``update`` once per inner-loop tick with the tick number; the outer loop runs
+on every ``outer_every``-th tick. The same object serves the in-process flight, the autopilot
+process and the batch evaluator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from autopilot.control.controllers import control_batch
+from autopilot.control.gains import KIND, Gains, pack_gains, rate_divisors
+from autopilot.control.layout import pack_model
+from autopilot.model import VehicleModel
+
+
+class FlightController:
+    """Nested-loop controller for ``n_vehicles`` sharing a controller kind and options.
+
+    ``gain_matrix`` (n_vehicles, 16) overrides the packed gains per vehicle (the tuner's
+    population); by default every vehicle flies ``gains``.
+    """
+
+    def __init__(self, gains: Gains, model: VehicleModel, physics_rate_hz: float,
+                 n_vehicles: int = 1, gain_matrix: np.ndarray | None = None) -> None:
+        self.gains = gains
+        self.kind = KIND[gains.controller]
+        self.model = pack_model(model, gains.options)
+        self.substeps, self.outer_every = rate_divisors(gains.options, physics_rate_hz)
+        packed = pack_gains(gains)
+        self.gain_matrix = (np.tile(packed, (n_vehicles, 1)) if gain_matrix is None
+                            else np.ascontiguousarray(gain_matrix, dtype=float))
+        if self.gain_matrix.shape != (n_vehicles, packed.size):
+            raise ValueError(f"gain_matrix must have shape ({n_vehicles}, {packed.size}), "
+                             f"got {self.gain_matrix.shape}")
+        self.attitude_sp = np.zeros((n_vehicles, 2))
+        self.u = np.zeros((n_vehicles, 4))
+        self.command = np.zeros((n_vehicles, 4))
+
+    def update(self, tick: int, odometry: np.ndarray, reference: np.ndarray,
+               position_control: bool) -> np.ndarray:
+        """Motor commands (n_vehicles, 4) for odometry (n, 13) and reference (18,) or (n, 18)."""
+        ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
+        control_batch(self.kind, odometry, ref, self.gain_matrix, self.model,
+                      tick % self.outer_every == 0, position_control, self.attitude_sp,
+                      self.u, self.command)
+        return self.command

@@ -1,0 +1,55 @@
+"""Layouts of the packed arrays the compiled laws read: vehicle model, measurement, reference.
+
+The vehicle model (``autopilot.model``) with the limits of the running options is packed by
+``pack_model`` (indices ``M_*``).
+
+Measurement: the paper's state vector of eq. (13), ``[x y z phi theta psi  dx dy dz  dphi
+dtheta dpsi]`` (NED, m, m/s, ZYX Euler angles in rad and their rates in rad/s).
+
+Reference (18 values): position (3), velocity (3), acceleration (3), Euler angles (3), Euler
+rates (3), Euler accelerations (3). With position control on, the outer loop overwrites the
+roll and pitch references (and their derivatives with zero).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from autopilot.control.gains import Options
+from autopilot.model import VehicleModel
+
+(M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
+ M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_COUNT) = range(19)
+
+N_MEAS = 12
+N_REF = 18
+R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
+
+
+def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
+    """Model parameters and limits for the compiled laws (layout ``M_*``).
+
+    With ``airframe`` saturation the limits of eq. (17)-(18) are the model's: U1 in
+    [thrust_min_n, thrust_max_n], |tau| <= torque_max_nm, and the mixer keeps every rotor in
+    [rotor_speed_min_rad_s, rotor_speed_max_rad_s]. With ``thrust`` saturation only U1 is
+    bounded, to [0, max_thrust_to_weight m g].
+    """
+    out = np.zeros(M_COUNT)
+    out[M_MASS] = model.mass_kg
+    out[M_G] = model.gravity_m_s2
+    out[M_IX], out[M_IY], out[M_IZ] = model.inertia_kg_m2
+    out[M_ARM] = model.arm_length_m
+    out[M_CT] = model.thrust_coeff_n_s2
+    out[M_CD] = model.drag_coeff_nm_s2
+    out[M_SPEED_MIN], out[M_SPEED_MAX] = model.rotor_speed_min_rad_s, model.rotor_speed_max_rad_s
+    out[M_ATT_SCALE] = 1.0 if options.attitude_input == "torque" else model.arm_length_m
+    out[M_SATURATE] = 1.0 if options.saturation == "airframe" else 0.0
+    out[M_TILT_MAX] = math.radians(options.tilt_limit_deg)
+    if options.saturation == "airframe":
+        out[M_U1_MIN], out[M_U1_MAX] = model.thrust_min_n, model.thrust_max_n
+    else:
+        out[M_U1_MAX] = options.max_thrust_to_weight * model.mass_kg * model.gravity_m_s2
+    out[M_TX_MAX], out[M_TY_MAX], out[M_TZ_MAX] = model.torque_max_nm
+    return out

@@ -1,0 +1,300 @@
+"""The vehicle's face to ground stations: PX4-style links that stream telemetry and serve the
+command, parameter and mission protocols.
+
+Like PX4 SITL, the vehicle sends to the clients: each link is its own UDP endpoint bound to an
+ephemeral local port and sending to a ground station's port (GCS 14550 + instance, API/offboard
+14540 + instance); clients answer to that source port. ``GroundStations`` is the object the
+autopilot loop polls (``poll(now_s, odometry)``, wall clock): it reads every link, runs what
+arrived against the commander, the parameters and the mission, forwards the commander's
+events (STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT) to every link and sends what is due.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import sys
+import time
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from autopilot.gcs import telemetry
+from autopilot.commander.commander import (Mode, MissionEvent, StatusText, VehicleCommander, Verdict,
+                                 offboard_setpoint)
+from autopilot.gcs.commands import Command, execute
+from autopilot.commander.mission import MissionTransfer
+from autopilot.gcs.parameters import Parameters, decode_value, encode_value
+from autopilot.gcs.telemetry import VehicleView
+from link.mavlink import UdpEndpoint
+
+M = mavlink
+GCS_RATES_HZ = MappingProxyType({M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
+                M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0, M.MAVLINK_MSG_ID_ATTITUDE: 20.0,
+                M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+                M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
+                M.MAVLINK_MSG_ID_VFR_HUD: 4.0, M.MAVLINK_MSG_ID_HOME_POSITION: 1.0,
+                M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0})
+API_RATES_HZ = MappingProxyType({**GCS_RATES_HZ, M.MAVLINK_MSG_ID_ATTITUDE: 30.0,
+                M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 30.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
+                M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 30.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0})
+SENSOR_STALE_S = 0.5
+COMPONENT_ID = 1
+FTP_ACK, FTP_NAK, FTP_OPEN_READ_ONLY, FTP_TERMINATE, FTP_RESET = 128, 129, 4, 1, 2
+FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
+
+
+def ftp_refusal(msg):
+    """The answer to a MAVLink FTP request: this vehicle has no files.
+
+    Opening a file is refused with FileNotFound, other requests with UnknownCommand, ending a
+    session is acknowledged, so a client (MAVProxy fetching ``@PARAM/param.pck``) falls back
+    to the parameter protocol at once instead of timing out.
+    """
+    seq, session, opcode = struct.unpack_from("<HBB", bytes(msg.payload[:4]))
+    if opcode in (FTP_TERMINATE, FTP_RESET):
+        reply, data = FTP_ACK, b""
+    else:
+        reply = FTP_NAK
+        data = bytes([FTP_ERR_FILE_NOT_FOUND if opcode == FTP_OPEN_READ_ONLY else FTP_ERR_UNKNOWN_COMMAND])
+    payload = struct.pack("<HBBBBBBI", (seq + 1) & 0xFFFF, session, reply, len(data), opcode, 0, 0, 0) + data
+    return M.MAVLink_file_transfer_protocol_message(0, msg.get_srcSystem(), msg.get_srcComponent(),
+                                                    list(payload.ljust(251, b"\0")))
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """One ground-station link: its name, where it sends (host, port) and its stream rates (Hz)."""
+
+    name: str
+    peer: tuple[str, int]
+    rates_hz: dict
+
+
+class GroundStationLink:
+    """One ground station's UDP endpoint, its telemetry schedule and its mission transfer."""
+
+    def __init__(self, config: LinkConfig, endpoint: UdpEndpoint, transfer: MissionTransfer,
+                 now_s: float) -> None:
+        self.config = config
+        self.endpoint = endpoint
+        self.transfer = transfer
+        self.interval_s = {mid: 1.0 / hz for mid, hz in config.rates_hz.items()}
+        # staggered first sends so the streams do not all fall due together
+        self.next_s = {mid: now_s + 0.001 * i for i, mid in enumerate(self.interval_s)}
+
+    def can_send(self, msg_id: int) -> bool:
+        """True when this link can build message ``msg_id`` on request."""
+        return msg_id in telemetry.BUILDERS
+
+    def set_interval(self, msg_id: int, interval_us: float) -> bool:
+        """SET_MESSAGE_INTERVAL: -1 stops, 0 restores the default, else the interval in us."""
+        if msg_id not in telemetry.BUILDERS or math.isnan(interval_us):
+            return False
+        if interval_us < 0:
+            self.interval_s.pop(msg_id, None)
+        elif interval_us == 0:
+            hz = self.config.rates_hz.get(msg_id)
+            if hz is None:
+                self.interval_s.pop(msg_id, None)
+            else:
+                self.interval_s[msg_id] = 1.0 / hz
+        else:
+            self.interval_s[msg_id] = max(interval_us * 1e-6, 0.005)
+        self.next_s.setdefault(msg_id, 0.0)
+        return True
+
+    def due(self, now_s: float) -> list[int]:
+        """Ids of the streams whose time has come (their next time is moved on)."""
+        out = []
+        for mid, interval in self.interval_s.items():
+            if now_s >= self.next_s.get(mid, 0.0):
+                out.append(mid)
+                self.next_s[mid] = max(self.next_s.get(mid, 0.0) + interval, now_s)
+        return out
+
+    def send(self, msg) -> None:
+        self.endpoint.send(msg)
+
+
+class GroundStations:
+    """Every ground-station link of one vehicle, polled from the autopilot loop.
+
+    ``host`` (optional) is the autopilot process: its flight controller's motor commands give
+    VFR_HUD's throttle.
+    """
+
+    def __init__(self, links: list[tuple[LinkConfig, UdpEndpoint]], commander: VehicleCommander,
+                 params: Parameters, system_id: int = 1, host=None) -> None:
+        now = time.monotonic()
+        self.started_s = now
+        self.commander = commander
+        self.params = params
+        self.system_id = system_id
+        self.host = host
+        self.links = [GroundStationLink(cfg, ep, MissionTransfer(commander.mission,
+                                                                 commander.mission_current_set), now)
+                      for cfg, ep in links]
+        self.odometry: np.ndarray | None = None
+        self.odometry_s = -1e9
+        self.home_version = 0
+        self.announced = (commander.armed, commander.mode)
+        self.view: VehicleView | None = None
+
+    def close(self) -> None:
+        for link in self.links:
+            link.endpoint.close()
+
+    # --- the ground-station hook of autopilot.sitl --------------------------------------------
+
+    def poll(self, now_s: float, odometry: np.ndarray | None) -> None:
+        """Serve what arrived, forward the commander's events, send the streams that are due."""
+        if odometry is not None and odometry is not self.odometry:
+            self.odometry, self.odometry_s = odometry, now_s
+        self.view = None
+        for link in self.links:
+            for msg in link.endpoint.receive(0.0):
+                try:
+                    self._dispatch(link, msg, now_s)
+                except Exception as exc:  # a malformed request must not take the vehicle down
+                    print(f"autopilot: {link.config.name} link: {msg.get_type()} failed: {exc!r}",
+                          file=sys.stderr, flush=True)
+            for reply in link.transfer.poll(now_s):
+                link.send(reply)
+        self.commander.supervise(now_s)
+        self._forward_events()
+        state = (self.commander.armed, self.commander.mode)
+        if state != self.announced:  # a mode or arming change is told at once, not within 1 s
+            self.announced = state
+            self._broadcast_built(M.MAVLINK_MSG_ID_HEARTBEAT, now_s)
+        if self.commander.home_version != self.home_version and self.commander.home is not None:
+            self.home_version = self.commander.home_version
+            self._broadcast_built(M.MAVLINK_MSG_ID_HOME_POSITION, now_s)
+        for link in self.links:
+            for msg_id in link.due(now_s):
+                msg = telemetry.build(msg_id, self._view(now_s))
+                if msg is not None:
+                    link.send(msg)
+
+    def notify(self, text: str) -> None:
+        """A failsafe event of the autopilot loop (e.g. the sensor stream lost): STATUSTEXT."""
+        self._broadcast(M.MAVLink_statustext_message(M.MAV_SEVERITY_CRITICAL, text[:50].encode(), 0, 0))
+
+    # --- inside ----------------------------------------------------------------------------------
+
+    def _view(self, now_s: float) -> VehicleView:
+        if self.view is None:
+            c = self.commander
+            store = c.mission
+            state = (M.MISSION_STATE_NO_MISSION if not len(store) else
+                     M.MISSION_STATE_COMPLETE if c.mission_finished else
+                     M.MISSION_STATE_ACTIVE if c.mode == Mode.MISSION and c.armed else
+                     M.MISSION_STATE_NOT_STARTED)
+            fresh = now_s - self.odometry_s < SENSOR_STALE_S
+            throttle = 0.0
+            if c.armed and self.host is not None:
+                throttle = float(np.mean(self.host.controller.command[0]))
+            self.view = VehicleView(
+                time_boot_ms=int((now_s - self.started_s) * 1000), odometry=c.odometry,
+                euler=tuple(float(a) for a in c.euler), armed=c.armed, mode=c.mode,
+                landed_state=c.landed_state, critical=c.gcs_lost or not fresh,
+                sensors_ok=fresh, prearm_ok=c.armed or not c.arming_problem(),
+                home_ned=None if c.home is None else tuple(float(h) for h in c.home),
+                throttle=throttle, mission_seq=min(store.current, max(len(store) - 1, 0)),
+                mission_total=len(store), mission_state=state, origin=c.origin,
+                uid=0x5154_0000_0000 + self.system_id)
+        return self.view
+
+    def _broadcast(self, msg) -> None:
+        for link in self.links:
+            link.send(msg)
+
+    def _broadcast_built(self, msg_id: int, now_s: float) -> None:
+        msg = telemetry.build(msg_id, self._view(now_s))
+        if msg is not None:
+            self._broadcast(msg)
+
+    def _forward_events(self) -> None:
+        events = self.commander.events
+        while events:
+            event = events.popleft()
+            if isinstance(event, StatusText):
+                self._broadcast(M.MAVLink_statustext_message(event.severity, event.text.encode(), 0, 0))
+            elif isinstance(event, MissionEvent) and event.kind == "reached":
+                self._broadcast(M.MAVLink_mission_item_reached_message(event.seq))
+            elif isinstance(event, MissionEvent):
+                self._broadcast(M.MAVLink_mission_current_message(
+                    event.seq, len(self.commander.mission), M.MISSION_STATE_ACTIVE, 0))
+            self.view = None
+
+    def _for_me(self, msg) -> bool:
+        system = getattr(msg, "target_system", 0)
+        component = getattr(msg, "target_component", 0)
+        return system in (0, self.system_id) and component in (0, COMPONENT_ID)
+
+    def _dispatch(self, link: GroundStationLink, msg, now_s: float) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if msg.type == M.MAV_TYPE_GCS:
+                self.commander.gcs_heartbeat(now_s)
+            return
+        if kind == "TIMESYNC":
+            if msg.tc1 == 0:
+                link.send(M.MAVLink_timesync_message(time.monotonic_ns(), msg.ts1))
+            return
+        if not self._for_me(msg):
+            return
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._command(link, msg, now_s)
+        elif kind == "SET_POSITION_TARGET_LOCAL_NED":
+            setpoint = offboard_setpoint(msg, now_s)
+            if setpoint is not None:
+                self.commander.set_offboard_setpoint(setpoint)
+        elif kind.startswith("PARAM_"):
+            self._parameter(link, msg)
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            link.send(ftp_refusal(msg))
+        elif kind.startswith("MISSION_"):
+            for reply in link.transfer.handle(msg, now_s):
+                link.send(reply)
+        self.view = None
+
+    def _command(self, link: GroundStationLink, msg, now_s: float) -> None:
+        try:
+            verdict, followups = execute(Command.from_message(msg), self.commander, link, now_s)
+        except Exception as exc:  # answered FAILED rather than never
+            print(f"autopilot: command {msg.command} failed: {exc!r}", file=sys.stderr, flush=True)
+            verdict, followups = Verdict(M.MAV_RESULT_FAILED), []
+        link.send(M.MAVLink_command_ack_message(msg.command, verdict.result, 0, 0,
+                                                msg.get_srcSystem(), msg.get_srcComponent()))
+        self._forward_events()
+        for msg_id in followups:
+            built = telemetry.build(msg_id, self._view(now_s))
+            if built is not None:
+                link.send(built)
+
+    def _param_value(self, name: str):
+        i = self.params.index[name]
+        spec = self.params.specs[i]
+        return M.MAVLink_param_value_message(name.encode(), encode_value(self.params.values[i], spec.integer),
+                                             spec.param_type, len(self.params), i)
+
+    def _parameter(self, link: GroundStationLink, msg) -> None:
+        kind = msg.get_type()
+        if kind == "PARAM_REQUEST_LIST":
+            for spec in self.params.specs:
+                link.send(self._param_value(spec.name))
+        elif kind == "PARAM_REQUEST_READ":
+            if 0 <= msg.param_index < len(self.params):
+                link.send(self._param_value(self.params.specs[msg.param_index].name))
+            elif msg.param_index < 0 and self.params.spec(msg.param_id) is not None:
+                link.send(self._param_value(msg.param_id))
+        elif kind == "PARAM_SET":
+            spec = self.params.spec(msg.param_id)
+            if spec is None:
+                return  # unknown names get no answer, as PX4
+            changed = self.params.set(spec.name, decode_value(msg.param_value, msg.param_type))
+            for name in dict.fromkeys([spec.name] + changed):
+                self._broadcast(self._param_value(name))

@@ -1,0 +1,199 @@
+"""Telemetry a PX4-flavoured vehicle streams, built from one snapshot of the vehicle.
+
+``VehicleView`` is what the ground-station face knows at one instant (odometry, commander
+state, home); ``build(msg_id, view)`` turns it into a MAVLink message. Positions are local NED
+(m) around the geodetic origin ``view.origin``; GLOBAL_POSITION_INT's ``relative_alt`` is the
+height above home; times are since the autopilot started (wall clock).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from autopilot.commander.commander import Mode
+from link.geo import Home, ned_to_geodetic
+
+SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_GPS)  # 0x27
+PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+                | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+FLIGHT_SW_VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 255  # 0.1.0, release (PX4 layout)
+UINT16_MAX = 65535
+
+
+@dataclass(frozen=True)
+class VehicleView:
+    """The vehicle at one instant, as the ground stations are told about it.
+
+    ``odometry``: ``[pos NED m, vel NED m/s, quat wxyz, body rates rad/s]`` or None before the
+    first; ``euler`` ZYX rad; ``home_ned`` m; ``throttle`` 0..1; ``sensors_ok``: the state
+    stream is fresh; ``prearm_ok``: arming would pass its checks (or the vehicle is armed).
+    """
+
+    time_boot_ms: int
+    odometry: np.ndarray | None
+    euler: tuple[float, float, float]
+    armed: bool
+    mode: Mode
+    landed_state: int
+    critical: bool
+    sensors_ok: bool
+    prearm_ok: bool
+    home_ned: tuple[float, float, float] | None
+    throttle: float
+    mission_seq: int
+    mission_total: int
+    mission_state: int
+    origin: Home
+    uid: int = 1
+
+
+def base_mode(mode: Mode, armed: bool) -> int:
+    """HEARTBEAT base_mode as PX4 sets it: custom mode enabled, armed, and the mode's kind."""
+    flags = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if armed:
+        flags |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+    if mode in (Mode.POSCTL, Mode.ALTCTL):
+        flags |= mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    else:
+        flags |= mavlink.MAV_MODE_FLAG_AUTO_ENABLED | mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+    return flags
+
+
+def heartbeat(v: VehicleView):
+    """HEARTBEAT: quadrotor, PX4, PX4 custom mode; STANDBY, ACTIVE, or CRITICAL in a failsafe."""
+    status = (mavlink.MAV_STATE_CRITICAL if v.armed and v.critical else
+              mavlink.MAV_STATE_ACTIVE if v.armed else mavlink.MAV_STATE_STANDBY)
+    return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_PX4,
+                                             base_mode(v.mode, v.armed), v.mode.custom_mode, status, 3)
+
+
+def sys_status(v: VehicleView):
+    """SYS_STATUS: gyro, accel, mag, GPS and the pre-arm check present, enabled and healthy."""
+    present = SENSORS | PREARM
+    # no geofence: its health bit stays set ("not breached"), or MAVProxy announces a breach
+    health = ((SENSORS if v.sensors_ok else 0) | (PREARM if v.prearm_ok else 0)
+              | mavlink.MAV_SYS_STATUS_GEOFENCE)
+    return mavlink.MAVLink_sys_status_message(present, present, health, 0, UINT16_MAX, -1, -1,
+                                              0, 0, 0, 0, 0, 0)
+
+
+def extended_sys_state(v: VehicleView):
+    """EXTENDED_SYS_STATE: the landed state (MAVSDK's in-air and landed state come from here)."""
+    return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED, v.landed_state)
+
+
+def attitude(v: VehicleView):
+    """ATTITUDE: ZYX Euler angles (rad) and FRD body rates (rad/s)."""
+    o = v.odometry
+    return mavlink.MAVLink_attitude_message(v.time_boot_ms, *v.euler, o[10], o[11], o[12])
+
+
+def attitude_quaternion(v: VehicleView):
+    """ATTITUDE_QUATERNION: (w, x, y, z) body to NED, body rates (rad/s)."""
+    o = v.odometry
+    return mavlink.MAVLink_attitude_quaternion_message(v.time_boot_ms, o[6], o[7], o[8], o[9],
+                                                       o[10], o[11], o[12], (0.0, 0.0, 0.0, 0.0))
+
+
+def local_position_ned(v: VehicleView):
+    """LOCAL_POSITION_NED: position (m) and velocity (m/s) in the local NED frame."""
+    o = v.odometry
+    return mavlink.MAVLink_local_position_ned_message(v.time_boot_ms, *map(float, o[:6]))
+
+
+def _geodetic(v: VehicleView) -> tuple[int, int, int]:
+    lat, lon, alt = ned_to_geodetic(float(v.odometry[0]), float(v.odometry[1]), float(v.odometry[2]), v.origin)
+    return int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000))
+
+
+def _heading_deg(v: VehicleView) -> float:
+    return math.degrees(v.euler[2]) % 360.0
+
+
+def global_position_int(v: VehicleView):
+    """GLOBAL_POSITION_INT: lat/lon (1e-7 deg), altitude AMSL and above home (mm), NED cm/s, heading."""
+    lat, lon, alt = _geodetic(v)
+    home_z = v.home_ned[2] if v.home_ned is not None else 0.0
+    vel = [int(round(c * 100)) for c in v.odometry[3:6]]
+    hdg = int(round(_heading_deg(v) * 100)) % 36000
+    return mavlink.MAVLink_global_position_int_message(
+        v.time_boot_ms, lat, lon, alt, int(round((home_z - v.odometry[2]) * 1000)), *vel, hdg)
+
+
+def gps_raw_int(v: VehicleView):
+    """GPS_RAW_INT: a 3-D fix at the true position, 12 satellites."""
+    lat, lon, alt = _geodetic(v)
+    vn, ve = float(v.odometry[3]), float(v.odometry[4])
+    ground = math.hypot(vn, ve)
+    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000 if ground > 0.05 else UINT16_MAX
+    return mavlink.MAVLink_gps_raw_int_message(v.time_boot_ms * 1000, mavlink.GPS_FIX_TYPE_3D_FIX,
+                                               lat, lon, alt, 80, 120, int(round(ground * 100)), cog, 12)
+
+
+def vfr_hud(v: VehicleView):
+    """VFR_HUD: ground speed as airspeed (no wind estimate), heading, throttle %, altitude, climb."""
+    vn, ve, vd = (float(c) for c in v.odometry[3:6])
+    ground = math.hypot(vn, ve)
+    alt = v.origin.alt_m - float(v.odometry[2])
+    return mavlink.MAVLink_vfr_hud_message(ground, ground, int(round(_heading_deg(v))) % 360,
+                                           int(round(100 * min(1.0, max(0.0, v.throttle)))), alt, -vd)
+
+
+def home_position(v: VehicleView):
+    """HOME_POSITION: home in geodetic coordinates and local NED."""
+    home = v.home_ned or (0.0, 0.0, 0.0)
+    lat, lon, alt = ned_to_geodetic(*home, v.origin)
+    return mavlink.MAVLink_home_position_message(int(round(lat * 1e7)), int(round(lon * 1e7)),
+                                                 int(round(alt * 1000)), *home, (1.0, 0.0, 0.0, 0.0),
+                                                 0.0, 0.0, 0.0, v.time_boot_ms * 1000)
+
+
+def mission_current(v: VehicleView):
+    """MISSION_CURRENT: the current item, the item count and the mission state."""
+    return mavlink.MAVLink_mission_current_message(v.mission_seq, v.mission_total, v.mission_state, 0)
+
+
+def autopilot_version(v: VehicleView):
+    """AUTOPILOT_VERSION: the protocol capabilities (MISSION_INT, COMMAND_INT, PARAM_FLOAT, ...)."""
+    zeros8 = [0] * 8
+    return mavlink.MAVLink_autopilot_version_message(CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, zeros8,
+                                                     zeros8, zeros8, 0, 0, v.uid, [0] * 18)
+
+
+BUILDERS = MappingProxyType({
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: attitude,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: attitude_quaternion,
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
+    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
+    mavlink.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
+    mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+})
+NEEDS_ODOMETRY = frozenset({mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
+                  mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+                  mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, mavlink.MAVLINK_MSG_ID_VFR_HUD})
+
+
+def build(msg_id: int, view: VehicleView):
+    """The message ``msg_id`` for ``view``, or None (unknown id, or no odometry for it yet)."""
+    builder = BUILDERS.get(msg_id)
+    if builder is None or (msg_id in NEEDS_ODOMETRY and view.odometry is None):
+        return None
+    if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION and view.home_ned is None:
+        return None
+    return builder(view)

@@ -1,0 +1,165 @@
+"""``quadsitl latency-sweep``: how much link delay each controller survives.
+
+Every (controller, delay, loss) point is a real lockstep flight of a plant and an autopilot
+process, with the delay (plus the jitter) applied to both directions of the link and the loss to
+each. In lockstep the impairments act in simulated time, so a seed gives the same table. A
+controller survives a point when the flight did not diverge and goodness is at least 90 % on
+every scored axis.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from link.shaping import Impairment
+from tuning.analysis.scoring import score
+from tuning.scenarios import Scenario
+from autopilot.control.gains import load_gains
+from autopilot.model import VehicleModel
+from plant.airframe import Airframe
+from tuning.flights.pairs import fly_over_link
+from tuning.flights.setup import FlightSetup
+
+SURVIVAL_GOODNESS_PCT = 90.0
+_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+
+
+def parse_durations(text: str) -> list[float]:
+    """``0,2,5ms`` or ``0.01s,20ms`` as seconds; a bare number takes the unit of the last item."""
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    unit = re.fullmatch(r"[\d.]+\s*(s|ms|us)", items[-1]) if items else None
+    default = _UNITS[unit.group(1)] if unit else 1.0
+    out = []
+    for item in items:
+        m = re.fullmatch(r"([\d.]+)\s*(s|ms|us)?", item)
+        if not m:
+            raise ValueError(f"not a duration: {item!r} (use e.g. 5ms, 0.01s)")
+        out.append(float(m.group(1)) * (_UNITS[m.group(2)] if m.group(2) else default))
+    return out
+
+
+def parse_fractions(text: str) -> list[float]:
+    """``0,5%`` or ``0,0.05`` as fractions in [0, 1)."""
+    out = []
+    for item in (t.strip() for t in text.split(",") if t.strip()):
+        value = float(item[:-1]) / 100.0 if item.endswith("%") else float(item)
+        if not 0.0 <= value < 1.0:
+            raise ValueError(f"loss must be in [0, 100) %, got {item!r}")
+        out.append(value)
+    return out
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One flight of the sweep and what it scored."""
+
+    controller: str
+    delay_s: float
+    loss: float
+    goodness_pct: dict
+    loop_latency_p50_s: float | None
+    diverged: bool
+    objective: float
+
+    @property
+    def survived(self) -> bool:
+        return not self.diverged and all(
+            math.isfinite(g) and g >= SURVIVAL_GOODNESS_PCT for g in self.goodness_pct.values())
+
+
+def fly_point(scenario: Scenario, controller: str, delay_s: float, jitter_s: float, loss: float,
+              airframe: Airframe, model: VehicleModel, seed: int) -> SweepPoint:
+    """Fly one point of the sweep (the controller's GA preset)."""
+    impairment = Impairment(delay_s, jitter_s, loss)
+    name = f"{controller}-ga"
+    log, link = fly_over_link(FlightSetup(scenario, load_gains(name), airframe, model,
+                                          gains_name=name, sensor_link=impairment,
+                                          actuator_link=impairment, link_seed=seed))
+    result = score(log)
+    goodness = {axis: (m.goodness_pct if m.goodness_pct is not None else math.nan)
+                for axis, m in result.metrics.items()}
+    diverged = result.diverged or link["diverged"]
+    return SweepPoint(controller, delay_s, loss, goodness, link.get("loop_latency_p50_s"),
+                      diverged, math.nan if diverged else result.objective.total)
+
+
+def sweep(scenario: Scenario, controllers: list[str], delays_s: list[float], jitter_s: float,
+          losses: list[float], airframe: Airframe, model: VehicleModel, seed: int = 0,
+          jobs: int = 2) -> list[SweepPoint]:
+    """Fly every point, ``jobs`` pairs at a time; points in (controller, loss, delay) order."""
+    grid = [(c, d, loss) for c in controllers for loss in losses for d in delays_s]
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = [pool.submit(fly_point, scenario, c, d, jitter_s, loss, airframe, model, seed)
+                   for c, d, loss in grid]
+        return [f.result() for f in futures]
+
+
+def largest_survived(points: list[SweepPoint]) -> dict[str, dict[float, float | None]]:
+    """{controller: {loss: largest delay (s) such that it and every smaller delay survived}}."""
+    out: dict[str, dict[float, float | None]] = {}
+    for controller, loss in sorted({(p.controller, p.loss) for p in points}):
+        best = None
+        for p in sorted((p for p in points if (p.controller, p.loss) == (controller, loss)),
+                        key=lambda p: p.delay_s):
+            if not p.survived:
+                break
+            best = p.delay_s
+        out.setdefault(controller, {})[loss] = best
+    return out
+
+
+def format_sweep(points: list[SweepPoint], jitter_s: float) -> str:
+    """The sweep as a text table, then the largest delay each controller survives."""
+    axes = list(points[0].goodness_pct) if points else []
+    lines = [f"{'controller':<11}{'delay_ms':>9}{'jitter_ms':>10}{'loss_%':>7}{'latency_ms':>11}"
+             + "".join(f"{'good_' + a + '_%':>11}" for a in axes) + f"{'J':>12}  survived"]
+    for p in points:
+        latency = "-" if p.loop_latency_p50_s is None else f"{p.loop_latency_p50_s * 1e3:.1f}"
+        good = "".join(f"{p.goodness_pct[a]:>11.2f}" if math.isfinite(p.goodness_pct[a])
+                       else f"{'-':>11}" for a in axes)
+        objective = f"{p.objective:.1f}" if math.isfinite(p.objective) else "-"
+        lines.append(f"{p.controller:<11}{p.delay_s * 1e3:>9.1f}{jitter_s * 1e3:>10.1f}"
+                     f"{p.loss * 100:>7.1f}{latency:>11}{good}{objective:>12}  "
+                     f"{'yes' if p.survived else 'no'}")
+    lines.append("largest delay survived (each direction; goodness >= 90 % on every axis):")
+    for controller, by_loss in largest_survived(points).items():
+        parts = [f"loss {loss * 100:g} %: " + ("none" if d is None else f"{d * 1e3:g} ms")
+                 for loss, d in by_loss.items()]
+        lines.append(f"  {controller}: " + ", ".join(parts))
+    return "\n".join(lines)
+
+
+def plot_sweep(points: list[SweepPoint], path: str | Path) -> Path:
+    """Goodness (worst axis) and loop latency against delay, one line per controller and loss."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 6.5), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    ax_good, ax_lat = fig.subplots(2, 1, sharex=True)
+    keys = sorted({(p.controller, p.loss) for p in points})
+    for controller, loss in keys:
+        pts = sorted((p for p in points if (p.controller, p.loss) == (controller, loss)),
+                     key=lambda p: p.delay_s)
+        delays = [p.delay_s * 1e3 for p in pts]
+        worst = [min(p.goodness_pct.values()) if p.survived or not p.diverged else math.nan
+                 for p in pts]
+        label = f"{controller.upper()}, loss {loss * 100:g} %"
+        ax_good.plot(delays, worst, marker="o", label=label)
+        ax_lat.plot(delays, [math.nan if p.loop_latency_p50_s is None else p.loop_latency_p50_s * 1e3
+                             for p in pts], marker="o", label=label)
+    ax_good.axhline(SURVIVAL_GOODNESS_PCT, color="k", linestyle=":", label="survival threshold")
+    ax_good.set_ylabel("worst-axis goodness [%]")
+    ax_good.set_title("tracking against link delay (missing points diverged)")
+    ax_good.legend(fontsize=8)
+    ax_lat.set_ylabel("loop latency p50 [ms]")
+    ax_lat.set_xlabel("one-way delay, each direction [ms]")
+    for ax in (ax_good, ax_lat):
+        ax.grid(alpha=0.3)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,42 @@
+"""``quadsitl report paper|tuning``: our figures beside the paper's tables."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from link.config import ConfigError
+from autopilot.model import DEFAULT_MODEL, load_model
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+
+
+def add_parser(sub) -> None:
+    """Add ``report`` and its options to ``quadsitl``'s subparsers."""
+    report = sub.add_parser("report", help="compare with the paper's tables")
+    report.add_argument("what", choices=("paper", "tuning"),
+                        help="paper: fly the presets against Tables 6-9, 13, 14; tuning RUN_DIR: "
+                             "a tuning run against Tables 6-12")
+    report.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="tuning run directory")
+    report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
+    report.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
+    report.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
+                        help="vehicle model the autopilot designs against (default: st450)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``quadsitl report``; returns the exit code."""
+    if args.what == "tuning":
+        from tuning.analysis.tuning_report import report_tuning
+        if not args.run_dir:
+            raise ConfigError("report tuning: give the RUN_DIR of a tuning run")
+        try:
+            text = report_tuning(args.run_dir) + "\n"
+        except FileNotFoundError as exc:
+            raise ConfigError(str(exc)) from None
+    else:
+        from tuning.analysis.paper_report import paper_report
+        text = paper_report(load_airframe(args.airframe), load_model(args.model))
+    print(text, end="")
+    if args.markdown:
+        Path(args.markdown).write_text(text)
+    return 0

@@ -1,0 +1,119 @@
+"""``quadsitl tune``: the GA / MPSO tuning study from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+
+from autopilot.control.gains import CONTROLLERS
+from link.config import ConfigError, build
+from autopilot.model import DEFAULT_MODEL
+from plant.airframe import DEFAULT_AIRFRAME
+from tuning.search.evaluators import EVALUATORS
+from tuning.search.problem import LOOPS
+from tuning.search.tuner import ALGORITHMS, TuneConfig, TuningRun
+
+
+def add_parser(sub) -> None:
+    """Add the ``tune`` subcommand and its options to ``quadsitl``'s subparsers."""
+    tune = sub.add_parser(
+        "tune", help="tune a loop's gains with GA or MPSO (trials, checkpoints, statistics)",
+        description="Tune gains with the GA or the MPSO on J of eq. (56), each candidate flown "
+        "by a fresh plant-autopilot pair (sitl) or in one batch (batch). RUN_DIR gets the best "
+        "gains (best-gains.yaml), history.csv, trials.md, convergence.png and summary.json.")
+    tune.add_argument("--controller", choices=CONTROLLERS)
+    tune.add_argument("--loop", choices=LOOPS + ("all",),
+                      help="loop to tune; all = roll, pitch, yaw, altitude, then position")
+    tune.add_argument("--algo", choices=ALGORITHMS)
+    tune.add_argument("--trials", type=int, default=10, help="independent trials (default 10)")
+    tune.add_argument("--seed", type=int, default=0, help="seed of the whole study (default 0)")
+    tune.add_argument("--budget", type=int, metavar="EVALS",
+                      help="most evaluations per trial (default: the optimizer's stop rules)")
+    tune.add_argument("--evaluator", choices=EVALUATORS, default="sitl",
+                      help="sitl: a forked plant-autopilot pair per candidate (default); "
+                           "batch: the population as one in-process flight")
+    tune.add_argument("--gains", help="base gains (preset or file); default CONTROLLER-ga")
+    tune.add_argument("--airframe", default=str(DEFAULT_AIRFRAME),
+                      help="airframe YAML file of the vehicle the plant simulates")
+    tune.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
+                      help="vehicle model the autopilot designs against (default: st450)")
+    tune.add_argument("--effort-weight", type=float, default=1e-4,
+                      help="weight w of U^2 in J (default 1e-4, docs/tuning.md)")
+    tune.add_argument("--population", type=int,
+                      help="GA population / swarm size (default: Table 3, 50 / 10 per gain)")
+    tune.add_argument("--max-generations", type=int,
+                      help="GA generations / MPSO iterations (default: Table 3, 100 / 200 per gain)")
+    tune.add_argument("--timeout-s", type=float,
+                      help="kill a SITL pair after this long (default 10 s + the flight)")
+    tune.add_argument("--verify-top", type=int, default=0, metavar="K",
+                      help="re-fly the K best candidates of each loop on SITL pairs")
+    tune.add_argument("--out", metavar="RUN_DIR",
+                      help="run directory (default runs/CONTROLLER-ALGO-LOOP-seedS)")
+    tune.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run")
+    where = tune.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
+    where.add_argument("--dask-local", type=int, metavar="N",
+                       help="start a Dask LocalCluster with N workers")
+    tune.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    tune.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _config(args: argparse.Namespace) -> TuneConfig:
+    missing = [f"--{k}" for k in ("controller", "loop", "algo") if getattr(args, k) is None]
+    if missing:
+        raise ConfigError(f"tune: {', '.join(missing)} required (or --resume RUN_DIR)")
+    return build(TuneConfig, {
+        "controller": args.controller, "loop": args.loop, "algo": args.algo,
+        "trials": args.trials, "seed": args.seed, "budget": args.budget,
+        "evaluator": args.evaluator, "gains": args.gains, "airframe": args.airframe,
+        "model": args.model,
+        "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
+        "verify_top": args.verify_top, "population": args.population,
+        "max_generations": args.max_generations}, source="quadsitl tune")
+
+
+def _executor(args: argparse.Namespace):
+    from tuning.search.executors import DaskExecutor, LocalExecutor
+    if args.scheduler:
+        return DaskExecutor(scheduler=args.scheduler)
+    if args.dask_local is not None:
+        return DaskExecutor(local_workers=args.dask_local)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    return LocalExecutor(args.workers)
+
+
+def _interrupt(*_args) -> None:
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``quadsitl tune``; returns the exit code."""
+    if args.resume:
+        tuning = TuningRun.resume(args.resume)
+    else:
+        config = _config(args)
+        out = args.out or f"runs/{config.controller}-{config.algo}-{config.loop}-seed{config.seed}"
+        tuning = TuningRun.create(out, config)
+    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops like Ctrl-C: checkpoint kept
+    executor = _executor(args)
+    try:
+        print(f"quadsitl tune: {tuning.config.controller} {tuning.config.algo} loop "
+              f"{tuning.config.loop}, {tuning.config.trials} trials, evaluator "
+              f"{tuning.config.evaluator}, {executor.description}; run dir {tuning.run_dir}",
+              file=sys.stderr, flush=True)
+        summary = tuning.run(executor, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(f"quadsitl tune: interrupted; the checkpoint is kept. Continue with: "
+              f"quadsitl tune --resume {tuning.run_dir}", file=sys.stderr, flush=True)
+        return 130
+    finally:
+        executor.close()
+    if args.json:
+        print(json.dumps({k: v for k, v in summary.items() if k != "trials"}))
+    else:
+        print((tuning.run_dir / "trials.md").read_text(), end="")
+    return 0

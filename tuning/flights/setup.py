@@ -1,0 +1,94 @@
+"""The one flight builder: everything a flight needs, and the two processes it becomes.
+
+A ``FlightSetup`` is a scenario with its gains, the airframe the plant simulates, the vehicle
+model the autopilot believes, and the link conditions. The in-process flight
+(``tuning.flights.inprocess``) and both kinds of pair (``tuning.flights.pairs``: spawned
+interpreters and forked children) are built from it alone: the plant's side is one
+``PlantConfig`` (a spawned plant gets it as the command line ``plant.__main__.arguments``
+writes), the autopilot's side one ``AutopilotProcess`` or its command line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from autopilot.control.gains import Gains
+from autopilot.model import VehicleModel, load_model
+from autopilot.sitl import AutopilotProcess, ReferenceCommander
+from link.mavlink import UdpEndpoint
+from link.shaping import Impairment
+from plant.airframe import Airframe, load_airframe
+from plant.sitl import PlantConfig
+from tuning.scenarios import Scenario
+
+
+@dataclass(frozen=True)
+class FlightSetup:
+    """A scenario flown with ``gains`` on ``airframe`` by an autopilot that believes ``model``.
+
+    ``sensor_link`` and ``actuator_link`` impair the two directions of a pair's link (seeded by
+    ``link_seed``); the in-process flight has no link and ignores them. ``gains_name`` is how
+    reports name the gains (a preset name or a file).
+    """
+
+    scenario: Scenario
+    gains: Gains
+    airframe: Airframe
+    model: VehicleModel
+    gains_name: str = ""
+    sensor_link: Impairment = Impairment()
+    actuator_link: Impairment = Impairment()
+    link_seed: int = 0
+
+    @classmethod
+    def of(cls, scenario: Scenario, gains: Gains, airframe: Airframe | None = None,
+           model: VehicleModel | None = None, **links) -> "FlightSetup":
+        """A setup with the default ST-450 airframe and model where none are given."""
+        return cls(scenario, gains, airframe or load_airframe(), model or load_model(),
+                   gains_name=links.pop("gains_name", gains.source), **links)
+
+    @property
+    def tick_s(self) -> float:
+        """The inner-loop (control) period, s."""
+        return 1.0 / self.gains.options.inner_rate_hz
+
+    @property
+    def n_ticks(self) -> int:
+        """Control ticks in the scenario's duration."""
+        return int(round(self.scenario.duration_s * self.gains.options.inner_rate_hz))
+
+    def plant_config(self, *, realtime: bool = False, spin_s: float = 0.0005,
+                     log_path: Path | None = None) -> PlantConfig:
+        """The plant of this flight: starts hovering in free air at the reference's start."""
+        s = self.scenario
+        return PlantConfig(
+            airframe=self.airframe, control_rate_hz=self.gains.options.inner_rate_hz,
+            physics_rate_hz=s.physics_rate_hz, actuator=s.actuator, wind=s.wind, seed=s.seed,
+            start_ned_m=tuple(float(v) for v in s.start_position()), start_hovering=True,
+            ground=False, duration_s=s.duration_s, realtime=realtime,
+            sensor_link=self.sensor_link, actuator_link=self.actuator_link,
+            link_seed=self.link_seed, spin_s=spin_s, log_path=log_path)
+
+    def autopilot(self, plant: UdpEndpoint, *, spin_s: float = 0.0005,
+                  log_path: Path | None = None) -> AutopilotProcess:
+        """The autopilot of this flight, flying the scenario's reference from t = 0."""
+        return AutopilotProcess(
+            self.gains, self.model, plant, ReferenceCommander(self.scenario.reference, self.tick_s),
+            physics_rate_hz=self.scenario.physics_rate_hz, log_path=log_path, spin_s=spin_s)
+
+    def autopilot_arguments(self, gains_path: Path, model_path: Path, log_path: Path) -> list[str]:
+        """The command line of ``python -m autopilot`` that ``autopilot`` builds in process."""
+        return ["--gains", str(gains_path), "--model", str(model_path),
+                "--reference", json.dumps(dataclasses.asdict(self.scenario.reference)),
+                "--physics-rate-hz", f"{self.scenario.physics_rate_hz:.17g}",
+                "--log", str(log_path)]
+
+    def reference_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(tick times (n,), the scenario's 18-value reference at each tick (n, 18))."""
+        t_s = np.arange(self.n_ticks) * self.tick_s
+        return t_s, np.ascontiguousarray(self.scenario.reference(t_s))

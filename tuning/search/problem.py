@@ -1,0 +1,127 @@
+"""The tuning problem: which gains a loop search varies, what it flies, and J of eq. (56).
+
+Following the paper's procedure the inner loops are tuned one at a time on their step
+scenarios (``step-roll``, ``step-pitch``, ``step-yaw``, ``step-altitude``), each candidate
+giving that loop's two gains while the others keep the base gains; the outer position loop is
+tuned afterwards (``step-position``, four gains: x and y), with the tuned inner gains as base.
+
+J of one loop is that loop's term of eq. (56), ``tuning.analysis.objective.flight_objective``
+(the same function the reports use), with the tuner's weights: with ``w = 1`` the effort
+dominates and the optimum is a slow loop (roll kp about 2); the default ``w = 1e-4`` puts the
+PD roll and altitude optima near Table 10's gains (docs/tuning.md has the scan; the paper's
+yaw gains match a heavier weight). U1 enters relative to hover (``m g``), otherwise the hover
+thrust alone (about 97 N^2 per second) swamps the error terms. A candidate that diverges
+(non-finite state, or more than 50 m off the reference) gets the finite ``DIVERGED_PENALTY``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gains, pack_gains
+from autopilot.model import VehicleModel
+from plant.airframe import Airframe
+from tuning.analysis.objective import Weights, flight_objective
+from tuning.analysis.scoring import diverged
+from tuning.flights.log import FlightLog
+from tuning.flights.setup import FlightSetup
+from tuning.scenarios import Scenario, load_scenario
+
+INNER = ("roll", "pitch", "yaw", "altitude")
+LOOPS = INNER + ("position",)
+LOOP_SCENARIOS = {"roll": "step-roll", "pitch": "step-pitch", "yaw": "step-yaw",
+                  "altitude": "step-altitude", "position": "step-position"}
+# gain-file sections each loop's candidate sets (two gains per section)
+LOOP_SECTIONS = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",),
+                 "altitude": ("altitude",), "position": ("x", "y")}
+SECTION_COLUMN = {"roll": G_ROLL, "pitch": G_PITCH, "yaw": G_YAW, "altitude": G_ALT,
+                  "x": G_X, "y": G_Y}
+DIVERGED_PENALTY = 1e9
+
+
+@dataclass(frozen=True)
+class TuningProblem:
+    """One loop search: the base gains, the loop whose gains vary, its scenario, the airframe
+    flown and the model the autopilot believes, and the weights of J.
+
+    Bounds are the paper's [0, 100] per gain.
+    """
+
+    base: Gains
+    loop: str
+    scenario: Scenario
+    airframe: Airframe
+    model: VehicleModel
+    weights: Weights = Weights()
+    lower: float = 0.0
+    upper: float = 100.0
+
+    def __post_init__(self) -> None:
+        if self.loop not in LOOPS:
+            raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {self.loop!r}")
+
+    @classmethod
+    def for_loop(cls, base: Gains, loop: str, airframe: Airframe, model: VehicleModel,
+                 weights: Weights = Weights(), scenario: Scenario | None = None) -> "TuningProblem":
+        """The problem of ``loop`` on its standard scenario (``LOOP_SCENARIOS``)."""
+        if loop not in LOOPS:
+            raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
+        return cls(base, loop, scenario or load_scenario(LOOP_SCENARIOS[loop]), airframe, model,
+                   weights)
+
+    @property
+    def sections(self) -> tuple[str, ...]:
+        return LOOP_SECTIONS[self.loop]
+
+    @property
+    def names(self) -> list[str]:
+        """Names of the variables, as ``section.gain`` (``roll.kp``, ``x.kd``, ``yaw.k1``...)."""
+        return [f"{section}.{f.name}" for section in self.sections
+                for f in dataclasses.fields(getattr(self.base, section))[:2]]
+
+    @property
+    def n_vars(self) -> int:
+        return 2 * len(self.sections)
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
+
+    def gains(self, x: np.ndarray) -> Gains:
+        """The base gains with this loop's gains taken from the candidate ``x``."""
+        x = np.asarray(x, dtype=float)
+        if x.shape != (self.n_vars,):
+            raise ValueError(f"a {self.loop} candidate has {self.n_vars} gains, got shape {x.shape}")
+        changes = {}
+        for i, section in enumerate(self.sections):
+            loop = getattr(self.base, section)
+            first, second = [f.name for f in dataclasses.fields(loop)][:2]
+            changes[section] = dataclasses.replace(loop, **{first: float(x[2 * i]),
+                                                            second: float(x[2 * i + 1])})
+        return dataclasses.replace(self.base, **changes)
+
+    def setup(self, gains: Gains | None = None) -> FlightSetup:
+        """The flight of ``gains`` (default: the base gains) on this problem's scenario."""
+        gains = self.base if gains is None else gains
+        return FlightSetup(self.scenario, gains, self.airframe, self.model, gains_name=gains.source)
+
+    def gain_matrix(self, candidates: np.ndarray) -> np.ndarray:
+        """Packed gains (P, 16) of a population: the base with the loop's columns replaced."""
+        candidates = np.atleast_2d(np.asarray(candidates, dtype=float))
+        if candidates.shape[1] != self.n_vars:
+            raise ValueError(f"{self.loop} candidates have {self.n_vars} columns, "
+                             f"got {candidates.shape[1]}")
+        matrix = np.tile(pack_gains(self.base), (candidates.shape[0], 1))
+        for i, section in enumerate(self.sections):
+            column = SECTION_COLUMN[section]
+            matrix[:, column:column + 2] = candidates[:, 2 * i:2 * i + 2]
+        return matrix
+
+    def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
+        """(J, diverged) of every vehicle of ``log``, both of shape (N,)."""
+        j = flight_objective(log, self.weights, (self.loop,))[self.loop]
+        lost = diverged(log) | ~np.isfinite(j)
+        return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost

@@ -1,0 +1,348 @@
+"""A tuning study: trials of GA or MPSO on one loop (or all, inner loops first), checkpointed.
+
+A run lives in a directory (RUN_DIR)::
+
+    run.json          the configuration (``TuneConfig``), written once
+    checkpoint.json   completed trials and the running trial's optimizer state, every generation
+    history.csv       one row per generation of every trial
+    trials.csv        one row per finished trial (best J, gains, evaluations, time)
+    trials.md         the statistics with the paper's columns (Tables 6-9)
+    best-gains.yaml   the tuned gains, usable as ``--gains`` for ``fly`` and the autopilot
+    convergence.png   best J per generation, one line per trial
+    summary.json      everything above as one object (``quadsitl tune --json`` prints it)
+
+Trial ``k`` of stage ``s`` is seeded with ``SeedSequence([seed, s, k])``, evaluations are
+deterministic (lockstep SITL and the batch flight both are), and the optimizers checkpoint
+their random state, so a run resumed after a kill (``TuningRun.resume``) ends with the same
+result as an uninterrupted run of the same seed. With ``loop = "all"`` the stages are roll,
+pitch, yaw, altitude, then position; each stage starts from the base gains with the best gains
+of the stages before it, as the paper's procedure (inner loops first, then the outer loop).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autopilot.control.gains import CONTROLLERS, Gains, gains_mapping, load_gains, write_gains
+from link.config import ConfigError, build, limits
+from autopilot.model import DEFAULT_MODEL, load_model
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from tuning.search.evaluators import EVALUATORS, STATUSES, fly_best
+from tuning.search.ga import GaOptions, GeneticAlgorithm
+from tuning.analysis.objective import Weights
+from tuning.search.problem import INNER, LOOP_SECTIONS, LOOPS, TuningProblem
+from tuning.search.pso import ParticleSwarm, PsoOptions
+
+ALGORITHMS = ("ga", "mpso")
+STATE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """What a tuning run does. ``budget``: most evaluations per trial (None: the optimizer's
+    own stopping rules only). ``gains``: base gains (preset or file; default
+    ``<controller>-ga``). ``population``: GA population / swarm size (None: Table 3).
+    ``verify_top``: re-fly the K best candidates of each stage on SITL pairs."""
+
+    controller: str = field(metadata=limits(choices=CONTROLLERS))
+    loop: str = field(metadata=limits(choices=LOOPS + ("all",)))
+    algo: str = field(metadata=limits(choices=ALGORITHMS))
+    trials: int = field(default=10, metadata=limits(ge=1))
+    seed: int = field(default=0, metadata=limits(ge=0))
+    budget: int | None = field(default=None, metadata=limits(ge=1))
+    evaluator: str = field(default="sitl", metadata=limits(choices=EVALUATORS))
+    gains: str | None = None
+    airframe: str = str(DEFAULT_AIRFRAME)
+    model: str = str(DEFAULT_MODEL)
+    weights: Weights = Weights()
+    timeout_s: float | None = field(default=None, metadata=limits(gt=0))
+    verify_top: int = field(default=0, metadata=limits(ge=0))
+    population: int | None = field(default=None, metadata=limits(ge=2))
+    max_generations: int | None = field(default=None, metadata=limits(ge=1))
+
+    @property
+    def stages(self) -> tuple[str, ...]:
+        return INNER + ("position",) if self.loop == "all" else (self.loop,)
+
+    def base_gains(self) -> Gains:
+        gains = load_gains(self.gains or f"{self.controller}-ga")
+        if gains.controller != self.controller:
+            raise ConfigError(f"--gains {self.gains} holds {gains.controller} gains, "
+                              f"but --controller is {self.controller}")
+        return gains
+
+    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int):
+        """A fresh GA or MPSO over the box [lower, upper] with this run's options."""
+        if self.algo == "ga":
+            options = GaOptions(**_given(population_size=self.population,
+                                         max_generations=self.max_generations))
+            return GeneticAlgorithm(lower, upper, options, seed=seed)
+        options = PsoOptions(**_given(swarm_size=self.population,
+                                      max_iterations=self.max_generations))
+        return ParticleSwarm(lower, upper, options, seed=seed)
+
+    def restore(self, state: dict):
+        return (GeneticAlgorithm if self.algo == "ga" else ParticleSwarm).from_state(state)
+
+
+def _given(**kwargs) -> dict:
+    return {k: v for k, v in kwargs.items() if v is not None}
+
+
+def trial_seed(seed: int, stage: int, trial: int) -> int:
+    """The optimizer seed of trial ``trial`` of stage ``stage``."""
+    return int(np.random.SeedSequence([seed, stage, trial]).generate_state(1)[0])
+
+
+def _evaluations(opt) -> int:
+    return opt.n_evaluations if isinstance(opt, GeneticAlgorithm) else opt.func_count
+
+
+def _generation(opt) -> int:
+    return opt.generation if isinstance(opt, GeneticAlgorithm) else opt.iteration
+
+
+def _max_generations(opt) -> int:
+    return opt.max_generations if isinstance(opt, GeneticAlgorithm) else opt.max_iterations
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serializable: {type(value).__name__}")
+
+
+def _write_json(path: Path, data: Any) -> None:
+    """Write atomically: a kill mid-write leaves the previous file intact."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, default=_jsonable, indent=1))
+    os.replace(tmp, path)
+
+
+HISTORY_COLUMNS = ("loop", "trial", "generation", "evaluations", "best_j", "mean_j", "failed",
+                   "wall_s")
+
+
+class TuningRun:
+    """A tuning study in ``run_dir``; ``run(executor)`` runs (or finishes) it."""
+
+    def __init__(self, run_dir: Path, config: TuneConfig, state: dict) -> None:
+        self.run_dir = Path(run_dir)
+        self.config = config
+        self.state = state
+        self.base, self.airframe = config.base_gains(), load_airframe(config.airframe)
+        self.model = load_model(config.model)
+
+    @classmethod
+    def create(cls, run_dir: str | Path, config: TuneConfig) -> "TuningRun":
+        run_dir = Path(run_dir)
+        if (run_dir / "checkpoint.json").exists():
+            raise ConfigError(f"{run_dir} already holds a tuning run; continue it with "
+                              f"'quadsitl tune --resume {run_dir}' or choose another --out")
+        run = cls(run_dir, config, {"version": STATE_VERSION, "completed": [], "current": None,
+                                    "history": []})  # fails early on a bad gain file
+        run_dir.mkdir(parents=True, exist_ok=True)
+        _write_json(run_dir / "run.json", dataclasses.asdict(config))
+        run.save()
+        return run
+
+    @classmethod
+    def resume(cls, run_dir: str | Path) -> "TuningRun":
+        run_dir = Path(run_dir)
+        for name in ("run.json", "checkpoint.json"):
+            if not (run_dir / name).exists():
+                raise ConfigError(f"{run_dir}: no {name}; not a tuning run directory")
+        config = build(TuneConfig, json.loads((run_dir / "run.json").read_text()),
+                       source=str(run_dir / "run.json"))
+        state = json.loads((run_dir / "checkpoint.json").read_text())
+        if state.get("version") != STATE_VERSION:
+            raise ConfigError(f"{run_dir / 'checkpoint.json'}: unsupported version "
+                              f"{state.get('version')!r} (expected {STATE_VERSION})")
+        return cls(run_dir, config, state)
+
+    # -- state ---------------------------------------------------------------------------
+    def save(self) -> None:
+        _write_json(self.run_dir / "checkpoint.json", self.state)
+        with open(self.run_dir / "history.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, HISTORY_COLUMNS)
+            writer.writeheader()
+            writer.writerows(self.state["history"])
+
+    @property
+    def done(self) -> bool:
+        return len(self.state["completed"]) == len(self.config.stages) * self.config.trials
+
+    def stage_problem(self, stage: int) -> TuningProblem:
+        """The problem of stage ``stage``: the base gains with the earlier stages' best gains."""
+        base = self.base
+        for earlier in range(stage):
+            best = self.best_trial(earlier)
+            base = TuningProblem.for_loop(base, self.config.stages[earlier], self.airframe,
+                                          self.model, self.config.weights
+                                          ).gains(np.array(best["best_x"]))
+        return TuningProblem.for_loop(base, self.config.stages[stage], self.airframe, self.model,
+                                      self.config.weights)
+
+    def trials_of(self, stage: int) -> list[dict]:
+        return [t for t in self.state["completed"] if t["stage"] == stage]
+
+    def best_trial(self, stage: int) -> dict:
+        return min(self.trials_of(stage), key=lambda t: (t["best_j"], t["trial"]))
+
+    def best_gains(self) -> Gains:
+        """The base gains with every stage's best gains applied."""
+        last = len(self.config.stages) - 1
+        return self.stage_problem(last).gains(np.array(self.best_trial(last)["best_x"]))
+
+    # -- running -------------------------------------------------------------------------
+    def run(self, executor, progress: bool = True) -> dict:
+        """Run every remaining trial on ``executor``; the summary (also written to RUN_DIR)."""
+        from tqdm import tqdm
+        tqdm.monitor_interval = 0  # no monitor thread: workers fork pairs
+        config = self.config
+        # each trial's slot on the bar is its largest number of generations
+        slots = []
+        for loop in config.stages:
+            n = 2 * len(LOOP_SECTIONS[loop])
+            slots.append(_max_generations(config.optimizer(np.zeros(n), np.ones(n), 0)) + 1)
+        with tqdm(total=sum(slots) * config.trials, disable=not progress, unit="gen",
+                  dynamic_ncols=True, leave=True) as bar:
+            bar.update(sum(slots[t["stage"]] for t in self.state["completed"]))
+            for stage, loop in enumerate(config.stages):
+                for trial in range(config.trials):
+                    if any(t["trial"] == trial for t in self.trials_of(stage)):
+                        continue
+                    done_gens = self._run_trial(stage, trial, executor, bar)
+                    bar.update(max(0, slots[stage] - done_gens))
+        return self.finish(executor)
+
+    def _run_trial(self, stage: int, trial: int, executor, bar) -> int:
+        config = self.config
+        problem = self.stage_problem(stage)
+        current = self.state["current"]
+        if current and current["stage"] == stage and current["trial"] == trial:
+            opt = config.restore(current["optimizer"])
+            bar.update(len(current["history"]))
+        else:
+            seed = trial_seed(config.seed, stage, trial)
+            current = {"stage": stage, "trial": trial, "seed": seed, "history": [],
+                       "wall_s": 0.0, "archive": [], "statuses": dict.fromkeys(STATUSES, 0),
+                       "start_s": [], "messages": []}
+            opt = config.optimizer(*problem.bounds, seed)
+        keep = max(1, config.verify_top)
+        while not opt.done:
+            t0 = time.perf_counter()
+            candidates = opt.ask()
+            evaluation = executor.evaluate(problem, candidates, config.evaluator, config.timeout_s)
+            opt.tell(evaluation.objective)
+            if config.budget and not opt.done and _evaluations(opt) + len(candidates) > config.budget:
+                opt.done, opt.stop_reason = True, "budget"
+            wall = time.perf_counter() - t0
+            current["wall_s"] += wall
+            for s in evaluation.status:
+                current["statuses"][s] += 1
+            current["start_s"] += [s for s in evaluation.start_s.tolist() if math.isfinite(s)]
+            for message in evaluation.messages[:max(0, 5 - len(current["messages"]))]:
+                current["messages"].append(message)
+                bar.write(f"quadsitl tune: {message}", file=sys.stderr)
+            ok = ~evaluation.failed
+            archive = current["archive"] + [[float(j), x.tolist()] for j, x, good in
+                                            zip(evaluation.objective, candidates, ok) if good]
+            current["archive"] = sorted(archive, key=lambda a: a[0])[:keep]
+            values = evaluation.objective[ok]
+            row = {"loop": config.stages[stage], "trial": trial, "generation": _generation(opt),
+                   "evaluations": _evaluations(opt), "best_j": float(opt.best_f),
+                   "mean_j": float(values.mean()) if values.size else math.nan,
+                   "failed": int((~ok).sum()), "wall_s": wall}
+            current["history"].append(row)
+            current["optimizer"] = opt.state()
+            self.state["current"] = current
+            self.save()
+            bar.update(1)
+            bar.set_postfix_str(f"{config.stages[stage]} trial {trial + 1}/{config.trials} "
+                                f"gen {row['generation']} best J {opt.best_f:.4g} "
+                                f"{len(candidates) / max(wall, 1e-9):.0f} eval/s")
+        metrics = executor.call(fly_best, problem, opt.best_x, config.evaluator, config.timeout_s)
+        starts = np.array(current["start_s"])
+        record = {"stage": stage, "loop": config.stages[stage], "trial": trial,
+                  "seed": current["seed"], "best_j": float(opt.best_f),
+                  "best_x": opt.best_x.tolist(), "names": problem.names,
+                  "evaluations": _evaluations(opt), "generations": _generation(opt),
+                  "stop_reason": opt.stop_reason, "wall_s": current["wall_s"],
+                  "statuses": current["statuses"], "metrics": metrics,
+                  "failures": current["messages"],
+                  "archive": current["archive"],
+                  "start_cost_s": ({"mean": float(starts.mean()), "p50": float(np.median(starts)),
+                                    "max": float(starts.max()), "pairs": int(starts.size)}
+                                   if starts.size else None)}
+        self.state["completed"].append(record)
+        self.state["history"] += current["history"]
+        self.state["current"] = None
+        self.save()
+        return len(current["history"])
+
+    # -- results -------------------------------------------------------------------------
+    def finish(self, executor=None) -> dict:
+        """Write best-gains.yaml, trials.csv, trials.md, convergence.png and summary.json."""
+        from tuning.analysis.tuning_report import convergence_plot, stage_statistics, trials_markdown
+        config = self.config
+        best = self.best_gains()
+        header = (f"Tuned by quadsitl tune: {config.controller} {config.algo}, loop {config.loop}, "
+                  f"{config.trials} trials, seed {config.seed}, evaluator {config.evaluator}")
+        write_gains(dataclasses.replace(best, source=f"quadsitl tune {config.algo} {config.loop}"),
+                    self.run_dir / "best-gains.yaml", header)
+        stages = []
+        for stage, loop in enumerate(config.stages):
+            entry = {"loop": loop, **stage_statistics(self.trials_of(stage))}
+            if config.verify_top and executor is not None:
+                entry["verify"] = self._verify(stage, executor)
+            stages.append(entry)
+        summary = {"config": dataclasses.asdict(config), "run_dir": str(self.run_dir),
+                   "stages": stages, "best_gains": gains_mapping(best),
+                   "best_gains_file": str(self.run_dir / "best-gains.yaml"),
+                   "trials": self.state["completed"]}
+        self._write_trials_csv()
+        (self.run_dir / "trials.md").write_text(trials_markdown(summary))
+        convergence_plot(self.state["history"], config, self.run_dir / "convergence.png")
+        _write_json(self.run_dir / "summary.json", summary)
+        return summary
+
+    def _verify(self, stage: int, executor) -> list[dict]:
+        """The ``verify_top`` best candidates of the stage, re-flown on SITL pairs."""
+        problem = self.stage_problem(stage)
+        pool = sorted((a for t in self.trials_of(stage) for a in t["archive"]), key=lambda a: a[0])
+        top = pool[:self.config.verify_top]
+        if not top:
+            return []
+        evaluation = executor.evaluate(problem, np.array([x for _, x in top]), "sitl",
+                                       self.config.timeout_s)
+        return [{"rank": i + 1, "gains": dict(zip(problem.names, x)),
+                 f"j_{self.config.evaluator}": j, "j_sitl": float(js), "status": status,
+                 "relative_difference": (float(js) - j) / j if j else math.nan}
+                for i, ((j, x), js, status) in enumerate(zip(top, evaluation.objective,
+                                                             evaluation.status))]
+
+    def _write_trials_csv(self) -> None:
+        with open(self.run_dir / "trials.csv", "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["loop", "trial", "seed", "best_j", "gains", "evaluations",
+                             "generations", "stop_reason", "wall_s", "failed"])
+            for t in self.state["completed"]:
+                gains = " ".join(f"{n}={v:.6g}" for n, v in zip(t["names"], t["best_x"]))
+                failed = sum(v for k, v in t["statuses"].items() if k != "ok")
+                writer.writerow([t["loop"], t["trial"], t["seed"], repr(t["best_j"]), gains,
+                                 t["evaluations"], t["generations"], t["stop_reason"],
+                                 f"{t['wall_s']:.3f}", failed])
