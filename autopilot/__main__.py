@@ -14,17 +14,17 @@ from pathlib import Path
 from typing import Sequence
 
 from autopilot.commander.commander import VehicleCommander
-from autopilot.control.gains import CONTROLLERS, load_gains
-from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
 from autopilot.commander.mission import MissionStore
+from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
+from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
 from autopilot.gcs.parameters import Parameters, RunningController
 from autopilot.model import DEFAULT_MODEL, load_model
 from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
-from link.tlog import TlogWriter
 from link.mavlink import UdpEndpoint, parse_address
 from link.process import install_stop_handlers
+from link.tlog import TlogWriter
 
 GCS_BASE_PORT = 14550
 API_BASE_PORT = 14540
@@ -104,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the autopilot process; returns the exit code."""
     args = parser().parse_args(argv)
     try:
-        name = args.gains or f"{args.controller or 'pd'}-ga"
+        name = args.gains or default_preset(args.controller)
         gains = load_gains(name)
         if args.controller and gains.controller != args.controller:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "

@@ -34,7 +34,8 @@ def helix_flight(duration_s: float, n_vehicles: int = 1, repeat: int = 3) -> dic
     gains = load_gains("pd-ga")
     rng = np.random.default_rng(0)
     matrix = pack_gains(gains) * rng.uniform(0.9, 1.1, (n_vehicles, 16))
-    simulate(FlightSetup.of(dataclasses.replace(scenario, duration_s=0.01), gains, airframe), n_vehicles=n_vehicles, gain_matrix=matrix)  # load compiled kernels
+    short = FlightSetup.of(dataclasses.replace(scenario, duration_s=0.01), gains, airframe)
+    simulate(short, n_vehicles=n_vehicles, gain_matrix=matrix)  # load compiled kernels
     walls = []
     for _ in range(repeat):
         log = simulate(FlightSetup.of(scenario, gains, airframe), n_vehicles=n_vehicles, gain_matrix=matrix)

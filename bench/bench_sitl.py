@@ -124,11 +124,11 @@ def main() -> None:
     args = parser.parse_args()
 
     from autopilot.control.gains import load_gains
-    from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+    from plant.airframe import load_airframe
     from tuning.flights.inprocess import simulate
+    from tuning.flights.pairs import fly_over_link
     from tuning.flights.setup import FlightSetup
     from tuning.scenarios import load_scenario
-    from tuning.flights.pairs import fly_over_link
 
     scenario = dataclasses.replace(load_scenario("helix"), duration_s=args.seconds)
     with tempfile.TemporaryDirectory() as tmp:

@@ -26,13 +26,12 @@ import numpy as np
 from autopilot.control.gains import load_gains
 from autopilot.model import load_model
 from link.config import build
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
+from tuning.flights.pairs import fly_over_link
+from tuning.flights.template import warm_template
 from tuning.search.evaluators import fly_candidate_sitl
 from tuning.search.executors import LocalExecutor
 from tuning.search.problem import TuningProblem
-from tuning.flights.pairs import fly_over_link
-from tuning.flights.setup import FlightSetup
-from tuning.flights.template import warm_template
 from tuning.search.tuner import TuneConfig, TuningRun
 
 PAPER_MINUTES = {"ga": 10.02, "mpso": 1.93}  # Table 6, PD-GA and PD-PSO
@@ -44,7 +43,7 @@ def start_costs(pairs: int) -> dict:
     problem = TuningProblem.for_loop(load_gains("pd-ga"), "roll", load_airframe(), load_model())
     x = np.array([100.0, 3.21])
     fork = [fly_candidate_sitl(problem, x)[1]["start_s"] for _ in range(pairs)]
-    spawn = [fly_over_link(FlightSetup.of(problem.scenario, load_gains("pd-ga"), gains_name="pd-ga"))[1]["start_s"]
+    spawn = [fly_over_link(problem.setup())[1]["start_s"]
              for _ in range(max(3, pairs // 10))]
     return {"fork_ms": np.array(fork) * 1e3, "spawn_ms": np.array(spawn) * 1e3}
 

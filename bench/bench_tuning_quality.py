@@ -8,8 +8,8 @@ Every optimizer minimizes the same objective, J of eq. (56) for one loop
 ``evaluate_batch`` (one generation or swarm flies as one vectorized in-process flight), for
 seeds 0..n-1 and at most ``--budget`` objective evaluations per run:
 
-* ours GA (``tuning.ga``, population ``--population``);
-* ours MPSO (``tuning.pso``, the default swarm of 10 * n_vars particles);
+* ours GA (``tuning.search.ga``, population ``--population``);
+* ours MPSO (``tuning.search.pso``, the default swarm of 10 * n_vars particles);
 * scipy's ``differential_evolution`` (``polish=False``, population about ``--population``);
 * pymoo's GA (population ``--population``, terminated after ``--budget`` evaluations).
 

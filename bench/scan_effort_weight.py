@@ -18,12 +18,12 @@ import sys
 import numpy as np
 
 from autopilot.control.gains import load_gains
-from plant.airframe import load_airframe
-from tuning.search.evaluators import evaluate_batch
 from autopilot.model import load_model
+from plant.airframe import load_airframe
 from tuning.analysis.objective import Weights
-from tuning.search.problem import TuningProblem
 from tuning.analysis.paper_tables import GAIN_TABLES
+from tuning.search.evaluators import evaluate_batch
+from tuning.search.problem import TuningProblem
 
 WEIGHTS = (1.0, 1e-1, 1e-2, 1e-3, 1e-4, 0.0)
 

@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 from link.config import build
-from tuning.search.executors import LocalExecutor
 from tuning.analysis.paper_tables import GAIN_TABLES, TUNING_TABLES
-from tuning.search.tuner import TuneConfig, TuningRun
 from tuning.analysis.tuning_report import AXIS_OF_LOOP, PAPER_ALGO
+from tuning.search.executors import LocalExecutor
+from tuning.search.tuner import TuneConfig, TuningRun
 
 CONTROLLERS = ("pd", "bsc", "smc")  # the paper's row order
 ALGOS = ("ga", "mpso")

@@ -7,8 +7,8 @@ pair.
 
 ``ProcessPair`` starts two fresh interpreters (most of a second here: imports and the numba
 cache). ``ForkedPair`` forks them from the calling process instead, which must be a warm
-template that has already imported and compiled everything (``tuning.template``): a pair then
-starts in milliseconds. Forked children die with their parent (``die_with_parent``).
+template that has already imported and compiled everything (``tuning.flights.template``): a
+pair then starts in milliseconds. Forked children die with their parent (``die_with_parent``).
 """
 
 from __future__ import annotations

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Sequence
 
 from link.config import ConfigError, build
-from link.shaping import Impairment
 from link.mavlink import UdpEndpoint
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from link.process import install_stop_handlers
+from link.shaping import Impairment
+from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from plant.sitl import PlantConfig, PlantProcess
 from plant.wind import WindParams
 

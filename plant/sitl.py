@@ -46,7 +46,6 @@ from plant.state import initial_state
 from plant.vehicle import Plant
 from plant.wind import Wind, WindParams
 
-
 DIVERGED = 1e5  # m, m/s: a state this far out is a crashed simulation, not a flight
 
 

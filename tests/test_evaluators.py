@@ -12,14 +12,13 @@ import pytest
 from autopilot.control.gains import load_gains
 from autopilot.model import load_model
 from link.shaping import Impairment
-from plant.airframe import DEFAULT_AIRFRAME
-from tuning.search.evaluators import evaluate, evaluate_batch, evaluate_sitl
-from tuning.search.executors import LocalExecutor, split_population
-from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
-from tuning.scenarios import load_scenario
 from tuning.flights.pairs import fly_over_link
 from tuning.flights.setup import FlightSetup
 from tuning.flights.template import warm_template
+from tuning.scenarios import load_scenario
+from tuning.search.evaluators import evaluate, evaluate_batch, evaluate_sitl
+from tuning.search.executors import LocalExecutor, split_population
+from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
 
 
 def _children() -> list[str]:
@@ -52,8 +51,9 @@ def test_forked_pair_flies_bit_for_bit_like_two_fresh_interpreters(warm):
     """The template builds the loops itself; the flight equals the command-line processes'."""
     scenario = dataclasses.replace(load_scenario("helix"), duration_s=1.0)
     impaired = Impairment(delay_s=0.002, jitter_s=0.001, loss=0.02)
-    forked, fstats = fly_over_link(FlightSetup.of(scenario, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=impaired, link_seed=3), fork=True)
-    spawned, sstats = fly_over_link(FlightSetup.of(scenario, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=impaired, link_seed=3))
+    setup = FlightSetup.of(scenario, load_gains("smc-ga"), sensor_link=impaired, link_seed=3)
+    forked, fstats = fly_over_link(setup, fork=True)
+    spawned, sstats = fly_over_link(setup)
     np.testing.assert_array_equal(forked.odometry, spawned.odometry)
     np.testing.assert_array_equal(forked.u, spawned.u)
     assert fstats["sensor_lost"] == sstats["sensor_lost"] > 0

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from autopilot.control.gains import load_gains, pack_gains
+from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario
-from tuning.analysis.scoring import score
 
 PRESETS = ["pd-ga", "pd-pso", "smc-ga", "smc-pso", "bsc-ga", "bsc-pso"]
 STEP_SCENARIOS = ["step-roll", "step-pitch", "step-yaw", "step-altitude",
@@ -58,7 +58,8 @@ def test_same_seed_same_flight_and_other_seed_other_wind(airframe):
     gains = load_gains("pd-ga")
     a = simulate(FlightSetup.of(scenario, gains, airframe)).odometry
     b = simulate(FlightSetup.of(scenario, gains, airframe)).odometry
-    c = simulate(FlightSetup.of(dataclasses.replace(scenario, seed=scenario.seed + 1), gains, airframe)).odometry
+    other = dataclasses.replace(scenario, seed=scenario.seed + 1)
+    c = simulate(FlightSetup.of(other, gains, airframe)).odometry
     assert np.array_equal(a, b)
     assert np.abs(a - c).max() > 1e-4
 
@@ -85,7 +86,8 @@ def test_inner_and_outer_loops_run_at_their_own_rates(airframe):
     gains = load_gains("pd-ga")
     gains = dataclasses.replace(gains, options=dataclasses.replace(
         gains.options, inner_rate_hz=250.0, outer_rate_hz=50.0))
-    log = simulate(FlightSetup.of(dataclasses.replace(load_scenario("helix"), duration_s=1.0), gains, airframe))
+    helix = dataclasses.replace(load_scenario("helix"), duration_s=1.0)
+    log = simulate(FlightSetup.of(helix, gains, airframe))
     assert np.allclose(np.diff(log.t_s), 1 / 250.0)
     roll_ref = log.attitude_ref[:, 0, 0]
     changes = np.flatnonzero(np.diff(roll_ref)) + 1

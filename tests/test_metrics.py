@@ -1,4 +1,4 @@
-"""Tests for tuning.metrics against independent analytic references.
+"""Tests for tuning.analysis.metrics and .objective against independent analytic references.
 
 Every expected value below comes from a closed form or from
 scipy.optimize.brentq applied to the analytic response, never from the
@@ -22,7 +22,13 @@ from tuning.analysis.metrics import (
     step_metrics,
     tracking_metrics,
 )
-from tuning.analysis.objective import U1_CONVENTIONS, Objective, effort_u1, loop_objective, objective
+from tuning.analysis.objective import (
+    U1_CONVENTIONS,
+    Objective,
+    effort_u1,
+    loop_objective,
+    objective,
+)
 
 DT = 1e-4  # [s] dense sampling for the continuous-time references
 REL = 1e-5  # observed agreement is ~1e-7; brief asked for <= ~1e-3

@@ -5,13 +5,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from autopilot.model import load_model
 from autopilot.control.gains import G_ROLL, G_X, G_Y, G_YAW, load_gains, pack_gains
+from autopilot.model import load_model
 from link.frames import euler_from_quats
+from tuning.analysis.objective import Weights, loop_objective
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
-from tuning.analysis.objective import loop_objective
-from tuning.analysis.objective import Weights
 from tuning.search.problem import DIVERGED_PENALTY, LOOPS, TuningProblem
 
 
@@ -23,7 +22,7 @@ def test_batch_cost_equals_single_flights_scored_independently(airframe):
     """J of each vehicle of a batch equals eq. (56) of its own flight, integrated by metrics."""
     problem = _problem(airframe, effort=1e-3)
     candidates = np.array([[100.0, 3.21], [60.0, 2.0], [20.0, 1.0]])
-    batch = simulate(FlightSetup.of(problem.scenario, problem.base, airframe), n_vehicles=3, gain_matrix=problem.gain_matrix(candidates))
+    batch = simulate(problem.setup(), n_vehicles=3, gain_matrix=problem.gain_matrix(candidates))
     j, diverged = problem.cost(batch)
     assert not diverged.any()
     for i, x in enumerate(candidates):
@@ -62,7 +61,8 @@ def test_position_cost_sums_north_and_east(airframe):
 
 def test_unstable_candidates_get_a_finite_penalty(airframe):
     problem = _problem(airframe)
-    log = simulate(FlightSetup.of(problem.scenario, problem.base, airframe), n_vehicles=2, gain_matrix=problem.gain_matrix(np.array([[100.0, 3.21], [100.0, -3.0]])))
+    log = simulate(problem.setup(), n_vehicles=2,
+                   gain_matrix=problem.gain_matrix(np.array([[100.0, 3.21], [100.0, -3.0]])))
     j, diverged = problem.cost(log)  # a negative derivative gain destabilizes the roll loop
     assert diverged.tolist() == [False, True]
     assert j[1] == DIVERGED_PENALTY and np.isfinite(j).all()

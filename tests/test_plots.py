@@ -1,4 +1,4 @@
-"""Tests for tuning.plots: files written, figure structure, and plotted data against the scenario.
+"""Tests for tuning.analysis.plots: files written, figure structure, data against the scenario.
 
 Expected data come from the scenario reference functions and from the scalar
 ``link.frames.quat_to_euler``, never from the plotting module itself.
@@ -17,9 +17,15 @@ from autopilot.control.gains import load_gains
 from autopilot.control.layout import R_EUL, R_POS
 from link.frames import quat_to_euler
 from plant.airframe import load_airframe
+from tuning.analysis.plots import (
+    flight_figure,
+    flight_label,
+    flights_figure,
+    plot_flight,
+    plot_flights,
+)
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
-from tuning.analysis.plots import flight_figure, flight_label, flights_figure, plot_flight, plot_flights
 from tuning.scenarios import load_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

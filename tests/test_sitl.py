@@ -16,12 +16,12 @@ import pytest
 from autopilot.control.gains import load_gains
 from link.launch import ProcessPair
 from link.shaping import Impairment
-from tuning.analysis.scoring import score
 from plant.airframe import DEFAULT_AIRFRAME
+from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
+from tuning.flights.pairs import fly_over_link
 from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario
-from tuning.flights.pairs import fly_over_link
 
 AIRFRAME = str(DEFAULT_AIRFRAME)
 
@@ -217,14 +217,17 @@ def test_plant_stops_cleanly_on_sigint_and_keeps_its_log(tmp_path):
 def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
     short = dataclasses.replace(helix, duration_s=3.0)
     imp = Impairment(delay_s=0.002, jitter_s=0.0, loss=0.0)
-    a, link_a = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=imp, actuator_link=imp, link_seed=5))
-    b, _ = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=imp, actuator_link=imp, link_seed=5))
+    def impaired(link, seed):
+        return FlightSetup.of(short, load_gains("smc-ga"), sensor_link=link, actuator_link=link,
+                              link_seed=seed)
+    a, link_a = fly_over_link(impaired(imp, 5))
+    b, _ = fly_over_link(impaired(imp, 5))
     np.testing.assert_array_equal(a.odometry, b.odometry)
     # 2 ms on the sensor side (one 500 Hz tick) plus 2 ms on the actuator side (two 1 kHz steps)
     assert link_a["loop_latency_p50_s"] == pytest.approx(0.004, abs=1e-9)
     lossy = Impairment(delay_s=0.0, jitter_s=0.001, loss=0.1)
-    c, link_c = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=lossy, actuator_link=lossy, link_seed=5))
-    d, _ = fly_over_link(FlightSetup.of(short, load_gains("smc-ga"), gains_name="smc-ga", sensor_link=lossy, actuator_link=lossy, link_seed=6))
+    c, link_c = fly_over_link(impaired(lossy, 5))
+    d, _ = fly_over_link(impaired(lossy, 6))
     assert 0.05 < link_c["sensor_lost"] / link_c["ticks"] < 0.15
     assert np.abs(c.odometry - d.odometry).max() > 0  # another seed, another flight
     assert not score(c).diverged

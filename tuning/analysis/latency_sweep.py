@@ -15,14 +15,14 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from link.shaping import Impairment
-from tuning.analysis.scoring import score
-from tuning.scenarios import Scenario
 from autopilot.control.gains import load_gains
 from autopilot.model import VehicleModel
+from link.shaping import Impairment
 from plant.airframe import Airframe
+from tuning.analysis.scoring import score
 from tuning.flights.pairs import fly_over_link
 from tuning.flights.setup import FlightSetup
+from tuning.scenarios import Scenario
 
 SURVIVAL_GOODNESS_PCT = 90.0
 _UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}

@@ -8,7 +8,7 @@
 * height = -z over time, and roll, pitch and yaw (degrees, yaw unwrapped) from ``ATTITUDE``.
 
 Time is the tlog's receive stamp in seconds from the log's first record. When several systems
-are in the log, the first one that sent a position is drawn. As in :mod:`tuning.plots`, each
+are in the log, the first one that sent a position is drawn. As in :mod:`tuning.analysis.plots`, each
 figure is a :class:`matplotlib.figure.Figure` on its own Agg canvas (no pyplot).
 """
 

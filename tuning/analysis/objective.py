@@ -110,8 +110,8 @@ def objective(t_s: ArrayLike, errors: Mapping[str, ArrayLike], efforts: Mapping[
     if set(errors) != set(efforts):
         only_err = sorted(set(errors) - set(efforts), key=str)
         only_eff = sorted(set(efforts) - set(errors), key=str)
-        raise ValueError("errors and efforts must have the same loop keys; "
-                         f"in errors but not efforts: {only_err}, in efforts but not errors: {only_eff}")
+        raise ValueError("errors and efforts must have the same loop keys; in errors but not "
+                         f"efforts: {only_err}, in efforts but not errors: {only_eff}")
     if not errors:
         raise ValueError("errors and efforts must contain at least one loop")
     per_loop = {}

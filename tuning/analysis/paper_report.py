@@ -7,11 +7,11 @@ import math
 from autopilot.control.gains import load_gains, preset_names
 from autopilot.model import VehicleModel
 from plant.airframe import Airframe
+from tuning.analysis.paper_tables import STEP_TABLES, TRACKING_TABLES
+from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
-from tuning.analysis.paper_tables import STEP_TABLES, TRACKING_TABLES
 from tuning.scenarios import load_scenario
-from tuning.analysis.scoring import score
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:

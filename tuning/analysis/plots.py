@@ -24,11 +24,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from autopilot.control.layout import R_EUL, R_POS
+from autopilot.references import STEP_AXES, StepsReference
 from link.frames import euler_from_quats
 from tuning.analysis.axes3d import set_equal_3d
-from tuning.flights.log import FlightLog
 from tuning.analysis.metrics import step_metrics, tracking_metrics
-from autopilot.references import STEP_AXES, StepsReference
+from tuning.flights.log import FlightLog
 
 __all__ = [
     "STEP_LABELS",

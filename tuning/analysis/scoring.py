@@ -17,9 +17,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from link.frames import euler_from_quats
-from tuning.flights.log import FlightLog
 from tuning.analysis.metrics import error_integrals, step_metrics, tracking_metrics
 from tuning.analysis.objective import PRINTED, Objective, flight_objective
+from tuning.flights.log import FlightLog
 
 ANGLE_AXES = ("roll", "pitch", "yaw")
 DIVERGED_ERROR_M = 50.0

@@ -9,8 +9,8 @@ import json
 import numpy as np
 
 from autopilot.control.gains import CONTROLLERS, load_gains, preset_names
-from link.config import ConfigError
 from autopilot.model import DEFAULT_MODEL, load_model
+from link.config import ConfigError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.analysis.scoring import FlightScore, score
 from tuning.flights.log import FlightLog
@@ -63,8 +63,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         scenario = dataclasses.replace(scenario, seed=args.seed)
     gains_name, gains = resolve_gains(args.controller, args.gains)
-    setup = FlightSetup(scenario, gains, load_airframe(args.airframe), load_model(args.model),
-                        gains_name=gains_name)
+    model = load_model(args.model)
+    setup = FlightSetup(scenario, gains, load_airframe(args.airframe), model, gains_name=gains_name)
     link = None
     if args.inprocess:
         # load the compiled kernels from numba's cache before the timed flight
@@ -83,24 +83,29 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({
             "scenario": scenario.name, "controller": gains.controller, "gains": gains_name,
+            "model": model.name,
             "duration_s": scenario.duration_s, "wall_s": log.wall_s,
             "J": result.objective.total, "J_loops": result.objective.per_loop,
             "u1_convention": result.u1_convention, "diverged": result.diverged,
             "metrics": {axis: m.as_dict() for axis, m in result.metrics.items()},
             **({"link": link} if link is not None else {})}))
     else:
-        print(format_table(log, result, link))
+        mismatch = load_model() != model
+        print(format_table(log, result, link, model.name if mismatch else None))
     return 0
 
 
-def format_table(log: FlightLog, result: FlightScore, link: dict | None = None) -> str:
-    """Human-readable metrics table of a scored flight."""
+def format_table(log: FlightLog, result: FlightScore, link: dict | None = None,
+                 model: str | None = None) -> str:
+    """Human-readable metrics table of a scored flight; ``model`` names an autopilot model
+    other than the default one."""
     def cell(value, digits):
         return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
 
     s = log.scenario
     how = "in-process" if link is None else f"{link['mode']} over UDP"
-    lines = [f"{s.name}: {log.controller} with {log.gains_name}, {how}, {s.duration_s:g} s "
+    believes = f", autopilot model {model!r}" if model else ""
+    lines = [f"{s.name}: {log.controller} with {log.gains_name}{believes}, {how}, {s.duration_s:g} s "
              f"simulated in {log.wall_s:.3f} s ({s.duration_s / log.wall_s:.0f}x real time)"
              + ("  DIVERGED" if result.diverged else ""),
              f"{'axis':<6}{'rise_s':>9}{'overshoot_%':>13}{'settling_s':>12}{'ITAE':>11}"

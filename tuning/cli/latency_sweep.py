@@ -8,8 +8,8 @@ import json
 import numpy as np
 
 from autopilot.control.gains import CONTROLLERS
-from link.config import ConfigError
 from autopilot.model import DEFAULT_MODEL, load_model
+from link.config import ConfigError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.scenarios import load_scenario
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from link.config import ConfigError
 from autopilot.model import DEFAULT_MODEL, load_model
+from link.config import ConfigError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 
 

@@ -8,8 +8,8 @@ import signal
 import sys
 
 from autopilot.control.gains import CONTROLLERS
-from link.config import ConfigError, build
 from autopilot.model import DEFAULT_MODEL
+from link.config import ConfigError, build
 from plant.airframe import DEFAULT_AIRFRAME
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.problem import LOOPS

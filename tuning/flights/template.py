@@ -2,9 +2,9 @@
 
 Starting a fresh interpreter for a plant or an autopilot costs most of a second here (imports
 and loading the numba cache). A tuning worker instead calls ``warm_template`` once; every pair
-it then forks (``tuning.flights.pairs.fly_over_link(..., fork=True)``) starts with the compiled kernels already in
-memory, in milliseconds. ``WarmTemplatePlugin`` does the same for each worker of a Dask
-cluster.
+it then forks (``tuning.flights.pairs.fly_over_link(..., fork=True)``) starts with the compiled
+kernels already in memory, in milliseconds. ``tuning.search.dask_plugin.WarmTemplatePlugin``
+does the same for each worker of a Dask cluster.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import gc
 import numpy as np
 
 from autopilot.control.gains import CONTROLLERS, load_gains
+from autopilot.model import load_model
 from autopilot.references import StepsReference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.mavlink import UdpEndpoint
-from autopilot.model import load_model
 from plant.airframe import Airframe, load_airframe
 from plant.sitl import PlantConfig, PlantProcess
 

@@ -21,10 +21,10 @@ import numpy as np
 
 from link.launch import LaunchError
 from tuning.analysis.scoring import score
-from tuning.flights.log import FlightLog
 from tuning.flights.inprocess import simulate
-from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
+from tuning.flights.log import FlightLog
 from tuning.flights.pairs import PairTimeout, fly_over_link
+from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
 
 EVALUATORS = ("sitl", "batch")
 STATUSES = ("ok", "diverged", "timeout", "crashed")
