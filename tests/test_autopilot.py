@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from autopilot.control.controllers import control_batch
-from autopilot.control.gains import load_gains, pack_gains
+from autopilot.control.gains import KIND, load_gains, pack_gains
 from autopilot.control.mixer import mix, saturate
 from autopilot.control.layout import M_SPEED_MAX, M_SPEED_MIN, R_POS, R_VEL, pack_model
 from autopilot.control.outer import position_law
@@ -134,7 +134,8 @@ def test_roll_step_follows_the_designed_error_dynamics(airframe, preset):
 
 def test_backstepping_lyapunov_function_decreases(airframe):
     gains = load_gains("bsc-ga")
-    log = simulate(FlightSetup.of(dataclasses.replace(load_scenario("step-yaw"), duration_s=1.0), gains, airframe))
+    step = dataclasses.replace(load_scenario("step-yaw"), duration_s=1.0)
+    log = simulate(FlightSetup.of(step, gains, airframe))
     ref, yaw = axis_signals(log)["yaw"]
     e = ref - yaw
     de = -np.gradient(yaw, log.t_s)
@@ -155,8 +156,10 @@ def test_batch_control_equals_single_vehicle_calls(airframe, vehicle_model):
     ref = rng.normal(0, 0.2, (n, 18))
     matrix = pack_gains(gains) * rng.uniform(0.5, 1.5, (n, 16))
     u, cmd, sp = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 2))
-    control_batch(1, odom, ref, matrix, model, True, True, sp, u, cmd)
+    kind = KIND[gains.controller]
+    control_batch(kind, odom, ref, matrix, model, True, True, sp, u, cmd)
     for i in range(n):
         u1, c1, s1 = np.zeros((1, 4)), np.zeros((1, 4)), np.zeros((1, 2))
-        control_batch(1, odom[i:i + 1], ref[i:i + 1], matrix[i:i + 1], model, True, True, s1, u1, c1)
+        control_batch(kind, odom[i:i + 1], ref[i:i + 1], matrix[i:i + 1], model, True, True, s1, u1,
+                      c1)
         assert np.array_equal(u1[0], u[i]) and np.array_equal(c1[0], cmd[i])

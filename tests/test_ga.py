@@ -1,4 +1,4 @@
-"""Tests of the MATLAB-style genetic algorithm in tuning.ga (standard functions, semantics, checkpoints)."""
+"""Tests of the MATLAB-style genetic algorithm in tuning.search.ga (standard functions, semantics, checkpoints)."""
 
 import copy
 import itertools
@@ -206,7 +206,7 @@ def test_checkpoint_resume_is_bit_for_bit(k):
     ga = GeneticAlgorithm(lower, upper, opts, seed=7)
     for _ in range(k + 1):
         ga.tell(rosenbrock(ga.ask()))
-    assert ga.generation == k
+    assert ga.iteration == k and ga.evaluations == 16 * (k + 1)
     saved = pickle.loads(pickle.dumps(copy.deepcopy(ga.state())))
     for key, value in saved.items():
         assert isinstance(value, (np.ndarray, int, float, str, dict, type(None), bool)), key
@@ -223,7 +223,7 @@ def test_checkpoint_resume_is_bit_for_bit(k):
     np.testing.assert_array_equal(resumed.best_x, full.best_x)
     assert resumed.best_f == full.best_f
     assert resumed.history == full.history
-    assert resumed.stop_reason == full.stop_reason and resumed.n_evaluations == full.n_evaluations
+    assert resumed.stop_reason == full.stop_reason and resumed.evaluations == full.evaluations
 
 
 # ---------------------------------------------------------------- options
@@ -234,7 +234,7 @@ def test_defaults_follow_table3_and_matlab():
     assert o.resolved_max_generations(6) == 600
     assert o.resolved_elite_count() == 3  # Table 3's 2.5 = 0.05 * 50, rounded up as MATLAB
     ga = GeneticAlgorithm([0.0] * 6, [100.0] * 6)
-    assert ga.max_generations == 600 and ga.ask().shape == (50, 6)
+    assert ga.max_iterations == 600 and ga.ask().shape == (50, 6)
 
 
 @pytest.mark.parametrize(

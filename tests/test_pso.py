@@ -1,4 +1,4 @@
-"""MPSO (tuning.pso): convergence on standard functions, bounds, adaptation rule, stops, checkpoints."""
+"""MPSO (tuning.search.pso): convergence on standard functions, bounds, adaptation rule, stops, checkpoints."""
 
 import json
 
@@ -176,7 +176,7 @@ def test_stop_reasons():
     swarm = ParticleSwarm(*box(2, 5.0), PsoOptions(max_iterations=1), seed=0)
     swarm.tell(sphere(swarm.ask()))
     swarm.tell(sphere(swarm.ask()))
-    assert swarm.done
+    assert swarm.done and (swarm.iteration, swarm.evaluations) == (1, 2 * 20)
     with pytest.raises(RuntimeError):
         swarm.ask()
     with pytest.raises(RuntimeError):
@@ -218,6 +218,7 @@ def test_checkpoint_resume_is_bit_for_bit():
     assert np.array_equal(swarm.velocities, reference.velocities)
     assert swarm.history == reference.history
     assert swarm.stop_reason == reference.stop_reason
+    assert (swarm.iteration, swarm.evaluations) == (reference.iteration, reference.evaluations)
     assert swarm.rng.bit_generator.state == reference.rng.bit_generator.state
 
 

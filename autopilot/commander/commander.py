@@ -1,225 +1,190 @@
-"""The commander of a ground-station-flown vehicle: arming, PX4-style flight modes, failsafes.
+"""The commander of a ground-station-flown vehicle: one facade composing arming, the
+navigator, the land detector and the failsafes.
 
 It implements the commander interface of ``autopilot.sitl``: ``armed``, ``setpoint(t_s,
-odometry)`` once per control tick (plant time, 13-value odometry) and ``handle(msg, now_s)``
-for the plant's other messages. Ground stations call its verbs (``arm``, ``takeoff``,
-``set_mode``...) from the autopilot's loop with the wall-clock time; each verb returns a
-``Verdict`` (a MAV_RESULT and, when refused, the reason, also queued as a STATUSTEXT).
+odometry)`` once per control tick (plant time, 13-value odometry), ``handle(msg, now_s)`` for
+the plant's other messages and ``sensors_lost(text)``. Ground stations call its verbs (``arm``,
+``takeoff``, ``set_mode``...) from the autopilot's loop with the wall-clock time; each verb
+returns a ``Verdict`` (a MAV_RESULT and, when refused, the reason, also queued as a
+STATUSTEXT). They read it through ``status()`` (a frozen snapshot) and read-only properties,
+and take its announcements with ``drain_events()``.
 
-Modes (PX4 main/sub modes, ``Mode``): POSCTL, ALTCTL and AUTO.LOITER hold the point where the
-mode began (the stopping point when moving); AUTO.TAKEOFF climbs to ``MIS_TAKEOFF_ALT`` (or the
-commanded height) above home, then holds (AUTO.LOITER); AUTO.LAND descends at
-``MPC_LAND_SPEED``, detects touchdown (commanded point running ahead while the vehicle stops
-descending, for 1 s) and disarms; AUTO.RTL flies to home at the current altitude and lands;
-OFFBOARD follows SET_POSITION_TARGET_LOCAL_NED (position or velocity) and falls back to hold
-when setpoints stop for ``COM_OF_LOSS_T``; AUTO.MISSION flies the uploaded items in order.
-
-The controller gets a position reference (NED m) whose commanded point moves toward the target
-with the speed limits ``MPC_XY_VEL_MAX``, ``MPC_Z_VEL_MAX_UP``/``_DN`` and acceleration
-``MPC_ACC_MAX``, with its velocity as feed-forward, and a heading held (or commanded) at most
-60 deg/s. Home is where the vehicle armed (the first position until then). Dynamics use the
-plant's clock; link timeouts (offboard, ground-station heartbeat) use the wall clock.
+The flight modes are the navigator's (``navigator``, ``mission_flight``); a touchdown the land
+detector declares disarms the vehicle here; the failsafes decide and the commander applies.
+Home is where the vehicle armed (the first position until then). Dynamics use the plant's
+clock; link timeouts (offboard, ground-station heartbeat) use the wall clock.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
-from enum import Enum
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander.mission import Leg, MissionStore, leg_of
-from autopilot.control.layout import N_REF, R_EUL, R_POS, R_VEL
-from autopilot.gcs.parameters import Parameters
-from autopilot.commander.setpoint_shaper import SetpointShaper, planar_norm
+from autopilot.commander.arming import Arming, HomePosition
+from autopilot.commander.events import (
+    ACCEPTED,
+    DENIED,
+    TEMPORARILY_REJECTED,
+    MissionEvent,
+    OffboardSetpoint,
+    StatusText,
+    VehicleStatus,
+    Verdict,
+)
+from autopilot.commander.failsafes import Decision, FailsafeAction, Failsafes
+from autopilot.commander.land_detector import LandDetector
+from autopilot.commander.mission import MissionStore
+from autopilot.commander.modes import Mode
+from autopilot.commander.navigator import Navigator
+from autopilot.commander.settings import Settings
 from link.frames import quat_to_euler
 from link.geo import Home, ned_to_geodetic
 
-ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
-DENIED = mavlink.MAV_RESULT_DENIED
-TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-LIFTOFF_M = 0.3        # height above home at which the vehicle counts as in the air
-TOUCHDOWN_S = 1.0      # how long the vehicle must stop descending while the point runs ahead
-LAND_LEAD_M = 1.0      # how far below the vehicle the descent target sits
-ARM_MAX_SPEED = 0.5    # arming check, m/s
-LEASH_XY_M, LEASH_Z_M = 2.0, 1.2  # the commanded point never runs further ahead of the vehicle
-POSITION_BITS, VELOCITY_BITS, YAW_BIT = 0x7, 0x38, 0x400
-
-
-class Mode(Enum):
-    """PX4 flight modes as (main mode, sub mode); ``custom_mode`` is PX4's HEARTBEAT encoding."""
-
-    ALTCTL = (2, 0)
-    POSCTL = (3, 0)
-    TAKEOFF = (4, 2)
-    LOITER = (4, 3)
-    MISSION = (4, 4)
-    RTL = (4, 5)
-    LAND = (4, 6)
-    OFFBOARD = (6, 0)
-
-    @property
-    def custom_mode(self) -> int:
-        main, sub = self.value
-        return main << 16 | sub << 24
-
-    @classmethod
-    def from_px4(cls, main: float, sub: float) -> "Mode | None":
-        """The mode of DO_SET_MODE's main and sub mode (AUTO without a sub mode is LOITER)."""
-        main_i = int(main) if math.isfinite(main) else -1
-        sub_i = int(sub) if math.isfinite(sub) else 0
-        if main_i == 4 and sub_i == 0:
-            return cls.LOITER
-        if main_i in (2, 6):
-            sub_i = 0
-        return next((m for m in cls if m.value == (main_i, sub_i)), None)
-
-
-HOLD_MODES = (Mode.POSCTL, Mode.ALTCTL, Mode.LOITER)
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """A command's MAV_RESULT and, when it was refused, why."""
-
-    result: int
-    reason: str = ""
-
-
-@dataclass(frozen=True)
-class StatusText:
-    """An event for the ground stations: MAV_SEVERITY and at most 50 characters of text."""
-
-    severity: int
-    text: str
-
-
-@dataclass(frozen=True)
-class MissionEvent:
-    """``reached`` (MISSION_ITEM_REACHED) or ``current`` (MISSION_CURRENT) for item ``seq``."""
-
-    kind: str
-    seq: int
-
-
-@dataclass(frozen=True)
-class OffboardSetpoint:
-    """The last SET_POSITION_TARGET_LOCAL_NED: NED position (m) and/or velocity (m/s), yaw (rad,
-    NaN: keep), and when it arrived (wall clock, s)."""
-
-    position: tuple[float, float, float] | None
-    velocity: tuple[float, float, float] | None
-    yaw: float
-    received_s: float
-
-
-def offboard_setpoint(msg, now_s: float) -> OffboardSetpoint | None:
-    """The setpoint of a SET_POSITION_TARGET_LOCAL_NED in LOCAL_NED, or None if unusable."""
-    if msg.coordinate_frame != mavlink.MAV_FRAME_LOCAL_NED:
-        return None
-    mask = msg.type_mask
-    position = (msg.x, msg.y, msg.z) if not mask & POSITION_BITS else None
-    velocity = (msg.vx, msg.vy, msg.vz) if not mask & VELOCITY_BITS else None
-    values = (position or ()) + (velocity or ())
-    if (position is None and velocity is None) or not all(map(math.isfinite, values)):
-        return None
-    yaw = msg.yaw if not mask & YAW_BIT and math.isfinite(msg.yaw) else math.nan
-    return OffboardSetpoint(position, velocity, yaw, now_s)
+DEFAULT_ORIGIN = Home()
+MAX_TICK_S = 0.05  # a longer gap between ticks (a stall) is flown as this long
+EVENTS_KEPT = 256
 
 
 class VehicleCommander:
     """Arming, modes and failsafes; turns the mode into the controller's position reference."""
 
-    def __init__(self, params: Parameters, mission: MissionStore, origin: Home = Home()) -> None:
-        self.params = params
-        self.mission = mission
-        self.origin = origin
-        self.events: deque = deque(maxlen=256)
-        self.armed = False
-        self.mode = Mode.LOITER
-        self.landed = True
-        self.odometry: np.ndarray | None = None
-        self.euler = (0.0, 0.0, 0.0)
-        self.home: np.ndarray | None = None
-        self.home_version = 0
-        self.shaper = SetpointShaper()
-        self.target = np.zeros(3)
-        self.target_yaw = math.nan
-        self.phase = ""            # auto-mode sub-phase: climb, go, descend, done
-        self.go_z = 0.0
-        self.land_xy = np.zeros(2)
-        self.touchdown_since: float | None = None
-        self.last_t: float | None = None
-        self.offboard: OffboardSetpoint | None = None
-        self.gcs_seen_s: float | None = None
-        self.gcs_lost = False
-        self.leg: Leg | None = None
-        self.leg_seq = -1
-        self.leg_reached_s: float | None = None
-        self.mission_version = -1
-        self.mission_finished = False
-        self.mission_speed = math.nan
+    def __init__(self, params: Settings, mission: MissionStore,
+                 origin: Home = DEFAULT_ORIGIN) -> None:
+        self._origin = origin
+        self._mission = mission
+        self._outbox: deque = deque(maxlen=EVENTS_KEPT)
+        self._home = HomePosition()
+        self._detector = LandDetector()
+        self._arming = Arming(params, self._home)
+        self._failsafes = Failsafes(params)
+        self._navigator = Navigator(params, mission, self._home, self._detector, self._outbox,
+                                    origin)
+        self._odometry: np.ndarray | None = None
+        self._euler = (0.0, 0.0, 0.0)
+        self._last_t_s: float | None = None
 
     # --- the commander interface of autopilot.sitl -------------------------------------------
 
+    @property
+    def armed(self) -> bool:
+        """True while the motors may run."""
+        return self._arming.armed
+
     def setpoint(self, t_s: float, odometry: np.ndarray) -> tuple[np.ndarray, bool]:
         """(18-value reference, position control on) for this control tick (plant time ``t_s``)."""
-        self.odometry = odometry
-        self.euler = quat_to_euler(odometry[6:10])
-        dt = 0.0 if self.last_t is None else min(max(t_s - self.last_t, 0.0), 0.05)
-        self.last_t = t_s
-        if self.home is None:
-            self._set_home()
+        self._odometry = odometry
+        self._euler = quat_to_euler(odometry[6:10])
+        dt_s = 0.0 if self._last_t_s is None else min(max(t_s - self._last_t_s, 0.0), MAX_TICK_S)
+        self._last_t_s = t_s
+        if self._home.position_ned is None:
+            self._home.set(odometry[:3])
         if not self.armed:
-            self.shaper.reset(odometry[:3], self.euler[2])
+            self._navigator.follow(odometry[:3], self._euler[2])
         else:
-            self._fly(t_s, dt)
-            if self.landed and self.home[2] - odometry[2] > LIFTOFF_M:
-                self.landed = False
-        ref = np.zeros(N_REF)
-        ref[R_POS:R_POS + 3] = self.shaper.p
-        ref[R_VEL:R_VEL + 3] = self.shaper.v
-        ref[R_EUL + 2] = self.shaper.yaw
-        return ref, True
+            if self._navigator.fly(t_s, dt_s, odometry):
+                self._touchdown()
+            if self.armed:
+                self._detector.check_liftoff(self._home.position_ned[2] - odometry[2])
+        return self._navigator.reference(), True
 
     def handle(self, msg, now_s: float) -> None:
         """The plant's other messages (HIL_SENSOR, HIL_GPS): the truth in ODOMETRY is enough."""
 
+    def sensors_lost(self, text: str) -> None:
+        """The sensor stream fell silent (called by the autopilot loop): COM_SNS_LOSS_ACT."""
+        self._apply(self._failsafes.check_sensors(self._flying()))
+
     # --- what the ground stations see ---------------------------------------------------------
+
+    @property
+    def mode(self) -> Mode:
+        """The flight mode."""
+        return self._navigator.mode
+
+    @property
+    def landed(self) -> bool:
+        """True while the vehicle is on the ground (always when disarmed)."""
+        return self._detector.landed
 
     @property
     def landed_state(self) -> int:
         """MAV_LANDED_STATE: ON_GROUND, TAKEOFF, IN_AIR or LANDING."""
         if not self.armed:
             return mavlink.MAV_LANDED_STATE_ON_GROUND
-        if self.mode == Mode.TAKEOFF or self.phase == "climb" or (
-                self.mode == Mode.MISSION and self.leg is not None and self.leg.kind == "takeoff"):
+        if self._navigator.taking_off:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
         if self.landed:
             return mavlink.MAV_LANDED_STATE_ON_GROUND
-        if self.phase == "descend":
+        if self._navigator.descending:
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
     @property
+    def origin(self) -> Home:
+        """The geodetic origin of the local NED frame."""
+        return self._origin
+
+    @property
+    def home_ned(self) -> tuple[float, float, float] | None:
+        """Home in local NED (m), None before the first position."""
+        home = self._home.position_ned
+        return None if home is None else tuple(float(h) for h in home)
+
+    @property
+    def home_version(self) -> int:
+        """Counts every change of home (so a ground-station face can announce it)."""
+        return self._home.version
+
+    @property
     def home_geodetic(self) -> tuple[float, float, float]:
         """Home as (latitude deg, longitude deg, altitude m AMSL)."""
-        home = self.home if self.home is not None else np.zeros(3)
-        return ned_to_geodetic(*map(float, home), self.origin)
+        return ned_to_geodetic(*(self.home_ned or (0.0, 0.0, 0.0)), self._origin)
+
+    @property
+    def gcs_lost(self) -> bool:
+        """True while the ground-station heartbeat is lost."""
+        return self._failsafes.gcs_lost
+
+    @property
+    def mission_store(self) -> MissionStore:
+        """The mission this vehicle flies (the mission protocol uploads into it)."""
+        return self._mission
+
+    def position_ned(self) -> np.ndarray | None:
+        """The vehicle's last position (NED m, a copy), None before the first odometry."""
+        return None if self._odometry is None else self._odometry[:3].copy()
 
     def arming_problem(self) -> str:
         """Why arming would be refused now ('' when the checks pass)."""
-        if self.odometry is None:
-            return "no position data yet"
-        roll, pitch, _ = self.euler
-        if math.degrees(math.acos(min(1.0, math.cos(roll) * math.cos(pitch)))) > self.params.value("COM_ARM_MAX_TILT"):
-            return "vehicle not level"
-        if math.hypot(*self.odometry[3:6]) > ARM_MAX_SPEED:
-            return "vehicle moving"
-        return ""
+        return self._arming.problem(self._odometry, self._euler)
+
+    def status(self) -> VehicleStatus:
+        """A snapshot of what the ground stations may know, for telemetry."""
+        store, nav = self._mission, self._navigator
+        state = (mavlink.MISSION_STATE_NO_MISSION if not len(store) else
+                 mavlink.MISSION_STATE_COMPLETE if nav.mission_finished else
+                 mavlink.MISSION_STATE_ACTIVE if self.mode == Mode.MISSION and self.armed else
+                 mavlink.MISSION_STATE_NOT_STARTED)
+        odometry = None
+        if self._odometry is not None:
+            odometry = self._odometry.copy()
+            odometry.flags.writeable = False
+        return VehicleStatus(
+            armed=self.armed, mode=self.mode, landed=self.landed, landed_state=self.landed_state,
+            odometry=odometry, euler=tuple(float(a) for a in self._euler), home_ned=self.home_ned,
+            home_version=self.home_version, gcs_lost=self.gcs_lost,
+            arming_problem=self.arming_problem(),
+            mission_seq=min(store.current, max(len(store) - 1, 0)), mission_total=len(store),
+            mission_state=state, origin=self._origin)
+
+    def drain_events(self) -> list[StatusText | MissionEvent]:
+        """The announcements since the last call (STATUSTEXTs and mission events), oldest first."""
+        events = list(self._outbox)
+        self._outbox.clear()
+        return events
 
     # --- verbs ---------------------------------------------------------------------------------
 
@@ -227,91 +192,57 @@ class VehicleCommander:
         """Arm after the checks (no position data refuses even when forced); home is set here."""
         if self.armed:
             return Verdict(ACCEPTED)
-        problem = self.arming_problem()
-        if problem and (not force or self.odometry is None):
-            return self._refuse(DENIED, f"Arming denied: {problem}")
-        self.armed = True
-        self.landed = True
-        self.shaper.reset(self.odometry[:3], self.euler[2])
-        self._set_home()
-        self.target = self.shaper.p.copy()
-        self.phase, self.touchdown_since = "", None
-        if self.mode == Mode.MISSION:
-            self.leg_seq = -1
-        elif self.mode not in HOLD_MODES + (Mode.OFFBOARD,):
-            self.mode = Mode.LOITER
+        verdict = self._arming.arm(self._odometry, self._euler, force)
+        if not verdict.accepted:
+            return self._refused(verdict)
+        self._detector.on_ground()
+        self._navigator.on_armed(self._odometry[:3], self._euler[2])
         self._say(mavlink.MAV_SEVERITY_INFO, "Armed by external command")
-        return Verdict(ACCEPTED)
+        return verdict
 
     def disarm(self, force: bool = False) -> Verdict:
         """Disarm when landed (or forced: the motors stop wherever the vehicle is)."""
         if not self.armed:
             return Verdict(ACCEPTED)
-        if not self.landed and not force:
-            return self._refuse(DENIED, "Disarming denied: not landed")
-        self._disarm("Disarmed by external command")
-        return Verdict(ACCEPTED)
+        verdict = self._arming.disarm(self.landed, force)
+        if not verdict.accepted:
+            return self._refused(verdict)
+        self._disarmed("Disarmed by external command")
+        return verdict
 
-    def takeoff(self, height_m: float | None = None, xy: tuple[float, float] | None = None) -> Verdict:
+    def takeoff(self, height_m: float | None = None,
+                xy: tuple[float, float] | None = None) -> Verdict:
         """Climb to ``height_m`` (default MIS_TAKEOFF_ALT) above home over ``xy`` (default here)."""
         if not self.armed:
-            return self._refuse(DENIED, "Takeoff denied: disarmed")
-        height = self.params.value("MIS_TAKEOFF_ALT") if height_m is None or not math.isfinite(height_m) else height_m
-        if height <= 0:
-            return self._refuse(DENIED, "Takeoff denied: altitude below home")
-        x, y = xy if xy is not None else self.shaper.p[:2]
-        self.target = np.array([x, y, self.home[2] - height])
-        self.mode, self.phase = Mode.TAKEOFF, ""
-        self._say(mavlink.MAV_SEVERITY_INFO, f"Takeoff to {height:.1f} m")
-        return Verdict(ACCEPTED)
+            return self._refused(Verdict(DENIED, "Takeoff denied: disarmed"))
+        return self._answered(self._navigator.takeoff(height_m, xy))
 
     def land(self, xy: tuple[float, float] | None = None) -> Verdict:
         """Land here (or fly to ``xy`` at this altitude first)."""
         if not self.armed:
-            return self._refuse(DENIED, "Land denied: disarmed")
-        self._start_landing(xy)
-        self.mode = Mode.LAND
-        return Verdict(ACCEPTED)
+            return self._refused(Verdict(DENIED, "Land denied: disarmed"))
+        return self._navigator.land(xy)
 
     def return_to_launch(self) -> Verdict:
         """Fly to home at the current altitude, then land there."""
         if not self.armed:
-            return self._refuse(DENIED, "Return denied: disarmed")
-        self._start_landing(tuple(self.home[:2]))
-        self.mode = Mode.RTL
-        return Verdict(ACCEPTED)
+            return self._refused(Verdict(DENIED, "Return denied: disarmed"))
+        return self._navigator.return_to_launch()
 
     def hold(self, mode: Mode = Mode.LOITER, target: np.ndarray | None = None,
              yaw: float = math.nan) -> Verdict:
         """Hold ``target`` (NED m, NaN components: where braking ends) in a hold mode."""
-        stop = self.shaper.stopping_point(self.params.value("MPC_ACC_MAX"))
-        self.target = stop if target is None else np.where(np.isfinite(target), target, stop)
-        if not self.armed or self.landed:
-            self.target = self.shaper.p.copy()
-        self.target_yaw = yaw
-        self.mode, self.phase = mode, ""
-        return Verdict(ACCEPTED)
+        return self._navigator.hold(mode, target, yaw)
 
     def start_offboard(self, now_s: float) -> Verdict:
-        """OFFBOARD, only while setpoints are streaming (the last one younger than COM_OF_LOSS_T)."""
-        if self.offboard is None or now_s - self.offboard.received_s > self.params.value("COM_OF_LOSS_T"):
-            return self._refuse(TEMPORARILY_REJECTED, "Offboard denied: no setpoints")
-        self.mode, self.phase = Mode.OFFBOARD, ""
-        return Verdict(ACCEPTED)
+        """OFFBOARD, only while setpoints stream (the last one younger than COM_OF_LOSS_T)."""
+        if not self._failsafes.offboard_fresh(self._navigator.offboard, now_s):
+            return self._refused(Verdict(TEMPORARILY_REJECTED, "Offboard denied: no setpoints"))
+        return self._navigator.start_offboard()
 
     def start_mission(self, first: int | None = None) -> Verdict:
         """AUTO.MISSION from item ``first`` (default the current one; from 0 after a finish)."""
-        if not len(self.mission):
-            return self._refuse(DENIED, "Mission denied: no mission")
-        if first is not None and 0 <= first < len(self.mission):
-            self.mission.current = first
-        elif self.mission_finished:
-            self.mission.current = 0
-        self.mission_finished = False
-        self.mode, self.phase, self.leg_seq, self.leg = Mode.MISSION, "", -1, None
-        self.mission_speed = math.nan
-        self.events.append(MissionEvent("current", self.mission.current))
-        return Verdict(ACCEPTED)
+        return self._answered(self._navigator.start_mission(first))
 
     def set_mode(self, mode: Mode, now_s: float) -> Verdict:
         """DO_SET_MODE: enter ``mode`` (the auto modes with their verbs' checks)."""
@@ -331,217 +262,64 @@ class VehicleCommander:
 
     def set_offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
         """Keep the latest offboard setpoint (flown in OFFBOARD)."""
-        self.offboard = setpoint
+        self._navigator.set_offboard_setpoint(setpoint)
+
+    def set_mission_current(self, seq: int) -> bool:
+        """Make mission item ``seq`` current and fly it next; False when there is no such item."""
+        return self._navigator.set_mission_current(seq)
 
     def mission_current_set(self, seq: int) -> None:
-        """MISSION_SET_CURRENT moved the current item: fly it next (restarting a finished mission)."""
-        self.mission_finished = False
-        self.leg_seq = -1
+        """MISSION_SET_CURRENT moved the current item: fly it next (restarts a finished mission)."""
+        self.set_mission_current(seq)
 
     def set_home(self, position: np.ndarray) -> None:
         """Move home to ``position`` (NED m)."""
-        self.home = np.array(position, dtype=float)
-        self.home_version += 1
+        self._home.set(position)
 
     def gcs_heartbeat(self, now_s: float) -> None:
         """A ground station's HEARTBEAT arrived (wall clock, s)."""
-        self.gcs_seen_s = now_s
+        self._failsafes.gcs_heartbeat(now_s)
 
     def supervise(self, now_s: float) -> None:
         """Link failsafes on the wall clock: offboard setpoint loss, ground-station loss."""
-        if (self.mode == Mode.OFFBOARD and (self.offboard is None or now_s - self.offboard.received_s
-                                            > self.params.value("COM_OF_LOSS_T"))):
-            self.hold()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Offboard setpoints lost: holding")
-        if self.gcs_seen_s is None:
-            return
-        lost = now_s - self.gcs_seen_s > self.params.value("COM_DL_LOSS_T")
-        if lost and not self.gcs_lost:
-            self.gcs_lost = True
-            self._say(mavlink.MAV_SEVERITY_CRITICAL, "Connection to ground station lost")
-            self._gcs_loss_action()
-        elif not lost and self.gcs_lost:
-            self.gcs_lost = False
-            self._say(mavlink.MAV_SEVERITY_INFO, "Ground station connection regained")
-
-    def sensors_lost(self, text: str) -> None:
-        """The sensor stream fell silent (called by the autopilot loop): COM_SNS_LOSS_ACT."""
-        action = int(self.params.value("COM_SNS_LOSS_ACT"))
-        if not self.armed or self.landed or action == 0:
-            return
-        if action == 1:
-            self.hold()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Failsafe: sensors lost, holding")
-        else:
-            self.land()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Failsafe: sensors lost, landing")
+        self._apply(self._failsafes.check_offboard(self.mode == Mode.OFFBOARD,
+                                                   self._navigator.offboard, now_s))
+        self._apply(self._failsafes.check_gcs(now_s, self._flying()))
 
     # --- inside ----------------------------------------------------------------------------------
 
-    def _gcs_loss_action(self) -> None:
-        action = int(self.params.value("NAV_GCS_ACT"))
-        if not self.armed or self.landed or action == 0:
+    def _flying(self) -> bool:
+        return self.armed and not self.landed
+
+    def _apply(self, decision: Decision | None) -> None:
+        """Carry out a failsafe's decision: its action, then its announcements."""
+        if decision is None:
             return
-        if action == 1:
+        if decision.action is FailsafeAction.HOLD:
             self.hold()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Failsafe: holding")
-        elif action == 2:
+        elif decision.action is FailsafeAction.LAND:
             self.land()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Failsafe: landing")
-        else:
+        elif decision.action is FailsafeAction.RETURN:
             self.return_to_launch()
-            self._say(mavlink.MAV_SEVERITY_WARNING, "Failsafe: returning")
+        self._outbox.extend(decision.texts)
 
     def _say(self, severity: int, text: str) -> None:
-        self.events.append(StatusText(severity, text[:50]))
+        self._outbox.append(StatusText.of(severity, text))
 
-    def _refuse(self, result: int, reason: str) -> Verdict:
-        self._say(mavlink.MAV_SEVERITY_CRITICAL if result == DENIED else mavlink.MAV_SEVERITY_WARNING,
-                  reason)
-        return Verdict(result, reason)
+    def _refused(self, verdict: Verdict) -> Verdict:
+        self._outbox.append(StatusText.refusal(verdict))
+        return verdict
 
-    def _set_home(self) -> None:
-        if self.odometry is not None:
-            self.set_home(self.odometry[:3])
+    def _answered(self, verdict: Verdict) -> Verdict:
+        return verdict if verdict.accepted else self._refused(verdict)
 
-    def _disarm(self, text: str) -> None:
-        self.armed = False
-        self.landed = True
-        self.phase = ""
-        if self.mode not in HOLD_MODES + (Mode.MISSION, Mode.OFFBOARD):
-            self.mode = Mode.LOITER
+    def _disarmed(self, text: str) -> None:
+        self._detector.on_ground()
+        self._navigator.on_disarmed()
         self._say(mavlink.MAV_SEVERITY_INFO, text)
 
-    def _start_landing(self, xy) -> None:
-        self.land_xy = np.array(xy if xy is not None else self.shaper.p[:2], dtype=float)
-        self.go_z = float(self.shaper.p[2])
-        far = planar_norm(self.land_xy - self.shaper.p[:2]) > self._radius()
-        self.phase = "go" if far and not self.landed else "descend"
-        self.touchdown_since = None
-
-    def _radius(self, leg: Leg | None = None) -> float:
-        if leg is not None and math.isfinite(leg.radius_m):
-            return leg.radius_m
-        return self.params.value("NAV_ACC_RAD")
-
-    def _step(self, dt: float, target=None, velocity=None, yaw=math.nan, xy_max=None,
-              down_max=None) -> None:
-        v = self.params.value
-        self.shaper.step(target, velocity, yaw, dt, xy_max or v("MPC_XY_VEL_MAX"),
-                         v("MPC_Z_VEL_MAX_UP"), down_max or v("MPC_Z_VEL_MAX_DN"), v("MPC_ACC_MAX"))
-        self.shaper.leash(self.odometry[:3], LEASH_XY_M, LEASH_Z_M)
-
-    def _fly(self, t_s: float, dt: float) -> None:
-        if self.mode in HOLD_MODES:
-            self._step(dt, self.target, yaw=self.target_yaw)
-        elif self.mode == Mode.TAKEOFF:
-            self._step(dt, self.target)
-            if abs(self.odometry[2] - self.target[2]) < 0.1 and abs(self.odometry[5]) < 0.3:
-                self._say(mavlink.MAV_SEVERITY_INFO, "Takeoff complete")
-                self.mode, self.target_yaw = Mode.LOITER, math.nan
-        elif self.mode in (Mode.LAND, Mode.RTL):
-            self._land_step(t_s, dt)
-        elif self.mode == Mode.OFFBOARD:
-            sp = self.offboard
-            if sp.position is not None:
-                self._step(dt, np.array(sp.position), yaw=sp.yaw)
-            else:
-                self._step(dt, velocity=np.array(sp.velocity), yaw=sp.yaw)
-        elif self.mode == Mode.MISSION:
-            self._mission_step(t_s, dt)
-
-    def _land_step(self, t_s: float, dt: float, xy_max=None) -> bool:
-        """Approach ``land_xy`` at ``go_z``, then descend; True once touched down (disarmed)."""
-        if self.phase == "go":
-            target = np.array([*self.land_xy, self.go_z])
-            self._step(dt, target, xy_max=xy_max)
-            if planar_norm(self.land_xy - self.odometry[:2]) < self._radius():
-                self.phase = "descend"
-            return False
-        target = np.array([*self.land_xy, self.odometry[2] + LAND_LEAD_M])
-        self._step(dt, target, down_max=self.params.value("MPC_LAND_SPEED"))
-        ahead = self.shaper.p[2] - self.odometry[2] > LIFTOFF_M
-        if ahead and self.odometry[5] < 0.1:
-            if self.touchdown_since is None:
-                self.touchdown_since = t_s
-            elif t_s - self.touchdown_since >= TOUCHDOWN_S:
-                self._say(mavlink.MAV_SEVERITY_INFO, "Landing detected")
-                self._disarm("Disarmed after landing")
-                return True
-        else:
-            self.touchdown_since = None
-        return False
-
-    def _mission_step(self, t_s: float, dt: float) -> None:
-        store = self.mission
-        if store.version != self.mission_version:
-            self.mission_version, self.leg_seq, self.mission_finished = store.version, -1, False
-        if self.mission_finished or store.current >= len(store):
-            self._step(dt, self.target, yaw=self.target_yaw)
-            return
-        if self.leg_seq != store.current:
-            self._start_leg()
-        leg = self.leg
-        if leg.kind == "speed":
-            if math.isfinite(leg.speed_m_s) and leg.speed_m_s > 0:
-                self.mission_speed = leg.speed_m_s
-            self._advance()
-        elif leg.kind == "skip":
-            self._advance()
-        elif leg.kind in ("land", "rtl"):
-            speed = self.mission_speed if math.isfinite(self.mission_speed) else None
-            if self._land_step(t_s, dt, xy_max=speed):
-                self.events.append(MissionEvent("reached", store.current))
-                self._finish_mission()
-        else:
-            self._goto_step(t_s, dt, leg)
-
-    def _start_leg(self) -> None:
-        store = self.mission
-        self.leg_seq = store.current
-        self.leg = leg = leg_of(store.items[store.current], self.origin, self.home)
-        self.leg_reached_s = None
-        here = self.shaper.p
-        if leg.kind in ("goto", "takeoff"):
-            target = np.array(leg.target, dtype=float)
-            if leg.kind == "takeoff" and not math.isfinite(target[2]):
-                target[2] = self.home[2] - self.params.value("MIS_TAKEOFF_ALT")
-            self.target = np.where(np.isfinite(target), target, here)
-            self.target_yaw = leg.yaw
-            self.phase = "climb" if self.landed else ""
-        elif leg.kind == "land":
-            xy = None if not math.isfinite(leg.target[0]) else leg.target[:2]
-            self._start_landing(xy)
-        elif leg.kind == "rtl":
-            self._start_landing(tuple(self.home[:2]))
-
-    def _goto_step(self, t_s: float, dt: float, leg: Leg) -> None:
-        speed = self.mission_speed if math.isfinite(self.mission_speed) else None
-        pos = self.odometry[:3]
-        if self.phase == "climb":
-            self._step(dt, np.array([*self.shaper.p[:2], self.target[2]]), yaw=self.target_yaw)
-            if abs(pos[2] - self.target[2]) < self._radius(leg):
-                self.phase = ""
-            return
-        self._step(dt, self.target, yaw=self.target_yaw, xy_max=speed)
-        if self.leg_reached_s is None:
-            if math.dist(self.target, pos) < self._radius(leg):
-                self.leg_reached_s = t_s
-                self.events.append(MissionEvent("reached", self.mission.current))
-        elif t_s - self.leg_reached_s >= leg.hold_s:
-            self._advance()
-
-    def _advance(self) -> None:
-        store = self.mission
-        if store.current + 1 >= len(store):
-            self._finish_mission()
-            return
-        store.current += 1
-        self.events.append(MissionEvent("current", store.current))
-
-    def _finish_mission(self) -> None:
-        self.mission_finished = True
-        self.leg = None
-        if self.armed:
-            self.target = self.shaper.stopping_point(self.params.value("MPC_ACC_MAX"))
-        self._say(mavlink.MAV_SEVERITY_INFO, "Mission finished")
+    def _touchdown(self) -> None:
+        self._say(mavlink.MAV_SEVERITY_INFO, "Landing detected")
+        self._arming.disarm_after_landing()
+        self._disarmed("Disarmed after landing")
+        self._navigator.landing_done()

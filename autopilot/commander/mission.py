@@ -1,5 +1,6 @@
-"""Missions: the items a ground station uploads, what each one asks the vehicle to fly, and the
-mission protocol (upload, download, clear, set current) of one link.
+"""Missions: the items a ground station uploads, the vehicle's store of them, and what each one
+asks the vehicle to fly (the navigator flies the legs; the mission protocol that fills the store
+is the ground-station face's, ``autopilot.gcs.mission_protocol``).
 
 Items keep their coordinates as numbers (``x``, ``y``: latitude and longitude in degrees in the
 global frames, metres in LOCAL_NED; ``z`` altitude in m or NED down in m) and are turned into
@@ -26,8 +27,6 @@ NAV_KINDS = MappingProxyType({mavlink.MAV_CMD_NAV_WAYPOINT: "goto", mavlink.MAV_
              mavlink.MAV_CMD_NAV_LOITER_TIME: "goto", mavlink.MAV_CMD_NAV_TAKEOFF: "takeoff",
              mavlink.MAV_CMD_NAV_LAND: "land", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "rtl"})
 LAST_NAV_COMMAND = 95  # MAV_CMD_NAV_LAST: ids below are navigation commands
-RETRY_S = 0.5
-RETRIES = 6
 
 
 @dataclass(frozen=True)
@@ -134,6 +133,13 @@ class MissionStore:
         self.current = 0
         self.version = 0
 
+    def set_current(self, seq: int) -> bool:
+        """Make item ``seq`` the current one; False (nothing changes) when there is no such item."""
+        if not 0 <= seq < len(self.items):
+            return False
+        self.current = seq
+        return True
+
     def replace(self, items) -> None:
         """A new mission (uploaded or cleared); the current item goes back to the first."""
         self.items = tuple(items)
@@ -142,93 +148,3 @@ class MissionStore:
 
     def __len__(self) -> int:
         return len(self.items)
-
-
-class MissionTransfer:
-    """One link's side of the mission protocol; ``handle`` and ``poll`` return what to send back.
-
-    Upload: MISSION_COUNT -> MISSION_REQUEST_INT for each item (resent after 0.5 s) ->
-    MISSION_ACK. Download: MISSION_REQUEST_LIST -> MISSION_COUNT, then each MISSION_REQUEST_INT
-    (or MISSION_REQUEST) answered with MISSION_ITEM_INT (or MISSION_ITEM). Only the plain
-    mission type is kept: fence and rally lists are empty, uploads of them are refused.
-    """
-
-    def __init__(self, store: MissionStore, on_current=None) -> None:
-        self.store = store
-        self.on_current = on_current
-        self.upload: dict | None = None
-
-    def handle(self, msg, now_s: float) -> list:
-        """Messages answering ``msg`` (a MISSION_* message addressed to this vehicle)."""
-        kind = msg.get_type()
-        sender = (msg.get_srcSystem(), msg.get_srcComponent())
-        mission_type = getattr(msg, "mission_type", 0)
-        if kind == "MISSION_COUNT":
-            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-                return [self._ack(sender, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
-            if msg.count == 0:
-                self.store.replace(())
-                return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
-            self.upload = {"sender": sender, "count": msg.count, "items": [], "sent_s": now_s,
-                           "retries": 0}
-            return [self._request(0)]
-        if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-            return self._take_item(msg, sender, now_s)
-        if kind == "MISSION_REQUEST_LIST":
-            count = len(self.store) if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
-            return [mavlink.MAVLink_mission_count_message(*sender, count, mission_type)]
-        if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION or not 0 <= msg.seq < len(self.store):
-                return [self._ack(sender, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
-            item = self.store.items[msg.seq]
-            return [item.message(*sender, kind == "MISSION_REQUEST_INT", msg.seq == self.store.current)]
-        if kind == "MISSION_CLEAR_ALL":
-            if mission_type in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_ALL):
-                self.store.replace(())
-            return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED, mission_type)]
-        if kind == "MISSION_SET_CURRENT":
-            if 0 <= msg.seq < len(self.store):
-                self.store.current = msg.seq
-                if self.on_current is not None:
-                    self.on_current(msg.seq)
-            return [mavlink.MAVLink_mission_current_message(self.store.current, len(self.store))]
-        return []
-
-    def poll(self, now_s: float) -> list:
-        """The item request again when an upload has waited ``RETRY_S``; gives up after retries."""
-        up = self.upload
-        if up is None or now_s - up["sent_s"] < RETRY_S:
-            return []
-        if up["retries"] >= RETRIES:
-            self.upload = None
-            return [self._ack(up["sender"], mavlink.MAV_MISSION_OPERATION_CANCELLED)]
-        up["retries"] += 1
-        up["sent_s"] = now_s
-        return [self._request(len(up["items"]))]
-
-    def _take_item(self, msg, sender, now_s: float) -> list:
-        up = self.upload
-        if up is None or sender != up["sender"]:
-            return []
-        expected = len(up["items"])
-        if msg.seq != expected:
-            return [self._request(expected)]
-        item = MissionItem.from_message(msg)
-        verdict = item.check()
-        if verdict != mavlink.MAV_MISSION_ACCEPTED:
-            self.upload = None
-            return [self._ack(sender, verdict)]
-        up["items"].append(item)
-        up["sent_s"], up["retries"] = now_s, 0
-        if len(up["items"]) < up["count"]:
-            return [self._request(len(up["items"]))]
-        self.upload = None
-        self.store.replace(up["items"])
-        return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
-
-    def _request(self, seq: int):
-        return mavlink.MAVLink_mission_request_int_message(*self.upload["sender"], seq, 0)
-
-    @staticmethod
-    def _ack(target, result: int, mission_type: int = 0):
-        return mavlink.MAVLink_mission_ack_message(*target, result, mission_type)

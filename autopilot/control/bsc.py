@@ -1,11 +1,25 @@
-"""Backstepping inner loop (paper eq. 35-50), corrected for this plant's conventions."""
+"""Backstepping inner loop (paper eq. 35-50), corrected for this plant's conventions.
+
+Registers the ``bsc`` controller.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from link.jit import kernel
 
 from autopilot.control.inner import invert_model
+from autopilot.control.registration import Controller, gain
+
+
+@dataclass(frozen=True)
+class BscLoop:
+    """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (Table 12)."""
+
+    c1: float = gain()
+    c2: float = gain()
 
 
 @kernel
@@ -32,3 +46,7 @@ def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
         second = de[i] + c1 * e[i]
         out[i] = acc_ref[i] + c1 * de[i] + e[i] + c2 * second
     invert_model(meas, out, model, out)
+
+
+CONTROLLER = Controller(name="bsc", title="backstepping", loop=BscLoop, law=bsc_law,
+                        default_preset="bsc-ga")

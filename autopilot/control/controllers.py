@@ -1,17 +1,76 @@
-"""One control tick for a batch of vehicles: measurement, outer loop, inner law, saturation, mixer."""
+"""The controller registry and one control tick for a batch of vehicles: measurement, outer
+loop, inner law, saturation, mixer.
+
+``REGISTRY`` is the one list of inner-loop controllers. A controller's integer kind (the
+``kind`` argument of ``control_batch``, ``FlightController.kind``) is its index here; its name,
+gain file layout, packed gains, parameter names and default preset all come from its
+``Controller`` record (``registration``). Adding a controller is a law module (loop class, law
+kernel, record), its preset in ``autopilot/presets/`` and one line in ``REGISTRY``.
+
+Why the registry lives in this file and not in a module of its own: numba's on-disk cache
+(``cache=True``, ``link.jit``) invalidates a cached kernel only when its own source file
+changes, not when a function it calls or a global it reads changes elsewhere. ``control_batch``
+compiles the dispatch over the registry into itself; with the registry in this file, adding or
+reordering a controller edits this file and so recompiles ``control_batch`` (and a stale
+dispatch can never be loaded from the cache). Editing a law module's kernel still needs the
+cache cleared (``*.nbi``, ``*.nbc``), as for every other kernel.
+"""
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
+from numba.extending import overload
+
+from autopilot.control import bsc, pd, smc
+from autopilot.control.inner import loop_errors, measurement
+from autopilot.control.layout import N_MEAS, N_REF, R_EUL, R_EUL_ACC, R_EUL_RATE
+from autopilot.control.mixer import mix, saturate
+from autopilot.control.outer import position_law
+from autopilot.control.registration import Controller
 from link.jit import kernel
 
-from autopilot.control.bsc import bsc_law
-from autopilot.control.inner import PD, SMC, loop_errors, measurement
-from autopilot.control.mixer import mix, saturate
-from autopilot.control.layout import N_MEAS, N_REF, R_EUL, R_EUL_ACC, R_EUL_RATE
-from autopilot.control.outer import position_law
-from autopilot.control.pd import pd_law
-from autopilot.control.smc import smc_law
+REGISTRY: tuple[Controller, ...] = (
+    pd.CONTROLLER,
+    smc.CONTROLLER,
+    bsc.CONTROLLER,
+)
+
+_LAW_ARGS = "meas, e, de, acc_ref, g, model, out"
+
+
+def call_law(kind: int, meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
+             g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
+    """Run the law of controller ``kind`` (its index in ``REGISTRY``) into ``out``.
+
+    In Python this indexes the registry; compiled code gets the if/elif chain of
+    ``_compiled_call_law`` instead (a kernel cannot index a tuple of functions).
+    """
+    REGISTRY[kind].law(meas, e, de, acc_ref, g, model, out)
+
+
+def dispatch_source(n_laws: int) -> str:
+    """Source of ``dispatch(kind, ...)``: ``if kind == 0: law0(...) elif kind == 1: ...``.
+
+    The last law also takes any other kind, as the hand-written chain did (the callers only
+    pass registered kinds), so every path writes ``out``.
+    """
+    lines = [f"def dispatch(kind, {_LAW_ARGS}):"]
+    for k in range(n_laws):
+        if n_laws > 1:
+            lines.append("    if kind == 0:" if k == 0 else
+                         "    else:" if k == n_laws - 1 else f"    elif kind == {k}:")
+        lines.append(f"        law{k}({_LAW_ARGS})" if n_laws > 1 else f"    law{k}({_LAW_ARGS})")
+    return "\n".join(lines) + "\n"
+
+
+# No cache options here: the chain is compiled into each caller, and the callers are cached.
+@overload(call_law)
+def _compiled_call_law(kind, meas, e, de, acc_ref, g, model, out) -> Callable[..., None]:
+    namespace = {f"law{k}": c.law for k, c in enumerate(REGISTRY)}
+    exec(dispatch_source(len(REGISTRY)), namespace)  # laws are globals of the generated code
+    return namespace["dispatch"]
 
 
 @kernel
@@ -20,9 +79,10 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
                   attitude_sp: np.ndarray, u_out: np.ndarray, command_out: np.ndarray) -> None:
     """Compute virtual inputs ``u_out`` (N, 4) and motor commands ``command_out`` (N, 4).
 
-    ``odom`` (N, 13) and ``ref`` (N, 18) as in ``autopilot.model``; ``gains`` (N, 16). With
-    ``position_control`` the roll/pitch references come from the outer loop, recomputed when
-    ``run_outer`` and held in ``attitude_sp`` (N, 2) between outer ticks.
+    ``kind`` is the controller's index in ``REGISTRY``; ``odom`` (N, 13) and ``ref`` (N, 18) as
+    in ``autopilot.model``; ``gains`` (N, 16). With ``position_control`` the roll/pitch
+    references come from the outer loop, recomputed when ``run_outer`` and held in
+    ``attitude_sp`` (N, 2) between outer ticks.
     """
     meas = np.empty(N_MEAS)
     r = np.empty(N_REF)
@@ -39,11 +99,6 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
                 r[R_EUL_ACC + i] = 0.0
         loop_errors(meas, r, e, de, acc)
         u = u_out[n]
-        if kind == PD:
-            pd_law(meas, e, de, acc, gains[n], model, u)
-        elif kind == SMC:
-            smc_law(meas, e, de, acc, gains[n], model, u)
-        else:
-            bsc_law(meas, e, de, acc, gains[n], model, u)
+        call_law(kind, meas, e, de, acc, gains[n], model, u)
         saturate(u, model)
         mix(u, model, command_out[n])

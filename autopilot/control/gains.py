@@ -1,82 +1,56 @@
 """Controller gains and options, read from YAML gain files (presets or a user's own copy).
 
-A gain file names its controller and gives two gains per loop, with the paper's names:
-PD ``kp, kd`` (Table 10), SMC ``k1, k2`` and an optional boundary-layer width (Table 11), BSC
-``c1, c2`` (Table 12). The outer position loop is PD for every controller (``x`` and ``y``,
-``kp, kd``; the tables call them k_x1, k_x2 or c_x1, c_x2). ``options`` holds loop rates,
-limits and the readings of the paper that its print leaves open (see ``Options``).
+A gain file names its controller (one of ``controllers.REGISTRY``) and gives each of its
+altitude, roll, pitch and yaw loops the fields of that controller's loop class, with the
+paper's names: PD ``kp, kd`` (Table 10), SMC ``k1, k2`` and an optional boundary-layer width
+(Table 11), BSC ``c1, c2`` (Table 12). The outer position loop is PD for every controller
+(``x`` and ``y``, ``kp, kd``; the tables call them k_x1, k_x2 or c_x1, c_x2). ``options``
+holds loop rates, limits and the readings of the paper that its print leaves open (see
+``Options``). Names, kinds and loop classes of the controllers all come from the registry.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Union
+from types import MappingProxyType
+from typing import Any, Mapping
 
 import numpy as np
 
-from link.config import ConfigError, build, builtin_names, limits, read_yaml, resolve
+from autopilot.control.controllers import REGISTRY
+from autopilot.control.layout import (G_ALT, G_BOUNDARY, G_COUNT, G_EXTRA, G_PITCH, G_ROLL,  # noqa: F401
+                                      G_X, G_Y, G_YAW)
+from autopilot.control.options import Options
+from autopilot.control.pd import PdLoop
+from autopilot.control.registration import Controller, extra_field, tuned_fields
+from link.config import ConfigError, build, builtin_names, read_yaml, resolve
 
 PRESET_DIR = Path(__file__).parents[1] / "presets"
-CONTROLLERS = ("pd", "smc", "bsc")
-KIND = {name: i for i, name in enumerate(CONTROLLERS)}
-GAIN = limits(ge=0)
+CONTROLLERS: tuple[str, ...] = tuple(c.name for c in REGISTRY)
+KIND: Mapping[str, int] = MappingProxyType({c.name: i for i, c in enumerate(REGISTRY)})
+LOOP_CLASSES: Mapping[str, type] = MappingProxyType({c.name: c.loop for c in REGISTRY})
+# packing order of the inner loops (the laws' loop order) and of the outer position loop
+INNER_LOOPS = ("altitude", "roll", "pitch", "yaw")
+POSITION_LOOPS = ("x", "y")
 
 
-@dataclass(frozen=True)
-class PdLoop:
-    """Proportional gain ``kp`` and derivative gain ``kd`` of one PD loop (Table 10)."""
-
-    kp: float = field(metadata=GAIN)
-    kd: float = field(metadata=GAIN)
-
-
-@dataclass(frozen=True)
-class SmcLoop:
-    """Sliding surface slope ``k1``, switching gain ``k2``, boundary-layer width ``boundary``.
-
-    ``boundary`` is in the units of the surface S = k1 e + de/dt (rad/s or m/s); 0 is the pure
-    sign function of eq. (28).
-    """
-
-    k1: float = field(metadata=GAIN)
-    k2: float = field(metadata=GAIN)
-    boundary: float = field(default=0.0, metadata=GAIN)
+def controller_spec(name: str) -> Controller:
+    """The registered controller called ``name`` (ValueError if there is none)."""
+    if name not in KIND:
+        raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}; got {name!r}")
+    return REGISTRY[KIND[name]]
 
 
-@dataclass(frozen=True)
-class BscLoop:
-    """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (Table 12)."""
-
-    c1: float = field(metadata=GAIN)
-    c2: float = field(metadata=GAIN)
-
-
-@dataclass(frozen=True)
-class Options:
-    """Rates, limits and modelling readings of the autopilot.
-
-    ``attitude_input``: ``torque`` - the attitude laws' U2..U4 are body torques (N m);
-    ``force_times_arm`` - U2, U3 are rotor force differences (N) that act through the arm, as
-    eq. (7) prints. Only PD is affected: SMC and BSC invert their model either way.
-    ``saturation``: ``airframe`` - eq. (17)-(18) with limits from the rotor-speed range of the
-    running ESC and a mixer that keeps thrust and roll/pitch before yaw; ``thrust`` - only
-    0 <= U1 <= ``max_thrust_to_weight`` m g, torques unbounded, and rotor speeds unbounded and
-    reversible (only the ideal actuator can fly that). ``thrust`` with a thrust-to-weight of 2
-    is the reading that reproduces the paper's step tables (docs/paper-reproduction.md).
-    """
-
-    inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
-    outer_rate_hz: float = field(default=100.0, metadata=limits(gt=0))
-    tilt_limit_deg: float = field(default=35.0, metadata=limits(gt=0, lt=90))
-    attitude_input: str = field(default="torque", metadata=limits(choices=("torque", "force_times_arm")))
-    saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
-    max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
+def default_preset(controller: str | None = None) -> str:
+    """The gain preset ``controller`` flies by default (the first registered one's for None)."""
+    return controller_spec(controller or CONTROLLERS[0]).default_preset
 
 
 @dataclass(frozen=True, kw_only=True)
-class _Gains:
+class _Shared:
     """What every gain file has besides its inner loops: position gains, name and options."""
 
     x: PdLoop
@@ -87,48 +61,31 @@ class _Gains:
 
 
 @dataclass(frozen=True, kw_only=True)
-class PdGains(_Gains):
-    """Gains of the PD autopilot: PD inner loops, PD position loop."""
+class Gains(_Shared):
+    """Gains of one controller: its inner loops, the PD position loop (``x``, ``y``), options.
 
-    roll: PdLoop
-    pitch: PdLoop
-    yaw: PdLoop
-    altitude: PdLoop
-    controller: str = "pd"
+    ``roll``, ``pitch``, ``yaw`` and ``altitude`` are instances of the registered loop class of
+    ``controller`` (``Controller.loop``); checked on construction (and by ``dataclasses.replace``).
+    """
 
+    roll: Any
+    pitch: Any
+    yaw: Any
+    altitude: Any
 
-@dataclass(frozen=True, kw_only=True)
-class SmcGains(_Gains):
-    """Gains of the sliding-mode autopilot: SMC inner loops, PD position loop."""
-
-    roll: SmcLoop
-    pitch: SmcLoop
-    yaw: SmcLoop
-    altitude: SmcLoop
-    controller: str = "smc"
-
-
-@dataclass(frozen=True, kw_only=True)
-class BscGains(_Gains):
-    """Gains of the backstepping autopilot: BSC inner loops, PD position loop."""
-
-    roll: BscLoop
-    pitch: BscLoop
-    yaw: BscLoop
-    altitude: BscLoop
-    controller: str = "bsc"
+    def __post_init__(self) -> None:
+        loop_class = controller_spec(self.controller).loop
+        for name in INNER_LOOPS:
+            if not isinstance(getattr(self, name), loop_class):
+                raise ValueError(f"{name} of {self.controller} gains must be a "
+                                 f"{loop_class.__name__}, got {getattr(self, name)!r}")
+        for name in POSITION_LOOPS:
+            if not isinstance(getattr(self, name), PdLoop):
+                raise ValueError(f"{name} must be a PdLoop, got {getattr(self, name)!r}")
 
 
-Gains = Union[PdGains, SmcGains, BscGains]
-GAIN_CLASSES = {"pd": PdGains, "smc": SmcGains, "bsc": BscGains}
-INNER_LOOPS = ("altitude", "roll", "pitch", "yaw")
-
-# Packed gain vector read by the compiled laws: two gains per loop in the order of INNER_LOOPS
-# then x, y; then the SMC boundary widths of the inner loops (same order).
-(G_ALT, G_ROLL, G_PITCH, G_YAW, G_X, G_Y) = (0, 2, 4, 6, 8, 10)
-G_BOUNDARY = 12
-G_COUNT = 16
-
+_SHARED = tuple(f.name for f in dataclasses.fields(_Shared))
+_SECTIONS = tuple(f.name for f in dataclasses.fields(Gains))  # in the order they are checked
 
 def preset_names() -> list[str]:
     """Names of the built-in gain presets."""
@@ -136,12 +93,28 @@ def preset_names() -> list[str]:
 
 
 def gains_from_mapping(data: dict, source: str) -> Gains:
-    """Validate a gain mapping (as read from YAML) and build the controller's gain dataclass."""
-    kind = data.get("controller")
-    if not isinstance(kind, str) or kind not in GAIN_CLASSES:
+    """Validate a gain mapping (as read from YAML) and build its ``Gains``.
+
+    The checks and their messages are those of ``link.config.build`` on a dataclass whose inner
+    loops have the controller's loop class: the controller first, then unknown keys, then each
+    section in the order of ``Gains``' fields (position loops and options, then inner loops).
+    """
+    name = data.get("controller")
+    if not isinstance(name, str) or name not in KIND:
         raise ConfigError(f"{source}: key 'controller' must be one of {', '.join(CONTROLLERS)}; "
-                          f"got {kind!r}")
-    return build(GAIN_CLASSES[kind], data, source=source)
+                          f"got {name!r}")
+    unknown = sorted(set(data) - set(_SECTIONS), key=str)  # YAML keys may be ints or bools too
+    if unknown:
+        raise ConfigError(f"{source}: unknown key '{unknown[0]}' "
+                          f"(accepted keys: {', '.join(sorted(_SECTIONS))})")
+    shared = build(_Shared, {k: v for k, v in data.items() if k in _SHARED}, source=source)
+    loop_class = controller_spec(name).loop
+    loops = {}
+    for loop in _SECTIONS[len(_SHARED):]:
+        if loop not in data:
+            raise ConfigError(f"{source}: missing key '{loop}'")
+        loops[loop] = build(loop_class, data[loop], source=source, prefix=f"{loop}.")
+    return Gains(**{k: getattr(shared, k) for k in _SHARED}, **loops)
 
 
 def load_gains(name_or_path: str | Path) -> Gains:
@@ -151,14 +124,19 @@ def load_gains(name_or_path: str | Path) -> Gains:
 
 
 def pack_gains(gains: Gains) -> np.ndarray:
-    """Flatten gains into the vector of the compiled laws (layout ``G_*``)."""
+    """Flatten gains into the vector of the compiled laws (layout ``G_*``).
+
+    Per loop (``INNER_LOOPS`` then ``POSITION_LOOPS``) its two tuned gains; per inner loop its
+    extra setting, if its loop class has one, at ``G_EXTRA + i``.
+    """
     out = np.zeros(G_COUNT)
-    for i, name in enumerate(INNER_LOOPS + ("x", "y")):
+    for i, name in enumerate(INNER_LOOPS + POSITION_LOOPS):
         loop = getattr(gains, name)
-        values = list(vars(loop).values())
-        out[2 * i], out[2 * i + 1] = values[0], values[1]
-        if isinstance(loop, SmcLoop):
-            out[G_BOUNDARY + i] = loop.boundary
+        first, second = tuned_fields(type(loop))
+        out[2 * i], out[2 * i + 1] = getattr(loop, first.name), getattr(loop, second.name)
+        extra = extra_field(type(loop))
+        if extra is not None and name in INNER_LOOPS:
+            out[G_EXTRA + i] = getattr(loop, extra.name)
     return out
 
 
@@ -176,7 +154,6 @@ def rate_divisors(options: Options, physics_rate_hz: float) -> tuple[int, int]:
 
 def gains_mapping(gains: Gains) -> dict:
     """The gain file's mapping of ``gains`` (the inverse of ``gains_from_mapping``)."""
-    import dataclasses
     data = dataclasses.asdict(gains)
     order = ("controller", "source", "roll", "pitch", "yaw", "altitude", "x", "y", "options")
     return {key: data[key] for key in order}

@@ -1,4 +1,4 @@
-"""Inner loop: altitude and attitude laws behind one interface, and the measurement mapping.
+"""Inner loop: what every law shares: the measurement mapping, the loop errors, the model inversion.
 
 Every law maps (measurement, reference, gains, model) to the virtual inputs
 ``U = (U1 thrust in N, tau_phi, tau_theta, tau_psi in N m)`` and is designed on the model
@@ -26,7 +26,6 @@ from autopilot.control.layout import (M_G, M_IX, M_IY, M_IZ, M_MASS, R_ACC, R_EU
                              R_EUL_RATE, R_POS, R_VEL)
 from link.frames import euler_rates, quat_to_euler, wrap_pi
 
-PD, SMC, BSC = 0, 1, 2
 # loop order inside the laws: altitude, roll, pitch, yaw
 MIN_TILT_COS = 0.5
 

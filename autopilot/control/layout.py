@@ -9,6 +9,10 @@ dtheta dpsi]`` (NED, m, m/s, ZYX Euler angles in rad and their rates in rad/s).
 Reference (18 values): position (3), velocity (3), acceleration (3), Euler angles (3), Euler
 rates (3), Euler accelerations (3). With position control on, the outer loop overwrites the
 roll and pitch references (and their derivatives with zero).
+
+Gains (16 values, ``G_*``, built by ``gains.pack_gains``): the two tuned gains of each loop in
+the order altitude, roll, pitch, yaw, x, y; then the extra setting of each inner loop (same
+order; SMC's boundary width, 0 for loops without one).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import math
 
 import numpy as np
 
-from autopilot.control.gains import Options
+from autopilot.control.options import Options
 from autopilot.model import VehicleModel
 
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
@@ -26,6 +30,11 @@ from autopilot.model import VehicleModel
 N_MEAS = 12
 N_REF = 18
 R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
+
+(G_ALT, G_ROLL, G_PITCH, G_YAW, G_X, G_Y) = (0, 2, 4, 6, 8, 10)
+G_EXTRA = 12
+G_BOUNDARY = G_EXTRA  # SMC's name for its loops' extra setting
+G_COUNT = 16
 
 
 def pack_model(model: VehicleModel, options: Options) -> np.ndarray:

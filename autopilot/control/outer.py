@@ -7,8 +7,7 @@ import math
 import numpy as np
 from link.jit import kernel
 
-from autopilot.control.gains import G_X, G_Y
-from autopilot.control.layout import M_G, M_TILT_MAX, R_POS, R_VEL
+from autopilot.control.layout import G_X, G_Y, M_G, M_TILT_MAX, R_POS, R_VEL
 
 
 @kernel

@@ -1,15 +1,28 @@
-"""PD inner loop (paper eq. 21) with hover feed-forward and tilt compensation on altitude."""
+"""PD inner loop (paper eq. 21) with hover feed-forward and tilt compensation on altitude.
+
+Registers the ``pd`` controller. ``PdLoop`` is also the loop class of the outer position loop
+of every controller.
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from link.jit import kernel
 
-from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_YAW
 from autopilot.control.inner import MIN_TILT_COS
-from autopilot.control.layout import M_ATT_SCALE, M_G, M_MASS
+from autopilot.control.layout import G_ALT, G_PITCH, G_ROLL, G_YAW, M_ATT_SCALE, M_G, M_MASS
+from autopilot.control.registration import Controller, gain
+
+
+@dataclass(frozen=True)
+class PdLoop:
+    """Proportional gain ``kp`` and derivative gain ``kd`` of one PD loop (Table 10)."""
+
+    kp: float = gain()
+    kd: float = gain()
 
 
 @kernel
@@ -30,3 +43,6 @@ def pd_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
     out[1] = s * (g[G_ROLL] * e[1] + g[G_ROLL + 1] * de[1])
     out[2] = s * (g[G_PITCH] * e[2] + g[G_PITCH + 1] * de[2])
     out[3] = g[G_YAW] * e[3] + g[G_YAW + 1] * de[3]
+
+
+CONTROLLER = Controller(name="pd", title="PD", loop=PdLoop, law=pd_law, default_preset="pd-ga")

@@ -1,12 +1,31 @@
-"""Sliding-mode inner loop (paper eq. 22-34), corrected for this plant's conventions."""
+"""Sliding-mode inner loop (paper eq. 22-34), corrected for this plant's conventions.
+
+Registers the ``smc`` controller; its loops have an extra setting, the boundary-layer width.
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from link.jit import kernel
 
-from autopilot.control.gains import G_BOUNDARY
 from autopilot.control.inner import invert_model
+from autopilot.control.layout import G_BOUNDARY
+from autopilot.control.registration import Controller, gain
+
+
+@dataclass(frozen=True)
+class SmcLoop:
+    """Sliding surface slope ``k1``, switching gain ``k2``, boundary-layer width ``boundary``.
+
+    ``boundary`` is in the units of the surface S = k1 e + de/dt (rad/s or m/s); 0 is the pure
+    sign function of eq. (28).
+    """
+
+    k1: float = gain()
+    k2: float = gain()
+    boundary: float = gain(tag="BND", default=0.0)
 
 
 @kernel
@@ -38,3 +57,7 @@ def smc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
         surface = k1 * e[i] + de[i]
         out[i] = acc_ref[i] + k1 * de[i] + k2 * switching(surface, g[G_BOUNDARY + i])
     invert_model(meas, out, model, out)
+
+
+CONTROLLER = Controller(name="smc", title="sliding mode", loop=SmcLoop, law=smc_law,
+                        default_preset="smc-ga")

@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander.commander import Mode, VehicleCommander, Verdict
+from autopilot.commander.commander import VehicleCommander
+from autopilot.commander.events import Verdict
 from autopilot.commander.mission import RELATIVE_FRAMES
+from autopilot.commander.modes import Mode
 from link.geo import geodetic_to_ned
 
 UNSUPPORTED = Verdict(mavlink.MAV_RESULT_UNSUPPORTED)
@@ -101,10 +103,8 @@ def execute(cmd: Command, commander: VehicleCommander, link, now_s: float) -> tu
         return commander.start_mission(first), []
     if c == mavlink.MAV_CMD_DO_SET_MISSION_CURRENT:
         seq = int(cmd.p(1)) if math.isfinite(cmd.p(1)) else -1
-        if not 0 <= seq < len(commander.mission):
+        if not commander.set_mission_current(seq):
             return Verdict(mavlink.MAV_RESULT_DENIED, "no such mission item"), []
-        commander.mission.current = seq
-        commander.mission_current_set(seq)
         return ACCEPTED, [mavlink.MAVLINK_MSG_ID_MISSION_CURRENT]
     if c == mavlink.MAV_CMD_DO_REPOSITION:
         return _reposition(cmd, commander), []
@@ -144,16 +144,17 @@ def _reposition(cmd: Command, commander: VehicleCommander) -> Verdict:
         target[:2] = xy
     height = _height_above_home(cmd, commander)
     if height is not None:
-        target[2] = commander.home[2] - height
+        target[2] = commander.home_ned[2] - height
     yaw = cmd.p(4)
     return commander.hold(Mode.LOITER, target, yaw if math.isfinite(yaw) else math.nan)
 
 
 def _set_home(cmd: Command, commander: VehicleCommander) -> Verdict:
     if cmd.p(1) == 1:
-        if commander.odometry is None:
+        here = commander.position_ned()
+        if here is None:
             return Verdict(mavlink.MAV_RESULT_DENIED, "no position yet")
-        commander.set_home(commander.odometry[:3])
+        commander.set_home(here)
         return ACCEPTED
     if not _given(cmd.p(5), cmd.p(6)) or not math.isfinite(cmd.p(7)):
         return Verdict(mavlink.MAV_RESULT_DENIED, "home needs latitude, longitude, altitude")

@@ -22,10 +22,10 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.gcs import telemetry
-from autopilot.commander.commander import (Mode, MissionEvent, StatusText, VehicleCommander, Verdict,
-                                 offboard_setpoint)
+from autopilot.commander.commander import VehicleCommander
+from autopilot.commander.events import MissionEvent, StatusText, Verdict, offboard_setpoint
 from autopilot.gcs.commands import Command, execute
-from autopilot.commander.mission import MissionTransfer
+from autopilot.gcs.mission_protocol import MissionTransfer
 from autopilot.gcs.parameters import Parameters, decode_value, encode_value
 from autopilot.gcs.telemetry import VehicleView
 from link.mavlink import UdpEndpoint
@@ -134,8 +134,8 @@ class GroundStations:
         self.params = params
         self.system_id = system_id
         self.host = host
-        self.links = [GroundStationLink(cfg, ep, MissionTransfer(commander.mission,
-                                                                 commander.mission_current_set), now)
+        self.links = [GroundStationLink(cfg, ep, MissionTransfer(
+                          commander.mission_store, commander.set_mission_current), now)
                       for cfg, ep in links]
         self.odometry: np.ndarray | None = None
         self.odometry_s = -1e9
@@ -169,7 +169,7 @@ class GroundStations:
         if state != self.announced:  # a mode or arming change is told at once, not within 1 s
             self.announced = state
             self._broadcast_built(M.MAVLINK_MSG_ID_HEARTBEAT, now_s)
-        if self.commander.home_version != self.home_version and self.commander.home is not None:
+        if self.commander.home_version != self.home_version and self.commander.home_ned is not None:
             self.home_version = self.commander.home_version
             self._broadcast_built(M.MAVLINK_MSG_ID_HOME_POSITION, now_s)
         for link in self.links:
@@ -186,24 +186,18 @@ class GroundStations:
 
     def _view(self, now_s: float) -> VehicleView:
         if self.view is None:
-            c = self.commander
-            store = c.mission
-            state = (M.MISSION_STATE_NO_MISSION if not len(store) else
-                     M.MISSION_STATE_COMPLETE if c.mission_finished else
-                     M.MISSION_STATE_ACTIVE if c.mode == Mode.MISSION and c.armed else
-                     M.MISSION_STATE_NOT_STARTED)
+            s = self.commander.status()
             fresh = now_s - self.odometry_s < SENSOR_STALE_S
             throttle = 0.0
-            if c.armed and self.host is not None:
+            if s.armed and self.host is not None:
                 throttle = float(np.mean(self.host.controller.command[0]))
             self.view = VehicleView(
-                time_boot_ms=int((now_s - self.started_s) * 1000), odometry=c.odometry,
-                euler=tuple(float(a) for a in c.euler), armed=c.armed, mode=c.mode,
-                landed_state=c.landed_state, critical=c.gcs_lost or not fresh,
-                sensors_ok=fresh, prearm_ok=c.armed or not c.arming_problem(),
-                home_ned=None if c.home is None else tuple(float(h) for h in c.home),
-                throttle=throttle, mission_seq=min(store.current, max(len(store) - 1, 0)),
-                mission_total=len(store), mission_state=state, origin=c.origin,
+                time_boot_ms=int((now_s - self.started_s) * 1000), odometry=s.odometry,
+                euler=s.euler, armed=s.armed, mode=s.mode, landed_state=s.landed_state,
+                critical=s.gcs_lost or not fresh, sensors_ok=fresh,
+                prearm_ok=s.armed or not s.arming_problem, home_ned=s.home_ned, throttle=throttle,
+                mission_seq=s.mission_seq, mission_total=s.mission_total,
+                mission_state=s.mission_state, origin=s.origin,
                 uid=0x5154_0000_0000 + self.system_id)
         return self.view
 
@@ -217,16 +211,14 @@ class GroundStations:
             self._broadcast(msg)
 
     def _forward_events(self) -> None:
-        events = self.commander.events
-        while events:
-            event = events.popleft()
+        for event in self.commander.drain_events():
             if isinstance(event, StatusText):
                 self._broadcast(M.MAVLink_statustext_message(event.severity, event.text.encode(), 0, 0))
             elif isinstance(event, MissionEvent) and event.kind == "reached":
                 self._broadcast(M.MAVLink_mission_item_reached_message(event.seq))
             elif isinstance(event, MissionEvent):
                 self._broadcast(M.MAVLink_mission_current_message(
-                    event.seq, len(self.commander.mission), M.MISSION_STATE_ACTIVE, 0))
+                    event.seq, len(self.commander.mission_store), M.MISSION_STATE_ACTIVE, 0))
             self.view = None
 
     def _for_me(self, msg) -> bool:

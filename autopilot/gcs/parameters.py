@@ -1,13 +1,16 @@
 """The vehicle's parameters: every controller gain, the loop rates and limits, and the settings
 of the commander and its failsafes, served with PX4's parameter-protocol semantics.
 
-The list is fixed (its index is the PARAM_VALUE index): the inner-loop gains of all three
-controllers (``PD_*``, ``SMC_*``, ``BSC_*``; the running gain file's values for its controller,
-the ``<controller>-ga`` preset's for the others), the running position loop (``POS_*``), the
-autopilot's options (``AP_*``) and the commander's settings (PX4 names where PX4 has one).
-``AP_CONTROLLER`` picks the running controller (0 PD, 1 SMC, 2 BSC); setting it swaps the
-controller at once, with that controller's gains as the parameters hold them. A gain set
-while its controller runs takes effect on the next control tick.
+The list is fixed (its index is the PARAM_VALUE index): the inner-loop gains of every
+registered controller (``controllers.REGISTRY``: ``PD_*``, ``SMC_*``, ``BSC_*``; the running gain
+file's values for its controller, each other controller's default preset's for the others), the
+running position loop (``POS_*``), the autopilot's options (``AP_*``) and the commander's
+settings (PX4 names where PX4 has one). A gain parameter is ``<CONTROLLER>_<LOOP>_<TAG>``, the
+tag being the loop-class field's upper-cased name or its metadata's ``tag`` (``boundary`` ->
+``BND``). ``AP_CONTROLLER`` picks the running controller by its index in the registry (0 PD,
+1 SMC, 2 BSC); setting it swaps the controller at once, with that controller's gains as the
+parameters hold them. A gain set while its controller runs takes effect on the next control
+tick.
 
 Integer parameters (MAV_PARAM_TYPE_INT32) travel encoded bytewise in PARAM_VALUE's float field,
 as PX4 (and MAVSDK, QGroundControl talking to PX4) expect.
@@ -24,17 +27,20 @@ from typing import Callable, Iterable
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from autopilot.control.controllers import REGISTRY
 from autopilot.control.flight_controller import FlightController
-from autopilot.control.gains import CONTROLLERS, INNER_LOOPS, KIND, Gains, load_gains, pack_gains
+from autopilot.control.gains import (CONTROLLERS, INNER_LOOPS, KIND, POSITION_LOOPS, Gains,
+                                     load_gains, pack_gains)
 from autopilot.control.layout import M_TILT_MAX
+from autopilot.control.pd import PdLoop
+from autopilot.control.registration import param_tag
 from autopilot.model import VehicleModel
 
 INT32 = mavlink.MAV_PARAM_TYPE_INT32
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 LOOP_TAG = MappingProxyType({"altitude": "ALT", "roll": "ROLL", "pitch": "PITCH", "yaw": "YAW",
                              "x": "X", "y": "Y"})
-FIELD_TAG = MappingProxyType({"kp": "KP", "kd": "KD", "k1": "K1", "k2": "K2", "boundary": "BND",
-                              "c1": "C1", "c2": "C2"})
+POSITION_PREFIX = "POS"
 ATTITUDE_INPUTS = ("torque", "force_times_arm")
 SATURATIONS = ("airframe", "thrust")
 
@@ -89,33 +95,44 @@ SETTINGS = (
 )
 
 
+def gain_param_name(prefix: str, loop: str, f: dataclasses.Field) -> str:
+    """``<PREFIX>_<LOOP>_<TAG>`` of gain field ``f`` of ``loop`` (``SMC_ROLL_BND``, ``POS_X_KP``)."""
+    return f"{prefix}_{LOOP_TAG[loop]}_{param_tag(f)}"
+
+
 def gain_field(name: str) -> tuple[str, str, str] | None:
     """(controller or 'pos', loop, field) of a gain parameter name, or None."""
     prefix, _, rest = name.partition("_")
     loop_tag, _, field_tag = rest.partition("_")
     loops = {v: k for k, v in LOOP_TAG.items()}
-    fields = {v: k for k, v in FIELD_TAG.items()}
-    if loop_tag not in loops or field_tag not in fields:
+    if prefix == POSITION_PREFIX:
+        kind, loop_class, allowed = POSITION_PREFIX.lower(), PdLoop, POSITION_LOOPS
+    else:
+        spec = next((c for c in REGISTRY if c.prefix == prefix), None)
+        if spec is None:
+            return None
+        kind, loop_class, allowed = spec.name, spec.loop, INNER_LOOPS
+    fields = {param_tag(f): f.name for f in dataclasses.fields(loop_class)}
+    if loops.get(loop_tag) not in allowed or field_tag not in fields:
         return None
-    kind = prefix.lower()
-    if ((kind == "pos" and loops[loop_tag] in ("x", "y"))
-            or (kind in CONTROLLERS and loops[loop_tag] in INNER_LOOPS)):
-        return kind, loops[loop_tag], fields[field_tag]
-    return None
+    return kind, loops[loop_tag], fields[field_tag]
 
 
 def gain_specs(banks: dict[str, Gains], running: Gains) -> list[ParamSpec]:
     """Parameters of every inner-loop gain of each controller, then the running position loop."""
     specs = []
-    for kind in CONTROLLERS:
+    for spec in REGISTRY:
         for loop in INNER_LOOPS:
-            for field, value in vars(getattr(banks[kind], loop)).items():
-                specs.append(ParamSpec(f"{kind.upper()}_{LOOP_TAG[loop]}_{FIELD_TAG[field]}", value,
-                                       minimum=0.0, description=f"{kind} {loop} {field}"))
-    for loop in ("x", "y"):
-        for field, value in vars(getattr(running, loop)).items():
-            specs.append(ParamSpec(f"POS_{LOOP_TAG[loop]}_{FIELD_TAG[field]}", value, minimum=0.0,
-                                   description=f"position loop {loop} {field} (running controller)"))
+            gains = getattr(banks[spec.name], loop)
+            for f in dataclasses.fields(gains):
+                specs.append(ParamSpec(gain_param_name(spec.prefix, loop, f), getattr(gains, f.name),
+                                       minimum=0.0, description=f"{spec.name} {loop} {f.name}"))
+    for loop in POSITION_LOOPS:
+        gains = getattr(running, loop)
+        for f in dataclasses.fields(gains):
+            specs.append(ParamSpec(gain_param_name(POSITION_PREFIX, loop, f), getattr(gains, f.name),
+                                   minimum=0.0,
+                                   description=f"position loop {loop} {f.name} (running controller)"))
     return specs
 
 
@@ -124,7 +141,8 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
     o = gains.options
     return [
         ParamSpec("AP_CONTROLLER", CONTROLLERS.index(gains.controller), integer=True, minimum=0,
-                  maximum=len(CONTROLLERS) - 1, description="inner-loop controller: 0 PD, 1 SMC, 2 BSC"),
+                  maximum=len(CONTROLLERS) - 1, description="inner-loop controller: " + ", ".join(
+                      f"{i} {c.prefix}" for i, c in enumerate(REGISTRY))),
         ParamSpec("AP_INNER_HZ", o.inner_rate_hz, read_only=True, description="inner loop rate, Hz"),
         ParamSpec("AP_OUTER_HZ", o.outer_rate_hz, read_only=True, description="outer loop rate, Hz"),
         ParamSpec("AP_TILT_MAX_DEG", o.tilt_limit_deg, minimum=1.0, maximum=89.0,
@@ -164,9 +182,9 @@ class Parameters:
 
     def __init__(self, gains: Gains, apply: Callable[[Gains], None] | None = None,
                  settings: Iterable[ParamSpec] = SETTINGS) -> None:
-        self.banks = {kind: gains if kind == gains.controller else
-                      dataclasses.replace(load_gains(f"{kind}-ga"), options=gains.options)
-                      for kind in CONTROLLERS}
+        self.banks = {c.name: gains if c.name == gains.controller else
+                      dataclasses.replace(load_gains(c.default_preset), options=gains.options)
+                      for c in REGISTRY}
         self.running = gains.controller
         self.apply = apply
         self.specs = gain_specs(self.banks, gains) + option_specs(gains) + list(settings)
@@ -199,7 +217,7 @@ class Parameters:
         field = gain_field(name)
         if field is not None:
             kind, loop, attr = field
-            kind = self.running if kind == "pos" else kind
+            kind = self.running if kind == POSITION_PREFIX.lower() else kind
             bank = self.banks[kind]
             self.banks[kind] = dataclasses.replace(
                 bank, **{loop: dataclasses.replace(getattr(bank, loop), **{attr: float(value)})})
@@ -218,9 +236,10 @@ class Parameters:
 
     def _show_position_gains(self) -> list[str]:
         changed = []
-        for loop in ("x", "y"):
-            for field, value in vars(getattr(self.gains, loop)).items():
-                name = f"POS_{LOOP_TAG[loop]}_{FIELD_TAG[field]}"
+        for loop in POSITION_LOOPS:
+            gains = getattr(self.gains, loop)
+            for f in dataclasses.fields(gains):
+                name, value = gain_param_name(POSITION_PREFIX, loop, f), getattr(gains, f.name)
                 if self.value(name) != value:
                     self.values[self.index[name]] = float(value)
                     changed.append(name)

@@ -15,7 +15,7 @@ from types import MappingProxyType
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander.commander import Mode
+from autopilot.commander.modes import Mode
 from link.geo import Home, ned_to_geodetic
 
 SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL

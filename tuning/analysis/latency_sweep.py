@@ -15,7 +15,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from autopilot.control.gains import load_gains
+from autopilot.control.gains import default_preset, load_gains
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
@@ -73,9 +73,9 @@ class SweepPoint:
 
 def fly_point(scenario: Scenario, controller: str, delay_s: float, jitter_s: float, loss: float,
               airframe: Airframe, model: VehicleModel, seed: int) -> SweepPoint:
-    """Fly one point of the sweep (the controller's GA preset)."""
+    """Fly one point of the sweep (the controller's default preset, the paper's GA gains)."""
     impairment = Impairment(delay_s, jitter_s, loss)
-    name = f"{controller}-ga"
+    name = default_preset(controller)
     log, link = fly_over_link(FlightSetup(scenario, load_gains(name), airframe, model,
                                           gains_name=name, sensor_link=impairment,
                                           actuator_link=impairment, link_seed=seed))

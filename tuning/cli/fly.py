@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 
-from autopilot.control.gains import CONTROLLERS, load_gains, preset_names
+from autopilot.control.gains import CONTROLLERS, default_preset, load_gains, preset_names
 from autopilot.model import DEFAULT_MODEL, load_model
 from link.config import ConfigError
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
@@ -44,8 +44,9 @@ def add_parser(sub) -> None:
 
 
 def resolve_gains(controller: str | None, gains: str | None):
-    """(name, gains) of ``--gains`` (default ``CONTROLLER-ga``), checked against ``--controller``."""
-    name = gains or f"{controller or 'pd'}-ga"
+    """(name, gains) of ``--gains`` (default: the controller's default preset), checked against
+    ``--controller``."""
+    name = gains or default_preset(controller)
     loaded = load_gains(name)
     if controller and loaded.controller != controller:
         raise ConfigError(f"--gains {name} holds {loaded.controller} gains, "

@@ -47,10 +47,14 @@ class FlightSetup:
 
     @classmethod
     def of(cls, scenario: Scenario, gains: Gains, airframe: Airframe | None = None,
-           model: VehicleModel | None = None, **links) -> "FlightSetup":
-        """A setup with the default ST-450 airframe and model where none are given."""
+           model: VehicleModel | None = None, *, gains_name: str | None = None,
+           sensor_link: Impairment = Impairment(), actuator_link: Impairment = Impairment(),
+           link_seed: int = 0) -> "FlightSetup":
+        """A setup with the default ST-450 airframe and model where none are given, and the
+        gain file's ``source`` as its name unless ``gains_name`` says otherwise."""
         return cls(scenario, gains, airframe or load_airframe(), model or load_model(),
-                   gains_name=links.pop("gains_name", gains.source), **links)
+                   gains.source if gains_name is None else gains_name, sensor_link,
+                   actuator_link, link_seed)
 
     @property
     def tick_s(self) -> float:

@@ -13,7 +13,7 @@ import gc
 
 import numpy as np
 
-from autopilot.control.gains import CONTROLLERS, load_gains
+from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
 from autopilot.model import load_model
 from autopilot.references import StepsReference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
@@ -39,7 +39,7 @@ def warm_template(airframe: Airframe | None = None) -> None:
             PlantProcess(PlantConfig(airframe=airframe, actuator=actuator), endpoint).warm_up()
         reference = StepsReference(axis="roll", times_s=(0.0,), values=(5.0,))
         for controller in CONTROLLERS:
-            gains = load_gains(f"{controller}-ga")
+            gains = load_gains(default_preset(controller))
             commander = ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz)
             AutopilotProcess(gains, model, endpoint, commander).warm_up()
             commander.setpoint(0.0, np.zeros(13))

@@ -9,6 +9,10 @@ a Dask cluster) can compute the objective values::
         ga.tell(evaluate(pop))          # objective values, minimized
     ga.best_x, ga.best_f, ga.stop_reason
 
+It follows ``tuning.search.optimizer.Optimizer``: its generation counter is ``iteration``, the
+evaluation counter ``evaluations`` and the generation limit ``max_iterations`` (the resolved
+``GaOptions.max_generations``).
+
 One generation follows MATLAB's ``stepGA`` for a single population:
 
 1. **Fitness scaling** (``fitscalingrank``): the individuals are sorted by score (stable sort, ties
@@ -234,7 +238,8 @@ class GeneticAlgorithm:
 
     See the module docstring for the steps of a generation and the stopping rules. Attributes
     after each ``tell``: ``done``, ``stop_reason`` (None or one of :data:`STOP_REASONS`),
-    ``best_x``, ``best_f``, ``generation`` (0 after the initial population), ``n_evaluations``,
+    ``best_x``, ``best_f``, ``iteration`` (the generation: 0 after the initial population),
+    ``evaluations``, ``max_iterations`` (the resolved ``GaOptions.max_generations``),
     ``history`` (one dict per generation: ``generation``, ``best_f``, ``mean_f`` over the finite
     values). Only ``np.random.default_rng(seed)`` is used, so a seed fixes the run; ``state()`` /
     ``from_state()`` checkpoint and resume it bit for bit.
@@ -257,11 +262,11 @@ class GeneticAlgorithm:
             raise TypeError(f"options must be a GaOptions, got {type(self.options).__name__}")
         self.lower, self.upper = lower, upper
         self.n_vars = lower.size
-        self.max_generations = self.options.resolved_max_generations(self.n_vars)
+        self.max_iterations = self.options.resolved_max_generations(self.n_vars)
         self.elite_count, self.n_crossover, self.n_mutation = self.options.counts()
         self._rng = np.random.default_rng(seed)
-        self.generation = -1  # becomes 0 once the initial population is told
-        self.n_evaluations = 0
+        self.iteration = -1  # the generation; becomes 0 once the initial population is told
+        self.evaluations = 0
         self.done = False
         self.stop_reason: str | None = None
         self.best_x: np.ndarray | None = None
@@ -295,8 +300,8 @@ class GeneticAlgorithm:
             )
         finite = np.isfinite(scores)
         scores = np.where(finite, scores, np.inf)
-        self.generation += 1
-        self.n_evaluations += scores.size
+        self.iteration += 1
+        self.evaluations += scores.size
         i_best = int(np.argmin(scores))
         if self.best_x is None or scores[i_best] < self.best_f:
             self.best_f = float(scores[i_best])
@@ -317,9 +322,9 @@ class GeneticAlgorithm:
 
     # ----------------------------------------------------------------- steps
     def _check_stop(self) -> None:
-        g = self.generation
+        g = self.iteration
         w = self.options.max_stall_generations
-        if g >= self.max_generations:
+        if g >= self.max_iterations:
             self.done, self.stop_reason = True, "max generations"
             return
         if g >= w:
@@ -334,7 +339,7 @@ class GeneticAlgorithm:
     def _update_mutation_scale(self) -> None:
         """MATLAB's adaptive step: 1 for the first generations, x4 on success, /4 on failure."""
         b = self._best_hist
-        if self.generation < 2:
+        if self.iteration < 2:
             self._mutation_scale = 1.0
         elif b[-1] < b[-2]:
             self._mutation_scale = min(1.0, self._mutation_scale * 4.0)
@@ -388,8 +393,8 @@ class GeneticAlgorithm:
             "options": asdict(self.options),
             "rng_state": self._rng.bit_generator.state,
             "population": self._population.copy(),
-            "generation": int(self.generation),
-            "n_evaluations": int(self.n_evaluations),
+            "generation": int(self.iteration),  # checkpoint keys predate the protocol's names
+            "n_evaluations": int(self.evaluations),
             "done": bool(self.done),
             "stop_reason": self.stop_reason,
             "best_x": None if self.best_x is None else self.best_x.copy(),
@@ -408,8 +413,8 @@ class GeneticAlgorithm:
         bit_gen.state = rng_state
         ga._rng = np.random.Generator(bit_gen)
         ga._population = np.array(state["population"], dtype=float)
-        ga.generation = int(state["generation"])
-        ga.n_evaluations = int(state["n_evaluations"])
+        ga.iteration = int(state["generation"])
+        ga.evaluations = int(state["n_evaluations"])
         ga.done = bool(state["done"])
         ga.stop_reason = state["stop_reason"]
         ga.best_x = None if state["best_x"] is None else np.array(state["best_x"], dtype=float)
@@ -439,7 +444,7 @@ def minimize(
         x=ga.best_x.copy(),
         fun=ga.best_f,
         stop_reason=ga.stop_reason,
-        generations=ga.generation,
-        evaluations=ga.n_evaluations,
+        generations=ga.iteration,
+        evaluations=ga.evaluations,
         history=ga.history,
     )

@@ -12,6 +12,9 @@ interface so that any evaluator (in-process batch, SITL pairs, Dask) can drive i
         swarm.tell(objective(x))     # one value per row; NaN/inf count as the worst value
     swarm.best_x, swarm.best_f, swarm.stop_reason
 
+It follows ``tuning.search.optimizer.Optimizer`` (counters ``iteration``, ``evaluations``,
+``max_iterations``).
+
 Algorithm (each step says where it follows or differs from MATLAB):
 
 1. *Initial swarm* -- uniform within the bounds for every bounded component (as MATLAB).  For a
@@ -194,7 +197,8 @@ class ParticleSwarm:
 
     Attributes: ``done``, ``stop_reason`` (None, ``"max iterations"`` or ``"stall iterations"``),
     ``best_x``, ``best_f`` (best personal best so far; +inf and the first particle before any
-    finite value), ``iteration``, ``func_count``, ``neighborhood_size``, ``inertia``,
+    finite value), ``iteration``, ``evaluations`` (MATLAB's ``funccount``), ``max_iterations``,
+    ``neighborhood_size``, ``inertia``,
     ``stall_counter`` (c), ``positions``, ``velocities``, ``personal_best_x``,
     ``personal_best_f``, ``history`` (one dict per evaluated iteration).
     """
@@ -233,7 +237,7 @@ class ParticleSwarm:
         self.inertia = max(options.inertia_range)
         self.stall_counter = 0
         self.iteration = -1  # becomes 0 once the initial swarm is told
-        self.func_count = 0
+        self.evaluations = 0
         self.best_f = np.inf
         self.best_x = self.positions[0].copy()
         self.done = False
@@ -335,7 +339,7 @@ class ParticleSwarm:
             raise ValueError(f"expected {self.swarm_size} objective values, got shape {np.shape(values)}")
         f = np.where(np.isfinite(f), f, np.inf)
         self.iteration += 1
-        self.func_count += self.swarm_size
+        self.evaluations += self.swarm_size
         better = f < self.personal_best_f
         self.personal_best_f[better] = f[better]
         self.personal_best_x[better] = self.positions[better]
@@ -354,7 +358,7 @@ class ParticleSwarm:
         finite = f[np.isfinite(f)]
         self.history.append({
             "iteration": self.iteration,
-            "func_count": self.func_count,
+            "func_count": self.evaluations,
             "best_f": self.best_f,
             "mean_f": float(finite.mean()) if finite.size else math.inf,
             "n_nonfinite": int(self.swarm_size - finite.size),
@@ -388,7 +392,7 @@ class ParticleSwarm:
             "inertia": self.inertia,
             "stall_counter": self.stall_counter,
             "iteration": self.iteration,
-            "func_count": self.func_count,
+            "func_count": self.evaluations,  # checkpoint key predates the protocol's name
             "best_f": self.best_f,
             "best_x": self.best_x.tolist(),
             "done": self.done,
@@ -413,7 +417,7 @@ class ParticleSwarm:
         swarm.inertia = float(state["inertia"])
         swarm.stall_counter = int(state["stall_counter"])
         swarm.iteration = int(state["iteration"])
-        swarm.func_count = int(state["func_count"])
+        swarm.evaluations = int(state["func_count"])
         swarm.best_f = float(state["best_f"])
         swarm.best_x = np.array(state["best_x"], dtype=float)
         swarm.done = bool(state["done"])
@@ -444,5 +448,5 @@ def minimize(fun, lower, upper, options: PsoOptions | None = None, seed=0) -> Ps
     while not swarm.done:
         swarm.tell(fun(swarm.ask()))
     return PsoResult(x=swarm.best_x.copy(), fun=swarm.best_f, iterations=swarm.iteration,
-                     func_count=swarm.func_count, stop_reason=swarm.stop_reason,
+                     func_count=swarm.evaluations, stop_reason=swarm.stop_reason,
                      history=swarm.history)

@@ -34,13 +34,15 @@ from typing import Any
 
 import numpy as np
 
-from autopilot.control.gains import CONTROLLERS, Gains, gains_mapping, load_gains, write_gains
+from autopilot.control.gains import (CONTROLLERS, Gains, default_preset, gains_mapping, load_gains,
+                                     write_gains)
 from link.config import ConfigError, build, limits
 from autopilot.model import DEFAULT_MODEL, load_model
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from tuning.search.evaluators import EVALUATORS, STATUSES, fly_best
 from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.analysis.objective import Weights
+from tuning.search.optimizer import Optimizer
 from tuning.search.problem import INNER, LOOP_SECTIONS, LOOPS, TuningProblem
 from tuning.search.pso import ParticleSwarm, PsoOptions
 
@@ -52,8 +54,9 @@ STATE_VERSION = 1
 class TuneConfig:
     """What a tuning run does. ``budget``: most evaluations per trial (None: the optimizer's
     own stopping rules only). ``gains``: base gains (preset or file; default
-    ``<controller>-ga``). ``population``: GA population / swarm size (None: Table 3).
-    ``verify_top``: re-fly the K best candidates of each stage on SITL pairs."""
+    ``<controller>-ga``, its registered default preset). ``population``: GA population / swarm
+    size (None: Table 3). ``verify_top``: re-fly the K best candidates of each stage on SITL
+    pairs."""
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
     loop: str = field(metadata=limits(choices=LOOPS + ("all",)))
@@ -76,13 +79,13 @@ class TuneConfig:
         return INNER + ("position",) if self.loop == "all" else (self.loop,)
 
     def base_gains(self) -> Gains:
-        gains = load_gains(self.gains or f"{self.controller}-ga")
+        gains = load_gains(self.gains or default_preset(self.controller))
         if gains.controller != self.controller:
             raise ConfigError(f"--gains {self.gains} holds {gains.controller} gains, "
                               f"but --controller is {self.controller}")
         return gains
 
-    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int):
+    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int) -> Optimizer:
         """A fresh GA or MPSO over the box [lower, upper] with this run's options."""
         if self.algo == "ga":
             options = GaOptions(**_given(population_size=self.population,
@@ -92,7 +95,8 @@ class TuneConfig:
                                       max_iterations=self.max_generations))
         return ParticleSwarm(lower, upper, options, seed=seed)
 
-    def restore(self, state: dict):
+    def restore(self, state: dict) -> Optimizer:
+        """The optimizer of this run's algorithm continuing from its checkpointed ``state``."""
         return (GeneticAlgorithm if self.algo == "ga" else ParticleSwarm).from_state(state)
 
 
@@ -103,18 +107,6 @@ def _given(**kwargs) -> dict:
 def trial_seed(seed: int, stage: int, trial: int) -> int:
     """The optimizer seed of trial ``trial`` of stage ``stage``."""
     return int(np.random.SeedSequence([seed, stage, trial]).generate_state(1)[0])
-
-
-def _evaluations(opt) -> int:
-    return opt.n_evaluations if isinstance(opt, GeneticAlgorithm) else opt.func_count
-
-
-def _generation(opt) -> int:
-    return opt.generation if isinstance(opt, GeneticAlgorithm) else opt.iteration
-
-
-def _max_generations(opt) -> int:
-    return opt.max_generations if isinstance(opt, GeneticAlgorithm) else opt.max_iterations
 
 
 def _jsonable(value: Any) -> Any:
@@ -217,7 +209,7 @@ class TuningRun:
         slots = []
         for loop in config.stages:
             n = 2 * len(LOOP_SECTIONS[loop])
-            slots.append(_max_generations(config.optimizer(np.zeros(n), np.ones(n), 0)) + 1)
+            slots.append(config.optimizer(np.zeros(n), np.ones(n), 0).max_iterations + 1)
         with tqdm(total=sum(slots) * config.trials, disable=not progress, unit="gen",
                   dynamic_ncols=True, leave=True) as bar:
             bar.update(sum(slots[t["stage"]] for t in self.state["completed"]))
@@ -248,7 +240,7 @@ class TuningRun:
             candidates = opt.ask()
             evaluation = executor.evaluate(problem, candidates, config.evaluator, config.timeout_s)
             opt.tell(evaluation.objective)
-            if config.budget and not opt.done and _evaluations(opt) + len(candidates) > config.budget:
+            if config.budget and not opt.done and opt.evaluations + len(candidates) > config.budget:
                 opt.done, opt.stop_reason = True, "budget"
             wall = time.perf_counter() - t0
             current["wall_s"] += wall
@@ -263,8 +255,8 @@ class TuningRun:
                                             zip(evaluation.objective, candidates, ok) if good]
             current["archive"] = sorted(archive, key=lambda a: a[0])[:keep]
             values = evaluation.objective[ok]
-            row = {"loop": config.stages[stage], "trial": trial, "generation": _generation(opt),
-                   "evaluations": _evaluations(opt), "best_j": float(opt.best_f),
+            row = {"loop": config.stages[stage], "trial": trial, "generation": opt.iteration,
+                   "evaluations": opt.evaluations, "best_j": float(opt.best_f),
                    "mean_j": float(values.mean()) if values.size else math.nan,
                    "failed": int((~ok).sum()), "wall_s": wall}
             current["history"].append(row)
@@ -280,7 +272,7 @@ class TuningRun:
         record = {"stage": stage, "loop": config.stages[stage], "trial": trial,
                   "seed": current["seed"], "best_j": float(opt.best_f),
                   "best_x": opt.best_x.tolist(), "names": problem.names,
-                  "evaluations": _evaluations(opt), "generations": _generation(opt),
+                  "evaluations": opt.evaluations, "generations": opt.iteration,
                   "stop_reason": opt.stop_reason, "wall_s": current["wall_s"],
                   "statuses": current["statuses"], "metrics": metrics,
                   "failures": current["messages"],

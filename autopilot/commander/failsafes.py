@@ -1,0 +1,103 @@
+"""Failsafes: what to do when offboard setpoints, the ground station or the sensors fall silent.
+
+* Offboard setpoints older than ``COM_OF_LOSS_T`` (s) in OFFBOARD: hold.
+* No ground-station HEARTBEAT for ``COM_DL_LOSS_T`` (s), once one was heard: announce it and,
+  in the air, ``NAV_GCS_ACT`` (0 nothing, 1 hold, 2 land, 3 return); announce when it is back.
+* The sensor stream silent (the autopilot loop says so): in the air, ``COM_SNS_LOSS_ACT``
+  (0 nothing, 1 hold, 2 land).
+
+``Failsafes`` only decides (a ``Decision``: an action and the texts to announce); the commander
+applies it. Link timeouts run on the wall clock the ground-station poll passes in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from types import MappingProxyType
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from autopilot.commander.events import OffboardSetpoint, StatusText
+from autopilot.commander.settings import Settings
+
+INFO = mavlink.MAV_SEVERITY_INFO
+WARNING = mavlink.MAV_SEVERITY_WARNING
+CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+
+
+class FailsafeAction(Enum):
+    """What a failsafe makes the vehicle do (the values of NAV_GCS_ACT)."""
+
+    NONE = 0
+    HOLD = 1
+    LAND = 2
+    RETURN = 3
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A failsafe's verdict: the action to take, then the texts to tell the ground stations."""
+
+    action: FailsafeAction
+    texts: tuple[StatusText, ...] = ()
+
+
+GCS_ACTION_TEXT = MappingProxyType({FailsafeAction.HOLD: "Failsafe: holding",
+                                    FailsafeAction.LAND: "Failsafe: landing",
+                                    FailsafeAction.RETURN: "Failsafe: returning"})
+SENSOR_ACTION_TEXT = MappingProxyType({FailsafeAction.HOLD: "Failsafe: sensors lost, holding",
+                                       FailsafeAction.LAND: "Failsafe: sensors lost, landing"})
+
+
+class Failsafes:
+    """The failsafe monitors; ``gcs_lost`` tells whether the ground station is lost now."""
+
+    def __init__(self, settings: Settings) -> None:
+        self.settings = settings
+        self.gcs_seen_s: float | None = None
+        self.gcs_lost = False
+
+    def offboard_fresh(self, setpoint: OffboardSetpoint | None, now_s: float) -> bool:
+        """True when the last offboard setpoint is younger than ``COM_OF_LOSS_T``."""
+        timeout_s = self.settings.value("COM_OF_LOSS_T")
+        return setpoint is not None and now_s - setpoint.received_s <= timeout_s
+
+    def check_offboard(self, in_offboard: bool, setpoint: OffboardSetpoint | None,
+                       now_s: float) -> Decision | None:
+        """Hold when OFFBOARD's setpoints have stopped (None: nothing to do)."""
+        if not in_offboard or self.offboard_fresh(setpoint, now_s):
+            return None
+        return Decision(FailsafeAction.HOLD,
+                        (StatusText.of(WARNING, "Offboard setpoints lost: holding"),))
+
+    def gcs_heartbeat(self, now_s: float) -> None:
+        """A ground station's HEARTBEAT arrived (wall clock, s)."""
+        self.gcs_seen_s = now_s
+
+    def check_gcs(self, now_s: float, flying: bool) -> Decision | None:
+        """The ground-station link at wall-clock ``now_s``: a Decision when it is lost or back."""
+        if self.gcs_seen_s is None:
+            return None
+        lost = now_s - self.gcs_seen_s > self.settings.value("COM_DL_LOSS_T")
+        if lost and not self.gcs_lost:
+            self.gcs_lost = True
+            said = StatusText.of(CRITICAL, "Connection to ground station lost")
+            setting = min(int(self.settings.value("NAV_GCS_ACT")), FailsafeAction.RETURN.value)
+            action = FailsafeAction(setting) if flying else FailsafeAction.NONE
+            if action is FailsafeAction.NONE:
+                return Decision(action, (said,))
+            return Decision(action, (said, StatusText.of(WARNING, GCS_ACTION_TEXT[action])))
+        if not lost and self.gcs_lost:
+            self.gcs_lost = False
+            return Decision(FailsafeAction.NONE,
+                            (StatusText.of(INFO, "Ground station connection regained"),))
+        return None
+
+    def check_sensors(self, flying: bool) -> Decision | None:
+        """The sensor stream fell silent: ``COM_SNS_LOSS_ACT`` when ``flying`` (None: nothing)."""
+        setting = int(self.settings.value("COM_SNS_LOSS_ACT"))
+        if not flying or setting == 0:
+            return None
+        action = FailsafeAction.HOLD if setting == 1 else FailsafeAction.LAND
+        return Decision(action, (StatusText.of(WARNING, SENSOR_ACTION_TEXT[action]),))

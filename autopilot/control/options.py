@@ -1,0 +1,29 @@
+"""The ``options`` section of a gain file: loop rates, limits and the readings of the paper."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from link.config import limits
+
+
+@dataclass(frozen=True)
+class Options:
+    """Rates, limits and modelling readings of the autopilot.
+
+    ``attitude_input``: ``torque`` - the attitude laws' U2..U4 are body torques (N m);
+    ``force_times_arm`` - U2, U3 are rotor force differences (N) that act through the arm, as
+    eq. (7) prints. Only PD is affected: SMC and BSC invert their model either way.
+    ``saturation``: ``airframe`` - eq. (17)-(18) with limits from the rotor-speed range of the
+    running ESC and a mixer that keeps thrust and roll/pitch before yaw; ``thrust`` - only
+    0 <= U1 <= ``max_thrust_to_weight`` m g, torques unbounded, and rotor speeds unbounded and
+    reversible (only the ideal actuator can fly that). ``thrust`` with a thrust-to-weight of 2
+    is the reading that reproduces the paper's step tables (docs/paper-reproduction.md).
+    """
+
+    inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
+    outer_rate_hz: float = field(default=100.0, metadata=limits(gt=0))
+    tilt_limit_deg: float = field(default=35.0, metadata=limits(gt=0, lt=90))
+    attitude_input: str = field(default="torque", metadata=limits(choices=("torque", "force_times_arm")))
+    saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
+    max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
