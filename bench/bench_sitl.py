@@ -77,6 +77,7 @@ def breakdown() -> dict[str, float]:
 
     from autopilot.control.flight_controller import FlightController
     from autopilot.control.gains import load_gains
+    from autopilot.model import load_model
     from link.fastcodec import HotPath
     from plant.airframe import load_airframe
     from plant.vehicle import Plant
@@ -90,7 +91,7 @@ def breakdown() -> dict[str, float]:
     s13 = np.concatenate([v3, v3, v3, [1000.0, 0.0, 10.0, 15.0]])
     sensor = hot.sensor_datagram(1, s13, x[:13], 0x1BFF)
     answer = hot.actuator_packet(1, np.full(4, 0.4), True, True)
-    controller = FlightController(load_gains("pd-ga"), af, 1000.0)
+    controller = FlightController(load_gains("pd-ga"), load_model(), 1000.0)
     odom, ref = x[None, :13].copy(), np.zeros(18)
     out = {
         "physics (4 steps)": per_us(lambda: plant.step(np.full(4, 0.426), 4)),

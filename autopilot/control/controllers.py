@@ -18,10 +18,10 @@ cache cleared (``*.nbi``, ``*.nbc``), as for every other kernel.
 
 from __future__ import annotations
 
+import inspect
 from typing import Callable
 
 import numpy as np
-from numba.extending import overload
 
 from autopilot.control import bsc, pd, smc
 from autopilot.control.inner import loop_errors, measurement
@@ -37,52 +37,69 @@ REGISTRY: tuple[Controller, ...] = (
     bsc.CONTROLLER,
 )
 
-_LAW_ARGS = "meas, e, de, acc_ref, g, model, out"
-
-
 def call_law(kind: int, meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray,
              g: np.ndarray, model: np.ndarray, out: np.ndarray) -> None:
     """Run the law of controller ``kind`` (its index in ``REGISTRY``) into ``out``.
 
-    In Python this indexes the registry; compiled code gets the if/elif chain of
-    ``_compiled_call_law`` instead (a kernel cannot index a tuple of functions).
+    In Python this indexes the registry. In ``control_batch`` the call is replaced by the
+    if/elif chain of ``dispatch_source`` (a kernel cannot index a tuple of functions).
     """
     REGISTRY[kind].law(meas, e, de, acc_ref, g, model, out)
 
 
-def dispatch_source(n_laws: int) -> str:
-    """Source of ``dispatch(kind, ...)``: ``if kind == 0: law0(...) elif kind == 1: ...``.
+def dispatch_source(n_laws: int, kind: str = "kind",
+                    args: str = "meas, e, de, acc_ref, g, model, out") -> str:
+    """The if/elif chain that calls law ``k`` when ``kind == k``, with ``args``.
 
-    The last law also takes any other kind, as the hand-written chain did (the callers only
-    pass registered kinds), so every path writes ``out``.
+    The last law also takes any other kind, as a hand-written chain would (the callers only
+    pass registered kinds), so every path writes the inputs.
     """
-    lines = [f"def dispatch(kind, {_LAW_ARGS}):"]
+    if n_laws == 1:
+        return f"law0({args})\n"
+    lines = []
     for k in range(n_laws):
-        if n_laws > 1:
-            lines.append("    if kind == 0:" if k == 0 else
-                         "    else:" if k == n_laws - 1 else f"    elif kind == {k}:")
-        lines.append(f"        law{k}({_LAW_ARGS})" if n_laws > 1 else f"    law{k}({_LAW_ARGS})")
+        lines.append(f"if {kind} == 0:" if k == 0 else
+                     "else:" if k == n_laws - 1 else f"elif {kind} == {k}:")
+        lines.append(f"    law{k}({args})")
     return "\n".join(lines) + "\n"
 
 
-# No cache options here: the chain is compiled into each caller, and the callers are cached.
-@overload(call_law)
-def _compiled_call_law(kind, meas, e, de, acc_ref, g, model, out) -> Callable[..., None]:
-    namespace = {f"law{k}": c.law for k, c in enumerate(REGISTRY)}
-    exec(dispatch_source(len(REGISTRY)), namespace)  # laws are globals of the generated code
-    return namespace["dispatch"]
+def _expand_dispatch(template: Callable[..., None]) -> Callable[..., None]:
+    """``template`` with its ``call_law(kind, ...)`` line replaced by ``dispatch_source``,
+    compiled as a kernel of this file.
+
+    The chain must sit in the body of the loop itself: behind a function boundary (a kernel,
+    an ``overload``, even one inlined by numba) the seven arrays it passes cost reference
+    counts that made a control tick 50 % slower. The generated code carries this file's name
+    and line numbers, so numba caches it with this file and tracebacks point here.
+    """
+    lines, first = inspect.getsourcelines(template)
+    out = []
+    for line in lines:
+        call = line.strip()
+        if call.startswith("call_law("):
+            indent = line[:len(line) - len(line.lstrip())]
+            kind, args = call[len("call_law("):-1].split(", ", 1)
+            chain = dispatch_source(len(REGISTRY), kind, args).splitlines()
+            out += [f"{indent}{c}\n" for c in chain]
+        else:
+            out.append(line)
+    source = "\n" * (first - 1) + "".join(out)
+    namespace = {**globals(), **{f"law{k}": c.law for k, c in enumerate(REGISTRY)}}
+    exec(compile(source, __file__, "exec"), namespace)
+    return kernel(namespace[template.__name__])
 
 
-@kernel
 def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarray,
                   model: np.ndarray, run_outer: bool, position_control: bool,
                   attitude_sp: np.ndarray, u_out: np.ndarray, command_out: np.ndarray) -> None:
     """Compute virtual inputs ``u_out`` (N, 4) and motor commands ``command_out`` (N, 4).
 
     ``kind`` is the controller's index in ``REGISTRY``; ``odom`` (N, 13) and ``ref`` (N, 18) as
-    in ``autopilot.model``; ``gains`` (N, 16). With ``position_control`` the roll/pitch
+    in ``autopilot.control.layout``; ``gains`` (N, 16). With ``position_control`` the roll/pitch
     references come from the outer loop, recomputed when ``run_outer`` and held in
-    ``attitude_sp`` (N, 2) between outer ticks.
+    ``attitude_sp`` (N, 2) between outer ticks. Compiled with the ``call_law`` line expanded
+    into the registry's if-chain (``_expand_dispatch``).
     """
     meas = np.empty(N_MEAS)
     r = np.empty(N_REF)
@@ -102,3 +119,6 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
         call_law(kind, meas, e, de, acc, gains[n], model, u)
         saturate(u, model)
         mix(u, model, command_out[n])
+
+
+control_batch = _expand_dispatch(control_batch)

@@ -145,23 +145,26 @@ def flight_objective(log: FlightLog, weights: Weights,
     """
     t = log.t_s
     odom = log.odometry
-    u = np.nan_to_num(log.u, nan=NON_FINITE)
+
+    def u(i: int) -> np.ndarray:
+        return np.nan_to_num(log.u[:, :, i], nan=NON_FINITE)
+
     euler = euler_from_quats(odom[:, :, 6:10]) if set(loops) & {"roll", "pitch", "yaw"} else None
     out = {}
     with np.errstate(over="ignore", invalid="ignore"):
         for loop in loops:
             if loop == "position":
                 error = np.abs(log.reference[:, None, 0:2] - odom[:, :, 0:2]).sum(axis=2)
-                effort_sq = u[:, :, 1] ** 2 + u[:, :, 2] ** 2
+                effort_sq = u(1) ** 2 + u(2) ** 2
             elif loop == "altitude":
                 error = np.abs(log.reference[:, None, 2] - odom[:, :, 2])
-                effort_sq = effort_u1(u[:, :, 0], log.hover_thrust_n, weights.u1) ** 2
+                effort_sq = effort_u1(u(0), log.hover_thrust_n, weights.u1) ** 2
             elif loop in ("roll", "pitch", "yaw"):
                 axis = ("roll", "pitch", "yaw").index(loop)
                 error = np.abs(_wrap(log.attitude_ref[:, :, axis] - euler[:, :, axis]))
-                effort_sq = u[:, :, 1 + axis] ** 2
+                effort_sq = u(1 + axis) ** 2
             else:
                 raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
-            error = np.nan_to_num(error, nan=NON_FINITE)
+            np.nan_to_num(error, copy=False, nan=NON_FINITE)
             out[loop] = _integral(t, error, effort_sq, weights.effort)
     return out
