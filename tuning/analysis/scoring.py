@@ -2,10 +2,11 @@
 
 Axes are ``x, y, z`` (NED, m) and ``roll, pitch, yaw`` (rad). A step scenario is scored on its
 commanded axes: step metrics of the first step (over the window up to the next step, as the
-reference's ``step`` gives it), error integrals and tracking metrics over the whole flight. Trajectories are scored on x, y, z.
-J (eq. 56) has one term per inner loop, with the attitude errors taken against the references
-the inner loop was given (from the outer loop on trajectories); U1 enters as the scenario's
-``u1_convention`` says.
+reference's ``step`` gives it), error integrals and tracking metrics over the whole flight.
+Trajectories are scored on x, y, z. J is ``tuning.analysis.objective.flight_objective`` with
+eq. (56)'s weights as printed and U1 as the scenario's ``u1_convention`` says; a flight
+``diverged`` when its state went non-finite or more than ``DIVERGED_ERROR_M`` off the reference
+(the tuner penalizes the same flights).
 """
 
 from __future__ import annotations
