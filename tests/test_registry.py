@@ -221,11 +221,11 @@ def _names_a_controller(text: str) -> bool:
 def test_no_module_outside_the_law_modules_and_registry_names_a_controller():
     """String literals (docstrings excepted) of ``autopilot/`` never name a controller
     (``"pd"``, ``"smc-ga"``, ``"SMC"``...) outside the law modules and the registry module."""
-    allowed = {Path(inspect.getfile(c.law.py_func)).resolve() for c in REGISTRY}
-    allowed.add(Path(inspect.getfile(control_batch.py_func)).resolve())
+    # by module name: the package may be installed elsewhere than this checkout (CI)
+    allowed = {c.law.py_func.__module__ for c in REGISTRY} | {control_batch.py_func.__module__}
     offenders = []
     for path in sorted(AUTOPILOT.rglob("*.py")):
-        if path.resolve() in allowed:
+        if ".".join(path.relative_to(ROOT).with_suffix("").parts) in allowed:
             continue
         tree = ast.parse(path.read_text(), filename=str(path))
         docs = _docstrings(tree)
