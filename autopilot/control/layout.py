@@ -1,7 +1,9 @@
 """Layouts of the packed arrays the compiled laws read: vehicle model, measurement, reference.
 
 The vehicle model (``autopilot.model``) with the limits of the running options is packed by
-``pack_model`` (indices ``M_*``).
+``pack_model`` (indices ``M_*``). ``M_SATURATE`` holds the saturation reading and the mixer in
+one flag: ``SATURATE_THRUST`` (no clipping), ``SATURATE_PRIORITY`` or ``SATURATE_AIRMODE``
+(airframe limits with the ``priority`` or ``airmode`` mixer of ``autopilot.control.mixer``).
 
 Measurement: the paper's state vector of eq. (13), ``[x y z phi theta psi  dx dy dz  dphi
 dtheta dpsi]`` (NED, m, m/s, ZYX Euler angles in rad and their rates in rad/s).
@@ -27,6 +29,9 @@ from autopilot.model import VehicleModel
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_COUNT) = range(19)
 
+# values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
+SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
+
 N_MEAS = 12
 N_REF = 18
 R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
@@ -42,8 +47,9 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
 
     With ``airframe`` saturation the limits of eq. (17)-(18) are the model's: U1 in
     [thrust_min_n, thrust_max_n], |tau| <= torque_max_nm, and the mixer keeps every rotor in
-    [rotor_speed_min_rad_s, rotor_speed_max_rad_s]. With ``thrust`` saturation only U1 is
-    bounded, to [0, max_thrust_to_weight m g].
+    [rotor_speed_min_rad_s, rotor_speed_max_rad_s] with the ``mixer`` of the options
+    (``M_SATURATE`` = ``SATURATE_PRIORITY`` or ``SATURATE_AIRMODE``). With ``thrust`` saturation
+    only U1 is bounded, to [0, max_thrust_to_weight m g], and the mixer option has no effect.
     """
     out = np.zeros(M_COUNT)
     out[M_MASS] = model.mass_kg
@@ -54,7 +60,10 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     out[M_CD] = model.drag_coeff_nm_s2
     out[M_SPEED_MIN], out[M_SPEED_MAX] = model.rotor_speed_min_rad_s, model.rotor_speed_max_rad_s
     out[M_ATT_SCALE] = 1.0 if options.attitude_input == "torque" else model.arm_length_m
-    out[M_SATURATE] = 1.0 if options.saturation == "airframe" else 0.0
+    if options.saturation == "thrust":
+        out[M_SATURATE] = SATURATE_THRUST
+    else:
+        out[M_SATURATE] = SATURATE_AIRMODE if options.mixer == "airmode" else SATURATE_PRIORITY
     out[M_TILT_MAX] = math.radians(options.tilt_limit_deg)
     if options.saturation == "airframe":
         out[M_U1_MIN], out[M_U1_MAX] = model.thrust_min_n, model.thrust_max_n

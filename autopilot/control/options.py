@@ -15,10 +15,19 @@ class Options:
     ``force_times_arm`` - U2, U3 are rotor force differences (N) that act through the arm, as
     eq. (7) prints. Only PD is affected: SMC and BSC invert their model either way.
     ``saturation``: ``airframe`` - eq. (17)-(18) with limits from the rotor-speed range of the
-    running ESC and a mixer that keeps thrust and roll/pitch before yaw; ``thrust`` - only
+    running ESC and the rotor-speed range kept by the ``mixer``; ``thrust`` - only
     0 <= U1 <= ``max_thrust_to_weight`` m g, torques unbounded, and rotor speeds unbounded and
     reversible (only the ideal actuator can fly that). ``thrust`` with a thrust-to-weight of 2
     is the reading that reproduces the paper's step tables (docs/paper-reproduction.md).
+    ``mixer`` (``airframe`` saturation only; ``thrust`` never clips): what gives way when a
+    rotor would leave its speed range (``autopilot.control.mixer.mix``). ``priority``: at the
+    top the collective is lowered, at the bottom roll and pitch shrink (thrust is never raised,
+    PX4's air mode off), yaw gets what is left; ``airmode``: roll and pitch are kept whole and
+    the collective moves either way to make room (PX4's ``MC_AIRMODE`` roll/pitch), yaw still
+    gets what is left. Air mode keeps attitude authority at low thrust, which the ESC-driven
+    vehicle needs (its rotors slow down at only about 140 rad/s^2 near hover); ``priority`` is
+    the default because it never raises the thrust above the command (the safe choice on the
+    ground, as PX4's default).
     """
 
     inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
@@ -27,3 +36,4 @@ class Options:
     attitude_input: str = field(default="torque", metadata=limits(choices=("torque", "force_times_arm")))
     saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
+    mixer: str = field(default="priority", metadata=limits(choices=("priority", "airmode")))

@@ -43,6 +43,7 @@ LOOP_TAG = MappingProxyType({"altitude": "ALT", "roll": "ROLL", "pitch": "PITCH"
 POSITION_PREFIX = "POS"
 ATTITUDE_INPUTS = ("torque", "force_times_arm")
 SATURATIONS = ("airframe", "thrust")
+MIXERS = ("priority", "airmode")
 
 
 @dataclass(frozen=True)
@@ -153,6 +154,8 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
                   description="saturation: 0 airframe limits, 1 thrust only"),
         ParamSpec("AP_MAX_TWR", o.max_thrust_to_weight, read_only=True,
                   description="thrust-to-weight limit of the thrust saturation"),
+        ParamSpec("AP_MIXER", MIXERS.index(o.mixer), integer=True, read_only=True,
+                  description="mixer at the rotor limits: 0 priority, 1 air mode"),
     ]
 
 

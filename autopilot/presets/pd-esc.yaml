@@ -12,3 +12,6 @@ x:        {kp: 2.0, kd: 2.5}
 y:        {kp: 2.0, kd: 2.5}
 options:
   saturation: airframe
+  # roll/pitch kept whole by moving the collective (autopilot/control/mixer.py): near hover the
+  # priority mixer holds only 0.21 N m of roll/pitch, half of it from a rotor at the PWM floor
+  mixer: airmode

@@ -5,7 +5,8 @@
 * ``scoring``: the metrics and J of a ``FlightLog``;
 * ``plots``, ``log_plots``, ``axes3d``, ``export``: figures of flights and tlogs, CSV export;
 * ``paper_tables``, ``paper_report``, ``tuning_report``: the paper's tables and ours beside them;
-* ``latency_sweep``: metrics against link delay.
+* ``latency_sweep``: metrics against link delay; ``robustness``: metrics against a model
+  mismatch (the autopilot's mass and inertia scaled against the plant's).
 
 May import ``tuning.flights`` and what is below it; never ``tuning.search`` or the CLI.
 """

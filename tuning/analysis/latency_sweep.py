@@ -1,21 +1,23 @@
-"""``quadsitl latency-sweep``: how much link delay each controller survives.
+"""``quadsitl latency-sweep``: how much link delay each set of gains survives.
 
-Every (controller, delay, loss) point is a real lockstep flight of a plant and an autopilot
+Every (gains, delay, loss) point is a real lockstep flight of a plant and an autopilot
 process, with the delay (plus the jitter) applied to both directions of the link and the loss to
-each. In lockstep the impairments act in simulated time, so a seed gives the same table. A
-controller survives a point when the flight did not diverge and goodness is at least 90 % on
-every scored axis.
+each. In lockstep the impairments act in simulated time, so a seed gives the same table, and
+the points are independent: they run on any ``PointMap`` (threads here, a Dask cluster from the
+CLI) and are put back in grid order. A set of gains survives a point when the flight did not
+diverge and goodness is at least 90 % on every scored axis.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from autopilot.control.gains import default_preset, load_gains
+from autopilot.control.gains import Gains, default_preset, load_gains
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
@@ -55,8 +57,9 @@ def parse_fractions(text: str) -> list[float]:
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """One flight of the sweep and what it scored."""
+    """One flight of the sweep and what it scored; ``gains`` names the gains flown."""
 
+    gains: str
     controller: str
     delay_s: float
     loss: float
@@ -67,88 +70,127 @@ class SweepPoint:
 
     @property
     def survived(self) -> bool:
+        """Not diverged, and goodness at least ``SURVIVAL_GOODNESS_PCT`` on every scored axis."""
         return not self.diverged and all(
             math.isfinite(g) and g >= SURVIVAL_GOODNESS_PCT for g in self.goodness_pct.values())
 
 
-def fly_point(scenario: Scenario, controller: str, delay_s: float, jitter_s: float, loss: float,
-              airframe: Airframe, model: VehicleModel, seed: int) -> SweepPoint:
-    """Fly one point of the sweep (the controller's default preset, the paper's GA gains)."""
+# map_points(fn, calls) runs fn(*args) for every args of calls, anywhere, and yields
+# (index into calls, result) as each finishes, in any order
+PointMap = Callable[[Callable[..., SweepPoint], Sequence[tuple]], Iterable[tuple[int, SweepPoint]]]
+
+
+def fly_point(scenario: Scenario, gains_name: str, gains: Gains, delay_s: float, jitter_s: float,
+              loss: float, airframe: Airframe, model: VehicleModel, seed: int,
+              fork: bool = False) -> SweepPoint:
+    """Fly one point of the sweep: a lockstep pair (spawned, or ``fork``ed from this warm
+    process) with ``delay_s`` plus up to ``jitter_s`` and ``loss`` on both directions."""
     impairment = Impairment(delay_s, jitter_s, loss)
-    name = default_preset(controller)
-    log, link = fly_over_link(FlightSetup(scenario, load_gains(name), airframe, model,
-                                          gains_name=name, sensor_link=impairment,
-                                          actuator_link=impairment, link_seed=seed))
+    log, link = fly_over_link(FlightSetup(scenario, gains, airframe, model, gains_name=gains_name,
+                                          sensor_link=impairment, actuator_link=impairment,
+                                          link_seed=seed), fork=fork)
     result = score(log)
     goodness = {axis: (m.goodness_pct if m.goodness_pct is not None else math.nan)
                 for axis, m in result.metrics.items()}
     diverged = result.diverged or link["diverged"]
-    return SweepPoint(controller, delay_s, loss, goodness, link.get("loop_latency_p50_s"),
-                      diverged, math.nan if diverged else result.objective.total)
+    return SweepPoint(gains_name, gains.controller, delay_s, loss, goodness,
+                      link.get("loop_latency_p50_s"), diverged,
+                      math.nan if diverged else result.objective.total)
 
 
-def sweep(scenario: Scenario, controllers: list[str], delays_s: list[float], jitter_s: float,
-          losses: list[float], airframe: Airframe, model: VehicleModel, seed: int = 0,
-          jobs: int = 2) -> list[SweepPoint]:
-    """Fly every point, ``jobs`` pairs at a time; points in (controller, loss, delay) order."""
-    grid = [(c, d, loss) for c in controllers for loss in losses for d in delays_s]
-    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        futures = [pool.submit(fly_point, scenario, c, d, jitter_s, loss, airframe, model, seed)
-                   for c, d, loss in grid]
-        return [f.result() for f in futures]
+def preset_gains(controllers: Sequence[str]) -> list[tuple[str, Gains]]:
+    """(name, gains) of the default preset (the paper's GA gains) of each controller."""
+    return [(default_preset(c), load_gains(default_preset(c))) for c in controllers]
+
+
+def thread_map(jobs: int) -> PointMap:
+    """A ``PointMap`` on ``jobs`` threads of this process (each waits on its own pair)."""
+    def run(fn: Callable[..., SweepPoint], calls: Sequence[tuple]):
+        with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+            futures = {pool.submit(fn, *args): i for i, args in enumerate(calls)}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+    return run
+
+
+def sweep(scenario: Scenario, gains: Sequence[tuple[str, Gains]], delays_s: Sequence[float],
+          jitter_s: float, losses: Sequence[float], airframe: Airframe, model: VehicleModel,
+          seed: int = 0, jobs: int = 2, *, map_points: PointMap | None = None, fork: bool = False,
+          on_point: Callable[[SweepPoint], None] | None = None) -> list[SweepPoint]:
+    """Fly every point; the points in (gains, loss, delay) order, the order of ``gains``.
+
+    ``gains`` are (name, gains) pairs (``preset_gains`` for the controllers' presets). The
+    points run on ``map_points`` (default ``thread_map(jobs)``, spawned pairs; a Dask client's
+    map with ``fork`` for warm workers) and are put back in grid order, so the result does not
+    depend on where they ran; ``on_point`` is called as each one finishes (a progress bar).
+    """
+    names = [name for name, _ in gains]
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise ValueError(f"gains named twice: {', '.join(twice)}")
+    grid = [(scenario, name, g, d, jitter_s, loss, airframe, model, seed, fork)
+            for name, g in gains for loss in losses for d in delays_s]
+    points: list[SweepPoint | None] = [None] * len(grid)
+    for index, point in (map_points or thread_map(jobs))(fly_point, grid):
+        points[index] = point
+        if on_point is not None:
+            on_point(point)
+    return points
 
 
 def largest_survived(points: list[SweepPoint]) -> dict[str, dict[float, float | None]]:
-    """{controller: {loss: largest delay (s) such that it and every smaller delay survived}}."""
+    """{gains: {loss: largest delay (s) such that it and every smaller delay survived}}, in the
+    order the gains and losses first appear."""
     out: dict[str, dict[float, float | None]] = {}
-    for controller, loss in sorted({(p.controller, p.loss) for p in points}):
+    for name, loss in dict.fromkeys((p.gains, p.loss) for p in points):
         best = None
-        for p in sorted((p for p in points if (p.controller, p.loss) == (controller, loss)),
+        for p in sorted((p for p in points if (p.gains, p.loss) == (name, loss)),
                         key=lambda p: p.delay_s):
             if not p.survived:
                 break
             best = p.delay_s
-        out.setdefault(controller, {})[loss] = best
+        out.setdefault(name, {})[loss] = best
     return out
 
 
 def format_sweep(points: list[SweepPoint], jitter_s: float) -> str:
-    """The sweep as a text table, then the largest delay each controller survives."""
+    """The sweep as a text table, then the largest delay each set of gains survives."""
     axes = list(points[0].goodness_pct) if points else []
-    lines = [f"{'controller':<11}{'delay_ms':>9}{'jitter_ms':>10}{'loss_%':>7}{'latency_ms':>11}"
+    width = max([len("gains")] + [len(p.gains) for p in points]) + 2
+    lines = [f"{'gains':<{width}}{'delay_ms':>9}{'jitter_ms':>10}{'loss_%':>7}{'latency_ms':>11}"
              + "".join(f"{'good_' + a + '_%':>11}" for a in axes) + f"{'J':>12}  survived"]
     for p in points:
         latency = "-" if p.loop_latency_p50_s is None else f"{p.loop_latency_p50_s * 1e3:.1f}"
         good = "".join(f"{p.goodness_pct[a]:>11.2f}" if math.isfinite(p.goodness_pct[a])
                        else f"{'-':>11}" for a in axes)
         objective = f"{p.objective:.1f}" if math.isfinite(p.objective) else "-"
-        lines.append(f"{p.controller:<11}{p.delay_s * 1e3:>9.1f}{jitter_s * 1e3:>10.1f}"
+        lines.append(f"{p.gains:<{width}}{p.delay_s * 1e3:>9.1f}{jitter_s * 1e3:>10.1f}"
                      f"{p.loss * 100:>7.1f}{latency:>11}{good}{objective:>12}  "
                      f"{'yes' if p.survived else 'no'}")
     lines.append("largest delay survived (each direction; goodness >= 90 % on every axis):")
-    for controller, by_loss in largest_survived(points).items():
+    for name, by_loss in largest_survived(points).items():
         parts = [f"loss {loss * 100:g} %: " + ("none" if d is None else f"{d * 1e3:g} ms")
                  for loss, d in by_loss.items()]
-        lines.append(f"  {controller}: " + ", ".join(parts))
+        lines.append(f"  {name}: " + ", ".join(parts))
     return "\n".join(lines)
 
 
 def plot_sweep(points: list[SweepPoint], path: str | Path) -> Path:
-    """Goodness (worst axis) and loop latency against delay, one line per controller and loss."""
+    """Goodness (worst axis) and loop latency against delay, one line per gains and loss."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(9, 6.5), constrained_layout=True)
     FigureCanvasAgg(fig)
     ax_good, ax_lat = fig.subplots(2, 1, sharex=True)
-    keys = sorted({(p.controller, p.loss) for p in points})
-    for controller, loss in keys:
-        pts = sorted((p for p in points if (p.controller, p.loss) == (controller, loss)),
+    keys = list(dict.fromkeys((p.gains, p.loss) for p in points))
+    for name, loss in keys:
+        pts = sorted((p for p in points if (p.gains, p.loss) == (name, loss)),
                      key=lambda p: p.delay_s)
         delays = [p.delay_s * 1e3 for p in pts]
         worst = [min(p.goodness_pct.values()) if p.survived or not p.diverged else math.nan
                  for p in pts]
-        label = f"{controller.upper()}, loss {loss * 100:g} %"
+        label = f"{name}, loss {loss * 100:g} %"
         ax_good.plot(delays, worst, marker="o", label=label)
         ax_lat.plot(delays, [math.nan if p.loop_latency_p50_s is None else p.loop_latency_p50_s * 1e3
                              for p in pts], marker="o", label=label)

@@ -15,12 +15,12 @@ from typing import Sequence
 
 from link.config import ConfigError
 from link.launch import LaunchError
-from tuning.cli import fly, latency_sweep, log, plot, replay, report, tune
+from tuning.cli import fly, latency_sweep, log, plot, replay, report, robustness, tune
 
 PROCESSES = {"plant": "run the plant process (quadsitl plant --help)",
              "autopilot": "run the autopilot process (quadsitl autopilot --help)"}
 COMMANDS = {"fly": fly, "report": report, "tune": tune, "latency-sweep": latency_sweep,
-            "replay": replay, "log": log, "plot": plot}
+            "robustness": robustness, "replay": replay, "log": log, "plot": plot}
 
 
 def _parser() -> argparse.ArgumentParser:

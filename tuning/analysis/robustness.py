@@ -1,0 +1,136 @@
+"""Robustness to model error: each set of gains flown by an autopilot that believes the wrong
+mass and inertia.
+
+The plant always simulates the true airframe; the autopilot's vehicle model
+(``autopilot.model.VehicleModel``) has its ``mass_kg`` scaled by (1 + m) and each of its
+inertias by (1 + i), for every combination of the errors m and i (fractions: -0.3 is a model
+30 % lighter than the truth). Every point is one flight of the scenario, in process (the
+compiled loop, fast) or as a lockstep pair of processes, scored by ``tuning.analysis.scoring``.
+Errors at 0 give the model itself, so that row is the plain flight of the gains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+from autopilot.control.gains import Gains
+from autopilot.model import VehicleModel
+from plant.airframe import Airframe
+from tuning.analysis.scoring import score
+from tuning.flights.log import FlightLog
+from tuning.flights.setup import FlightSetup
+from tuning.scenarios import Scenario
+
+
+@dataclass(frozen=True)
+class RobustnessPoint:
+    """One flight: ``gains`` believing mass and inertia off by ``mass_error`` and
+    ``inertia_error`` (fractions), and what it scored (goodness per axis in %, NaN where the
+    scenario has none; J NaN when the flight diverged)."""
+
+    gains: str
+    controller: str
+    mass_error: float
+    inertia_error: float
+    goodness_pct: dict[str, float]
+    objective: float
+    diverged: bool
+
+
+def parse_errors(text: str, flag: str) -> list[float]:
+    """``-30%,0,+30%`` (or fractions, ``-0.3,0,0.3``) as fractions greater than -1."""
+    out = []
+    for item in (t.strip() for t in text.split(",")):
+        try:
+            value = float(item[:-1]) / 100.0 if item.endswith("%") else float(item)
+        except ValueError:
+            raise ValueError(f"{flag}: not a percentage: {item!r} (use e.g. -30%,0,+30%)") from None
+        if not (math.isfinite(value) and value > -1.0):
+            raise ValueError(f"{flag}: {item} is out of range (accepted: > -100 %, finite)")
+        out.append(value)
+    if len(set(out)) != len(out):
+        raise ValueError(f"{flag}: a value given twice in {text!r}")
+    return out
+
+
+def believed_model(model: VehicleModel, mass_error: float, inertia_error: float) -> VehicleModel:
+    """``model`` with its mass scaled by (1 + ``mass_error``) and each inertia by
+    (1 + ``inertia_error``); the model itself (same name too) when both are 0."""
+    if mass_error == 0.0 and inertia_error == 0.0:
+        return model
+    return dataclasses.replace(
+        model, name=f"{model.name}, mass {mass_error * 100:+g} %, inertia {inertia_error * 100:+g} %",
+        mass_kg=model.mass_kg * (1.0 + mass_error),
+        inertia_kg_m2=tuple(j * (1.0 + inertia_error) for j in model.inertia_kg_m2))
+
+
+def setup_of(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airframe,
+             model: VehicleModel, mass_error: float, inertia_error: float) -> FlightSetup:
+    """The flight of one point: the true ``airframe``, the autopilot believing the scaled model."""
+    return FlightSetup(scenario, gains, airframe, believed_model(model, mass_error, inertia_error),
+                       gains_name=gains_name)
+
+
+def fly(setup: FlightSetup, lockstep: bool = False) -> FlightLog:
+    """The log of ``setup`` flown in process, or as a lockstep pair of processes."""
+    if lockstep:
+        from tuning.flights.pairs import fly_over_link
+        return fly_over_link(setup)[0]
+    from tuning.flights.inprocess import simulate
+    return simulate(setup)
+
+
+def fly_point(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airframe,
+              model: VehicleModel, mass_error: float, inertia_error: float,
+              lockstep: bool = False) -> RobustnessPoint:
+    """Fly and score one point."""
+    result = score(fly(setup_of(scenario, gains_name, gains, airframe, model, mass_error,
+                                inertia_error), lockstep))
+    goodness = {axis: (m.goodness_pct if m.goodness_pct is not None else math.nan)
+                for axis, m in result.metrics.items()}
+    return RobustnessPoint(gains_name, gains.controller, mass_error, inertia_error, goodness,
+                           math.nan if result.diverged else result.objective.total,
+                           result.diverged)
+
+
+def robustness(scenario: Scenario, gains: Sequence[tuple[str, Gains]], airframe: Airframe,
+               model: VehicleModel, mass_errors: Sequence[float], inertia_errors: Sequence[float],
+               *, lockstep: bool = False, jobs: int = 1) -> list[RobustnessPoint]:
+    """Every (gains, mass error, inertia error) point, in that order; lockstep pairs ``jobs``
+    at a time (in-process flights run one after the other, each takes milliseconds)."""
+    grid = [(scenario, name, g, airframe, model, m, i, lockstep)
+            for name, g in gains for m in mass_errors for i in inertia_errors]
+    if not lockstep or jobs <= 1:
+        return [fly_point(*args) for args in grid]
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(lambda args: fly_point(*args), grid))
+
+
+def format_robustness(points: Sequence[RobustnessPoint]) -> str:
+    """The points as a text table: gains, mass and inertia error in %, goodness, J, diverged."""
+    axes = list(points[0].goodness_pct) if points else []
+    width = max([len("gains")] + [len(p.gains) for p in points]) + 2
+    lines = [f"{'gains':<{width}}{'mass_%':>7}{'inertia_%':>10}"
+             + "".join(f"{'good_' + a + '_%':>11}" for a in axes) + f"{'J':>12}  diverged"]
+    for p in points:
+        good = "".join(f"{p.goodness_pct[a]:>11.2f}" if math.isfinite(p.goodness_pct[a])
+                       else f"{'-':>11}" for a in axes)
+        objective = f"{p.objective:.1f}" if math.isfinite(p.objective) else "-"
+        lines.append(f"{p.gains:<{width}}{p.mass_error * 100:>+7g}{p.inertia_error * 100:>+10g}"
+                     f"{good}{objective:>12}  {'yes' if p.diverged else 'no'}")
+    return "\n".join(lines)
+
+
+def as_records(points: Sequence[RobustnessPoint]) -> list[dict]:
+    """The points as JSON-ready dicts (percent at this edge, None for NaN)."""
+    def finite(value: float) -> float | None:
+        return value if math.isfinite(value) else None
+    return [{"gains": p.gains, "controller": p.controller,
+             "mass_pct": round(p.mass_error * 100, 9), "inertia_pct": round(p.inertia_error * 100, 9),
+             "J": finite(p.objective),
+             "diverged": p.diverged,
+             "goodness_pct": {a: finite(g) for a, g in p.goodness_pct.items()}} for p in points]
