@@ -12,7 +12,8 @@ from autopilot.model import DEFAULT_MODEL
 from link.config import ConfigError, build
 from plant.airframe import DEFAULT_AIRFRAME
 from tuning.search.evaluators import EVALUATORS
-from tuning.search.problem import LOOPS
+from tuning.analysis.latency_sweep import parse_durations, parse_fractions
+from tuning.search.problem import COMBINE, LOOPS
 from tuning.search.tuner import ALGORITHMS, TuneConfig, TuningRun
 
 
@@ -39,6 +40,18 @@ def add_parser(sub) -> None:
                       help="airframe YAML file of the vehicle the plant simulates")
     tune.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
                       help="vehicle model the autopilot designs against (default: st450)")
+    tune.add_argument("--actuator", choices=("esc", "ideal"),
+                      help="fly every loop's scenario with this actuator (default: the scenario's)")
+    tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE",
+                      help="replace a loop's tuning scenario (repeatable), e.g. "
+                           "roll=step-roll-esc")
+    tune.add_argument("--delays", default="0", metavar="LIST",
+                      help="one-way link delays each candidate flies, both directions, e.g. "
+                           "0,10ms (default 0: no link model)")
+    tune.add_argument("--jitter", default="0ms", help="extra delay, uniform in [0, J], e.g. 1ms")
+    tune.add_argument("--loss", default="0", help="loss per direction, e.g. 5%% or 0,5%%")
+    tune.add_argument("--combine", choices=COMBINE, default="mean",
+                      help="J over the link conditions: mean (default) or worst")
     tune.add_argument("--effort-weight", type=float, default=1e-4,
                       help="weight w of U^2 in J (default 1e-4, docs/tuning.md)")
     tune.add_argument("--population", type=int,
@@ -65,7 +78,16 @@ def _config(args: argparse.Namespace) -> TuneConfig:
     missing = [f"--{k}" for k in ("controller", "loop", "algo") if getattr(args, k) is None]
     if missing:
         raise ConfigError(f"tune: {', '.join(missing)} required (or --resume RUN_DIR)")
+    try:
+        delays, jitter = parse_durations(args.delays), parse_durations(args.jitter)
+        losses = parse_fractions(args.loss)
+    except ValueError as exc:
+        raise ConfigError(f"tune: {exc}") from None
+    if len(jitter) != 1:
+        raise ConfigError(f"tune: --jitter takes one duration, got {args.jitter!r}")
     return build(TuneConfig, {
+        "actuator": args.actuator or "scenario", "scenarios": args.scenario,
+        "delays_s": delays, "jitter_s": jitter[0], "losses": losses, "combine": args.combine,
         "controller": args.controller, "loop": args.loop, "algo": args.algo,
         "trials": args.trials, "seed": args.seed, "budget": args.budget,
         "evaluator": args.evaluator, "gains": args.gains, "airframe": args.airframe,

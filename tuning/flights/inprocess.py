@@ -1,9 +1,17 @@
 """The in-process flight: one compiled loop wiring scenario reference, flight controller and plant.
 
-Everything is batched: ``simulate`` flies N vehicles (the same scenario and wind, per-vehicle
+Everything is batched: ``simulate`` flies N vehicles (the same scenario, wind and link, per-vehicle
 gains) and records, at every inner-loop tick, what the autopilot saw and commanded. It calls
 the same kernels as the two processes (``autopilot.control.controllers.control_batch``,
 ``plant.integrator.step_batch``), without MAVLink in between.
+
+The setup's link impairments are flown as the lockstep plant applies them, from a schedule
+computed before the flight (``tuning.flights.link_schedule``): at a tick without a sample the
+autopilot computes nothing (its inputs and attitude setpoint are held); a delayed sample is
+controlled with the reference and outer-loop tick of the tick it arrives at; an answer takes
+effect at the physics step its delay ends in, and a lost one leaves the motors on their last
+command. ``wire_float32`` adds the wire's precision (ODOMETRY and HIL_ACTUATOR_CONTROLS carry
+float32), so that the flight equals the lockstep pair's.
 """
 
 from __future__ import annotations
@@ -18,51 +26,113 @@ from autopilot.control.layout import R_EUL
 from link.jit import kernel
 from plant.airframe import pack
 from plant.integrator import step_batch
+from plant.sitl import DIVERGED
+from tuning.flights.link_schedule import LinkSchedule, link_schedule
 from tuning.flights.log import FlightLog
 from tuning.flights.setup import FlightSetup
+
+DIVERGENCE_CHECK_TICKS = 50  # how often plant.sitl.PlantProcess.run checks for divergence
+
+
+@kernel
+def _diverged(x: np.ndarray) -> bool:
+    """The plant process's end of a flight: a non-finite state, or position or velocity beyond
+    ``plant.sitl.DIVERGED``."""
+    for j in range(x.shape[0]):
+        if not np.isfinite(x[j]) or (j < 6 and not abs(x[j]) < DIVERGED):
+            return True
+    return False
 
 
 @kernel
 def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, model: np.ndarray,
          params: np.ndarray, wind: np.ndarray, dt: float, substeps: int, outer_every: int,
-         position_control: bool, ideal: bool, odometry: np.ndarray, attitude_ref: np.ndarray,
-         u_log: np.ndarray, command_log: np.ndarray, rotor_log: np.ndarray) -> None:
-    """The tick loop, compiled: the same control and physics kernels as the processes use."""
+         position_control: bool, ideal: bool, sample_tick: np.ndarray, applied_tick: np.ndarray,
+         answers: np.ndarray, wire_float32: bool, check_every: int, ended_at: np.ndarray,
+         odometry: np.ndarray, attitude_ref: np.ndarray, u_log: np.ndarray,
+         command_log: np.ndarray, rotor_log: np.ndarray) -> None:
+    """The tick loop, compiled: the same control and physics kernels as the processes use.
+
+    ``answers`` (L, N, 4) is a ring of the latest computed commands, indexed by stamp % L (L
+    above the longest wait of an answer, so none is overwritten before it takes effect).
+    With ``check_every`` > 0, ``ended_at[v]`` (initially -1) is set to the first tick, among
+    every ``check_every``-th, at which vehicle v has diverged as the plant process sees it.
+    """
     n_vehicles = x.shape[0]
+    n_ring = answers.shape[0]
     attitude_sp = np.zeros((n_vehicles, 2))
     u = np.zeros((n_vehicles, 4))
-    command = np.zeros((n_vehicles, 4))
+    computed = np.zeros((n_vehicles, 4))
+    command = np.zeros((n_vehicles, 4))  # what the motors hold; zero until an answer arrives
     odom = np.empty((n_vehicles, 13))
     ref = np.empty((n_vehicles, reference.shape[1]))
+    held = np.zeros(3)  # the reference's attitude at the latest computation (roll, pitch, yaw)
     for k in range(reference.shape[0]):
-        odom[:] = x[:, :13]
-        for v in range(n_vehicles):
-            ref[v] = reference[k]
-        control_batch(kind, odom, ref, gains, model, k % outer_every == 0, position_control,
-                      attitude_sp, u, command)
-        odometry[k] = odom
+        if check_every > 0 and k % check_every == 0:
+            for v in range(n_vehicles):
+                if ended_at[v] < 0 and _diverged(x[v]):
+                    ended_at[v] = k
+        odometry[k] = x[:, :13]  # the truth at the tick, as the plant logs it
         rotor_log[k] = x[:, 13:17]
+        s = sample_tick[k]
+        if s >= 0:
+            if wire_float32:  # ODOMETRY's fields are float32 on the wire
+                for v in range(n_vehicles):
+                    for j in range(13):
+                        odom[v, j] = np.float32(odometry[s, v, j])
+            else:
+                odom[:] = odometry[s]
+            for v in range(n_vehicles):
+                ref[v] = reference[k]  # the reference and outer tick of the stamp, not the sample
+            control_batch(kind, odom, ref, gains, model, k % outer_every == 0, position_control,
+                          attitude_sp, u, computed)
+            slot = answers[k % n_ring]
+            if wire_float32:  # so are HIL_ACTUATOR_CONTROLS' controls
+                for v in range(n_vehicles):
+                    for j in range(4):
+                        slot[v, j] = np.float32(computed[v, j])
+            else:
+                slot[:] = computed
+            for j in range(3):
+                held[j] = reference[k, R_EUL + j]
+        # the physics steps of the tick, cut where an answer takes effect
+        first = k * substeps
+        start = first
+        for step in range(first, first + substeps):
+            a = applied_tick[step]
+            if a >= 0:
+                if step > start:
+                    step_batch(x, command, wind[start:step], params, dt, ideal)
+                command[:] = answers[a % n_ring]
+                start = step
+        step_batch(x, command, wind[start:first + substeps], params, dt, ideal)
         u_log[k] = u
         command_log[k] = command
-        step_batch(x, command, wind[k * substeps:(k + 1) * substeps], params, dt, ideal)
         for v in range(n_vehicles):
             if position_control:
                 attitude_ref[k, v, 0] = attitude_sp[v, 0]
                 attitude_ref[k, v, 1] = attitude_sp[v, 1]
             else:
-                attitude_ref[k, v, 0] = reference[k, R_EUL]
-                attitude_ref[k, v, 1] = reference[k, R_EUL + 1]
-            attitude_ref[k, v, 2] = reference[k, R_EUL + 2]
+                attitude_ref[k, v, 0] = held[0]
+                attitude_ref[k, v, 1] = held[1]
+            attitude_ref[k, v, 2] = held[2]
 
 
-def simulate(setup: FlightSetup, n_vehicles: int = 1,
-             gain_matrix: np.ndarray | None = None) -> FlightLog:
+def simulate(setup: FlightSetup, n_vehicles: int = 1, gain_matrix: np.ndarray | None = None,
+             wire_float32: bool = False, end_diverged: bool = False) -> FlightLog:
     """Fly ``setup`` with ``n_vehicles`` copies of the vehicle in this process; the log.
 
     The plant starts as the plant process would (``setup.plant_config()``: the same initial
-    state and seeded wind); the autopilot believes ``setup.model``. ``gain_matrix``
-    (n_vehicles, 16) gives each vehicle its own packed gains (same controller kind and options
-    as ``setup.gains``).
+    state, seeded wind and seeded link impairments); the autopilot believes ``setup.model``.
+    ``gain_matrix`` (n_vehicles, 16) gives each vehicle its own packed gains (same controller
+    kind and options as ``setup.gains``); every vehicle flies the same impairment schedule,
+    the one its own lockstep pair would. ``wire_float32`` rounds the odometry the autopilot
+    sees and the commands the plant applies to float32, as MAVLink does. As in
+    ``pairs.fly_over_link``, ``u`` and ``attitude_ref`` are those of the autopilot's latest
+    computation at or before each tick (its first before it has computed anything).
+    ``end_diverged`` ends a vehicle's log where the plant process would end its flight (the
+    first check, every ``DIVERGENCE_CHECK_TICKS``, that finds it diverged): NaN from there on,
+    as ``fly_over_link`` pads it. Without it a diverged vehicle flies on.
     """
     scenario = setup.scenario
     controller = FlightController(setup.gains, setup.model, scenario.physics_rate_hz, n_vehicles,
@@ -71,6 +141,7 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1,
     sub = controller.substeps
     t_s, reference = setup.reference_table()
     n = t_s.size
+    schedule: LinkSchedule = link_schedule(plant, n)
     wind = plant.wind_model()
     wind = np.zeros((n * sub, 6)) if wind is None else wind.next(n * sub)
     x = plant.initial_state(n_vehicles)
@@ -80,12 +151,23 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1,
     u = np.empty((n, n_vehicles, 4))
     command = np.empty((n, n_vehicles, 4))
     rotor_speed = np.empty((n, n_vehicles, 4))
+    answers = np.zeros((schedule.answer_lag_ticks + 1, n_vehicles, 4))
+    ended_at = np.full(n_vehicles, -1, dtype=np.int64)
     began = time.perf_counter()
     _fly(controller.kind, x, reference, controller.gain_matrix, controller.model,
          pack(setup.airframe), wind, 1.0 / scenario.physics_rate_hz, sub, controller.outer_every,
-         scenario.reference.position_control, scenario.actuator == "ideal", odometry,
+         scenario.reference.position_control, scenario.actuator == "ideal",
+         schedule.sample_tick, schedule.applied_tick, answers, wire_float32,
+         DIVERGENCE_CHECK_TICKS if end_diverged else 0, ended_at, odometry,
          attitude_ref, u, command, rotor_speed)
     wall_s = time.perf_counter() - began
+    first = schedule.first_answer_tick
+    if first > 0:  # before its first computation the joined log shows the first (searchsorted)
+        u[:first] = u[first]
+        attitude_ref[:first] = attitude_ref[first]
+    for v in np.flatnonzero(ended_at >= 0):
+        for logged in (odometry, attitude_ref, u, command, rotor_speed):
+            logged[ended_at[v]:, v] = np.nan
     return FlightLog(scenario, setup.gains.controller, setup.gains_name, t_s, odometry,
                      reference, attitude_ref, u, command, rotor_speed, wall_s,
                      setup.airframe.hover_thrust_n)

@@ -63,20 +63,26 @@ def default_timeout_s(problem: TuningProblem) -> float:
 
 
 def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation:
-    """J of every candidate, flown together as one vectorized in-process flight."""
+    """J of every candidate, flown together as one vectorized in-process flight per link
+    condition (with the odometry rounded to float32 as the wire does when a condition is
+    impaired, so that J is the one a SITL pair gives)."""
     t0 = time.perf_counter()
     candidates = np.atleast_2d(candidates)
     matrix = problem.gain_matrix(candidates)
-    log = simulate(problem.setup(), n_vehicles=matrix.shape[0], gain_matrix=matrix)
-    j, diverged = problem.cost(log)
+    wire = problem.impaired
+    costs = [problem.cost(simulate(problem.setup(condition=c), n_vehicles=matrix.shape[0],
+                                   gain_matrix=matrix, wire_float32=wire))
+             for c in range(len(problem.conditions))]
+    j, diverged = problem.combined([c[0] for c in costs], [c[1] for c in costs])
     return Evaluation(j, tuple("diverged" if d else "ok" for d in diverged),
                       np.full(j.size, math.nan), time.perf_counter() - t0)
 
 
-def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray,
-                       timeout_s: float | None = None) -> tuple[FlightLog, dict]:
-    """Fly one candidate through a forked plant-autopilot pair; (flight log, link statistics)."""
-    return fly_over_link(problem.setup(problem.gains(x)), fork=True,
+def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray, timeout_s: float | None = None,
+                       condition: int = 0) -> tuple[FlightLog, dict]:
+    """Fly one candidate through a forked plant-autopilot pair under link condition number
+    ``condition``; (flight log, link statistics)."""
+    return fly_over_link(problem.setup(problem.gains(x), condition), fork=True,
                          timeout_s=timeout_s or default_timeout_s(problem))
 
 
@@ -89,18 +95,24 @@ def evaluate_sitl(problem: TuningProblem, candidates: np.ndarray,
     start = np.full(candidates.shape[0], math.nan)
     status, messages = [], []
     for i, x in enumerate(candidates):
-        try:
-            log, stats = fly_candidate_sitl(problem, x, timeout_s)
-        except PairTimeout as exc:
-            status.append("timeout")
-            messages.append(f"{problem.names}={x.tolist()}: {exc}")
+        costs, failure = [], None
+        for c in range(len(problem.conditions)):
+            try:
+                log, stats = fly_candidate_sitl(problem, x, timeout_s, c)
+            except PairTimeout as exc:
+                failure = ("timeout", f"{problem.names}={x.tolist()}: {exc}")
+                break
+            except (LaunchError, OSError, ValueError) as exc:
+                failure = ("crashed", f"{problem.names}={x.tolist()}: {type(exc).__name__}: {exc}")
+                break
+            costs.append(problem.cost(log))
+            start[i] = stats["start_s"] if c == 0 else start[i]
+        if failure is not None:
+            status.append(failure[0])
+            messages.append(failure[1])
             continue
-        except (LaunchError, OSError, ValueError) as exc:
-            status.append("crashed")
-            messages.append(f"{problem.names}={x.tolist()}: {type(exc).__name__}: {exc}")
-            continue
-        cost, diverged = problem.cost(log)
-        j[i], start[i] = cost[0], stats["start_s"]
+        cost, diverged = problem.combined([c[0] for c in costs], [c[1] for c in costs])
+        j[i] = cost[0]
         status.append("diverged" if diverged[0] else "ok")
     return Evaluation(j, tuple(status), start, time.perf_counter() - t0, tuple(messages))
 
@@ -117,7 +129,8 @@ def evaluate(problem: TuningProblem, candidates: np.ndarray, evaluator: str,
 
 def fly_best(problem: TuningProblem, x: np.ndarray, evaluator: str,
              timeout_s: float | None = None) -> dict:
-    """Step metrics of candidate ``x`` on the loop's axes, flown with ``evaluator``.
+    """Step metrics of candidate ``x`` on the loop's axes, flown with ``evaluator`` under the
+    first link condition.
 
     Returns ``{axis: {"rise_time_s", "overshoot_pct", "settling_time_s"}}`` for every axis the
     scenario steps (roll, pitch, yaw, z; x and y for the position loop).

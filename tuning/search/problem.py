@@ -12,6 +12,14 @@ PD roll and altitude optima near Table 10's gains (docs/tuning.md has the scan; 
 yaw gains match a heavier weight). U1 enters relative to hover (``m g``), otherwise the hover
 thrust alone (about 97 N^2 per second) swamps the error terms. A candidate that diverges
 (non-finite state, or more than 50 m off the reference) gets the finite ``DIVERGED_PENALTY``.
+
+Latency-aware tuning: ``conditions`` lists link impairments (``link.shaping.Impairment``,
+applied to both directions, seeded by ``link_seed``); every candidate flies every condition
+with the same seed (common random numbers: candidates are compared on the same link), and
+the J of the conditions are combined by ``combine``: ``mean`` (the default: every condition
+counts, so the nominal performance is not traded away for the worst link alone) or ``worst``
+(minimax: the gains that are best on their worst link). A candidate that diverges under any
+condition gets the penalty.
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import numpy as np
 
 from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gains, pack_gains
 from autopilot.model import VehicleModel
+from link.shaping import Impairment
 from plant.airframe import Airframe
 from tuning.analysis.objective import Weights, flight_objective
 from tuning.analysis.scoring import diverged
@@ -40,6 +49,7 @@ LOOP_SECTIONS = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",),
 SECTION_COLUMN = {"roll": G_ROLL, "pitch": G_PITCH, "yaw": G_YAW, "altitude": G_ALT,
                   "x": G_X, "y": G_Y}
 DIVERGED_PENALTY = 1e9
+COMBINE = ("mean", "worst")
 
 
 @dataclass(frozen=True)
@@ -58,10 +68,17 @@ class TuningProblem:
     weights: Weights = Weights()
     lower: float = 0.0
     upper: float = 100.0
+    conditions: tuple[Impairment, ...] = (Impairment(),)
+    link_seed: int = 0
+    combine: str = "mean"
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
             raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {self.loop!r}")
+        if self.combine not in COMBINE:
+            raise ValueError(f"combine must be one of {', '.join(COMBINE)}, got {self.combine!r}")
+        if not self.conditions:
+            raise ValueError("a tuning problem needs at least one link condition")
 
     @classmethod
     def for_loop(cls, base: Gains, loop: str, airframe: Airframe, model: VehicleModel,
@@ -103,10 +120,26 @@ class TuningProblem:
                                                             second: float(x[2 * i + 1])})
         return dataclasses.replace(self.base, **changes)
 
-    def setup(self, gains: Gains | None = None) -> FlightSetup:
-        """The flight of ``gains`` (default: the base gains) on this problem's scenario."""
+    def setup(self, gains: Gains | None = None, condition: int = 0) -> FlightSetup:
+        """The flight of ``gains`` (default: the base gains) on this problem's scenario, under
+        link condition number ``condition``."""
         gains = self.base if gains is None else gains
-        return FlightSetup(self.scenario, gains, self.airframe, self.model, gains_name=gains.source)
+        link = self.conditions[condition]
+        return FlightSetup(self.scenario, gains, self.airframe, self.model,
+                           gains_name=gains.source, sensor_link=link, actuator_link=link,
+                           link_seed=self.link_seed)
+
+    @property
+    def impaired(self) -> bool:
+        """True when some link condition delays, jitters or loses messages."""
+        return not all(c.perfect for c in self.conditions)
+
+    def combined(self, j: np.ndarray, lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J, diverged) per candidate from (conditions, P) arrays of each condition's."""
+        lost = np.asarray(lost).any(axis=0)
+        j = np.asarray(j)
+        total = j.mean(axis=0) if self.combine == "mean" else j.max(axis=0)
+        return np.where(lost, DIVERGED_PENALTY, total), lost
 
     def gain_matrix(self, candidates: np.ndarray) -> np.ndarray:
         """Packed gains (P, 16) of a population: the base with the loop's columns replaced."""

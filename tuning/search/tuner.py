@@ -37,13 +37,16 @@ import numpy as np
 from autopilot.control.gains import (CONTROLLERS, Gains, default_preset, gains_mapping, load_gains,
                                      write_gains)
 from link.config import ConfigError, build, limits
-from autopilot.model import DEFAULT_MODEL, load_model
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from autopilot.model import DEFAULT_MODEL, VehicleModel, load_model
+from link.shaping import Impairment
+from plant.airframe import DEFAULT_AIRFRAME, Airframe, load_airframe
+from tuning.scenarios import Scenario, load_scenario
 from tuning.search.evaluators import EVALUATORS, STATUSES, fly_best
 from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.analysis.objective import Weights
 from tuning.search.optimizer import Optimizer
-from tuning.search.problem import INNER, LOOP_SECTIONS, LOOPS, TuningProblem
+from tuning.search.problem import (COMBINE, INNER, LOOP_SCENARIOS, LOOP_SECTIONS, LOOPS,
+                                   TuningProblem)
 from tuning.search.pso import ParticleSwarm, PsoOptions
 
 ALGORITHMS = ("ga", "mpso")
@@ -56,7 +59,14 @@ class TuneConfig:
     own stopping rules only). ``gains``: base gains (preset or file; default
     ``<controller>-ga``, its registered default preset). ``population``: GA population / swarm
     size (None: Table 3). ``verify_top``: re-fly the K best candidates of each stage on SITL
-    pairs."""
+    pairs (under the same link conditions).
+
+    ``actuator``: ``esc`` or ``ideal`` replaces the loop scenarios' actuator (``scenario``
+    keeps each one's). ``scenarios``: ``LOOP=FILE`` entries replacing a loop's tuning scenario.
+    Link conditions: every delay of ``delays_s`` with every loss of ``losses``, each with
+    ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
+    ``combine`` (``tuning.search.problem``).
+    """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
     loop: str = field(metadata=limits(choices=LOOPS + ("all",)))
@@ -73,10 +83,77 @@ class TuneConfig:
     verify_top: int = field(default=0, metadata=limits(ge=0))
     population: int | None = field(default=None, metadata=limits(ge=2))
     max_generations: int | None = field(default=None, metadata=limits(ge=1))
+    actuator: str = field(default="scenario", metadata=limits(choices=("scenario", "esc", "ideal")))
+    scenarios: tuple[str, ...] = ()
+    delays_s: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0))
+    jitter_s: float = field(default=0.0, metadata=limits(ge=0))
+    losses: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0, lt=1))
+    combine: str = field(default="mean", metadata=limits(choices=COMBINE))
+
+    def __post_init__(self) -> None:
+        self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
+        if not self.delays_s or not self.losses:
+            raise ValueError("delays_s and losses need at least one value each")
 
     @property
     def stages(self) -> tuple[str, ...]:
         return INNER + ("position",) if self.loop == "all" else (self.loop,)
+
+    @property
+    def conditions(self) -> tuple[Impairment, ...]:
+        """The link conditions every candidate flies (both directions)."""
+        return tuple(Impairment(delay_s, self.jitter_s, loss)
+                     for loss in self.losses for delay_s in self.delays_s)
+
+    def scenario_overrides(self) -> dict[str, Scenario]:
+        """{loop: scenario} of the ``LOOP=FILE`` entries (ValueError naming a bad one)."""
+        out = {}
+        for entry in self.scenarios:
+            loop, sep, name = entry.partition("=")
+            if not sep or loop not in LOOPS or not name:
+                raise ValueError(f"scenario {entry!r} must be LOOP=FILE with LOOP one of "
+                                 f"{', '.join(LOOPS)}")
+            out[loop] = load_scenario(name)
+        return out
+
+    def command(self) -> str:
+        """The ``quadsitl tune`` command line that makes this run (options left at their
+        defaults are left out; ``--out`` and where it runs do not change the result)."""
+        default = {f.name: f.default for f in dataclasses.fields(self)}
+        def ms(values: tuple[float, ...]) -> str:
+            return ",".join(f"{v * 1e3:g}ms" for v in values)
+        flags = {"trials": str(self.trials), "seed": str(self.seed), "budget": str(self.budget),
+                 "evaluator": self.evaluator, "gains": str(self.gains),
+                 "airframe": self.airframe, "model": self.model,
+                 "effort-weight": f"{self.weights.effort:g}", "timeout-s": f"{self.timeout_s:g}"
+                 if self.timeout_s else "", "verify-top": str(self.verify_top),
+                 "population": str(self.population), "max-generations": str(self.max_generations),
+                 "actuator": self.actuator, "delays": ms(self.delays_s),
+                 "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
+                 "combine": self.combine}
+        names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
+                 "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
+                 "loss": "losses"}
+        words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
+                 "--algo", self.algo]
+        for flag, text in flags.items():
+            name = names.get(flag, flag)
+            if getattr(self, name) != default[name]:
+                words += [f"--{flag}", text]
+        for entry in self.scenarios:
+            words += ["--scenario", entry]
+        return " ".join(words)
+
+    def problem(self, base: Gains, loop: str, airframe: Airframe,
+                model: VehicleModel) -> TuningProblem:
+        """The tuning problem of ``loop`` from ``base``: its scenario (replaced or standard,
+        with this run's actuator), the link conditions and the weights of this run."""
+        scenario = self.scenario_overrides().get(loop) or load_scenario(LOOP_SCENARIOS[loop])
+        if self.actuator != "scenario":
+            scenario = dataclasses.replace(scenario, actuator=self.actuator)
+        return TuningProblem(base, loop, scenario, airframe, model, self.weights,
+                             conditions=self.conditions, link_seed=self.seed,
+                             combine=self.combine)
 
     def base_gains(self) -> Gains:
         gains = load_gains(self.gains or default_preset(self.controller))
@@ -182,11 +259,10 @@ class TuningRun:
         base = self.base
         for earlier in range(stage):
             best = self.best_trial(earlier)
-            base = TuningProblem.for_loop(base, self.config.stages[earlier], self.airframe,
-                                          self.model, self.config.weights
-                                          ).gains(np.array(best["best_x"]))
-        return TuningProblem.for_loop(base, self.config.stages[stage], self.airframe, self.model,
-                                      self.config.weights)
+            problem = self.config.problem(base, self.config.stages[earlier], self.airframe,
+                                          self.model)
+            base = problem.gains(np.array(best["best_x"]))
+        return self.config.problem(base, self.config.stages[stage], self.airframe, self.model)
 
     def trials_of(self, stage: int) -> list[dict]:
         return [t for t in self.state["completed"] if t["stage"] == stage]
@@ -293,7 +369,8 @@ class TuningRun:
         config = self.config
         best = self.best_gains()
         header = (f"Tuned by quadsitl tune: {config.controller} {config.algo}, loop {config.loop}, "
-                  f"{config.trials} trials, seed {config.seed}, evaluator {config.evaluator}")
+                  f"{config.trials} trials, seed {config.seed}, evaluator {config.evaluator}\n"
+                  f"Made by (rerunning it gives this file): {config.command()}")
         write_gains(dataclasses.replace(best, source=f"quadsitl tune {config.algo} {config.loop}"),
                     self.run_dir / "best-gains.yaml", header)
         stages = []

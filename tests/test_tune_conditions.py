@@ -1,0 +1,126 @@
+"""Tuning for the vehicle as built: actuator and scenario choices, link conditions in J, and the
+command line a run reproduces itself from."""
+
+from __future__ import annotations
+
+import dataclasses
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autopilot.control.gains import load_gains
+from autopilot.model import load_model
+from link.config import ConfigError, build
+from link.shaping import Impairment
+from plant.airframe import load_airframe
+from tuning.cli import _parser
+from tuning.cli.tune import _config
+from tuning.flights.template import warm_template
+from tuning.search.evaluators import evaluate_batch, evaluate_sitl
+from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
+from tuning.search.tuner import TuneConfig
+from tuning.scenarios import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def config(**changes) -> TuneConfig:
+    return build(TuneConfig, {"controller": "smc", "loop": "roll", "algo": "mpso", **changes},
+                 source="test")
+
+
+def test_conditions_are_every_delay_with_every_loss():
+    c = config(delays_s=[0.0, 0.005, 0.01], jitter_s=0.001, losses=[0.0, 0.05])
+    assert c.conditions == tuple(Impairment(d, 0.001, loss) for loss in (0.0, 0.05)
+                                 for d in (0.0, 0.005, 0.01))
+    assert config().conditions == (Impairment(),)
+
+
+def test_scenario_and_actuator_choices_reach_the_problem(airframe, vehicle_model):
+    c = config(loop="all", actuator="esc", scenarios=["roll=step-roll-esc", "position=helix"])
+    base = c.base_gains()
+    roll = c.problem(base, "roll", airframe, vehicle_model)
+    assert roll.scenario == load_scenario("step-roll-esc")
+    pitch = c.problem(base, "pitch", airframe, vehicle_model)
+    assert pitch.scenario.name == "step-pitch" and pitch.scenario.actuator == "esc"
+    assert load_scenario("step-pitch").actuator == "ideal"
+    assert c.problem(base, "position", airframe, vehicle_model).scenario.name == "helix"
+    kept = config().problem(base, "pitch", airframe, vehicle_model)
+    assert kept.scenario == load_scenario("step-pitch") and kept.link_seed == 0
+
+
+@pytest.mark.parametrize("entry", ["rol=step-roll-esc", "roll", "roll=", "roll=no-such-scenario"])
+def test_a_bad_scenario_entry_is_refused_with_its_name(entry):
+    with pytest.raises(ConfigError, match="roll"):
+        config(scenarios=[entry])
+
+
+def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "tuning.cli", "tune", "--controller", "pd",
+                          "--loop", "roll", "--algo", "ga", "--loss", "120%",
+                          "--out", str(tmp_path / "run")], capture_output=True, text=True,
+                         cwd=ROOT, timeout=120)
+    assert run.returncode == 2
+    assert "loss must be in [0, 100) %, got '120%'" in run.stderr
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("changes", [
+    {},
+    {"loop": "all", "evaluator": "batch", "seed": 7, "trials": 3, "budget": 200,
+     "actuator": "esc", "scenarios": ["roll=step-roll-esc", "yaw=step-yaw-esc"],
+     "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
+     "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2},
+])
+def test_the_command_of_a_run_makes_the_same_run(changes):
+    made = config(**changes)
+    args = _parser().parse_args(shlex.split(made.command())[1:])
+    assert _config(args) == made
+
+
+def test_combining_conditions_mean_worst_and_divergence(airframe, vehicle_model):
+    problem = TuningProblem.for_loop(load_gains("pd-ga"), "roll", airframe, vehicle_model)
+    j = np.array([[1.0, 2.0, 3.0], [3.0, 4.0, DIVERGED_PENALTY]])
+    lost = np.array([[False, False, False], [False, False, True]])
+    mean, lost_mean = problem.combined(j, lost)
+    np.testing.assert_array_equal(mean, [2.0, 3.0, DIVERGED_PENALTY])
+    np.testing.assert_array_equal(lost_mean, [False, False, True])
+    worst = TuningProblem(**{**problem.__dict__, "combine": "worst"}).combined(j, lost)[0]
+    np.testing.assert_array_equal(worst, [3.0, 4.0, DIVERGED_PENALTY])
+    with pytest.raises(ValueError, match="combine must be one of mean, worst"):
+        TuningProblem(**{**problem.__dict__, "combine": "median"})
+
+
+def test_a_sitl_candidate_flies_every_condition_and_j_is_their_mean():
+    warm_template()
+    """Two conditions: the combined J of a SITL evaluation is the mean of the two J that each
+    condition gives alone, each the lockstep flight of that condition and seed."""
+    scenario = load_scenario("step-roll")
+    conditions = (Impairment(), Impairment(0.004, 0.001, 0.05))
+    both = TuningProblem(load_gains("smc-ga"), "roll", scenario, load_airframe(), load_model(),
+                         conditions=conditions, link_seed=3)
+    x = np.array([[92.59, 72.72]])
+    alone = [evaluate_sitl(TuningProblem(**{**both.__dict__, "conditions": (c,)}), x).objective[0]
+             for c in conditions]
+    combined = evaluate_sitl(both, x)
+    assert combined.status == ("ok",)
+    assert alone[0] != alone[1]
+    assert combined.objective[0] == pytest.approx(np.mean(alone), rel=1e-12)
+
+
+def test_the_batch_evaluator_gives_the_sitl_j_under_link_conditions():
+    """Latency-aware tuning at batch speed: with delay, jitter and loss both ways, the batch J
+    of every candidate is the J of its own lockstep pair (float32 wire rounding modelled)."""
+    warm_template()
+    conditions = (Impairment(), Impairment(0.001, 0.001, 0.05))
+    problem = TuningProblem(load_gains("smc-ga"), "roll",
+                            dataclasses.replace(load_scenario("step-roll"), duration_s=1.0),
+                            load_airframe(), load_model(), conditions=conditions, link_seed=5)
+    x = np.array([[92.59, 72.72], [60.0, 40.0], [120.0, 90.0]])
+    batch, sitl = evaluate_batch(problem, x), evaluate_sitl(problem, x)
+    assert batch.status == sitl.status == ("ok", "ok", "ok")
+    np.testing.assert_allclose(batch.objective, sitl.objective, rtol=1e-6)
