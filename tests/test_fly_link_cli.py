@@ -15,7 +15,6 @@ from pathlib import Path
 
 import pytest
 
-import tuning.flights.inprocess
 from link.config import ConfigError
 from link.shaping import Impairment
 from tuning.cli import main
@@ -113,19 +112,16 @@ def test_the_table_header_says_the_link_conditions(capsys):
     assert " 0 actuator messages lost" in impaired
 
 
-def test_inprocess_flights_get_the_conditions_in_their_setup(capsys, monkeypatch):
-    seen = []
-    real = tuning.flights.inprocess.simulate
-
-    def recording(setup, *args, **kwargs):
-        seen.append(setup)
-        return real(setup, *args, **kwargs)
-    monkeypatch.setattr(tuning.flights.inprocess, "simulate", recording)
-    data = fly_json(capsys, "step-roll", "--inprocess", "--link", "5ms,1ms,2%", "--link-seed", "4")
-    assert "link" not in data and data["link_conditions"]["seed"] == 4
-    flown = seen[-1]
-    assert flown.sensor_link == flown.actuator_link == Impairment(0.005, 0.001, 0.02)
-    assert flown.link_seed == 4
+def test_an_inprocess_flight_under_link_flags_is_the_lockstep_flight(capsys):
+    """The compiled loop flies the same seeded impairments and the float32 wire: the same J
+    and step metrics as the plant and autopilot processes, to the last bit."""
+    flags = ["step-roll", "--controller", "smc", "--link", "1ms,1ms,5%", "--link-seed", "4"]
+    inprocess, lockstep = fly_json(capsys, *flags, "--inprocess"), fly_json(capsys, *flags)
+    assert inprocess["link_conditions"] == lockstep["link_conditions"]
+    assert inprocess["link_conditions"]["seed"] == 4 and lockstep["link"]["sensor_lost"] > 0
+    assert inprocess["J"] == lockstep["J"] and inprocess["metrics"] == lockstep["metrics"]
+    plain = fly_json(capsys, "step-roll", "--controller", "smc", "--inprocess")
+    assert plain["J"] != inprocess["J"]
 
 
 def test_json_over_a_real_process_is_one_object():

@@ -159,14 +159,16 @@ def run(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     conditions = link_conditions(args)
     setup = FlightSetup(scenario, gains, load_airframe(args.airframe), model, gains_name=gains_name)
-    if conditions is not None:  # the in-process flight gets them too (in its setup)
+    if conditions is not None:
         setup = dataclasses.replace(setup, sensor_link=conditions[0],
                                     actuator_link=conditions[1], link_seed=conditions[2])
     link = None
     if args.inprocess:
-        # load the compiled kernels from numba's cache before the timed flight
-        simulate(dataclasses.replace(setup, scenario=dataclasses.replace(scenario, duration_s=0.01)))
-        log = simulate(setup)
+        # with link impairments the wire's float32 too, so the flight is the lockstep pair's
+        wire = not (setup.sensor_link.perfect and setup.actuator_link.perfect)
+        short = dataclasses.replace(setup, scenario=dataclasses.replace(scenario, duration_s=0.01))
+        simulate(short, wire_float32=wire)  # load the compiled kernels before the timed flight
+        log = simulate(setup, wire_float32=wire)
     else:
         from tuning.flights.pairs import fly_over_link
         log, link = fly_over_link(setup, realtime=args.realtime)
