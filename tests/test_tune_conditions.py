@@ -74,7 +74,8 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
     {"loop": "all", "evaluator": "batch", "seed": 7, "trials": 3, "budget": 200,
      "actuator": "esc", "scenarios": ["roll=step-roll-esc", "yaw=step-yaw-esc"],
      "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
-     "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2},
+     "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
+     "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"]},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)
@@ -124,3 +125,15 @@ def test_the_batch_evaluator_gives_the_sitl_j_under_link_conditions():
     batch, sitl = evaluate_batch(problem, x), evaluate_sitl(problem, x)
     assert batch.status == sitl.status == ("ok", "ok", "ok")
     np.testing.assert_allclose(batch.objective, sitl.objective, rtol=1e-6)
+
+
+def test_options_replace_the_base_gains_options_and_are_checked():
+    base = config(options=["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"]).base_gains()
+    smc = load_gains("smc-ga")
+    assert (base.options.saturation, base.options.mixer, base.options.tilt_limit_deg) \
+        == ("airframe", "airmode", 30.0)
+    assert base.roll == smc.roll and smc.options.saturation == "thrust"
+    with pytest.raises(ConfigError, match="--option: key 'mixer' must be one of priority, airmode"):
+        config(options=["mixer=air"]).base_gains()
+    with pytest.raises(ConfigError, match="must be KEY=VALUE"):
+        config(options=["airmode"]).base_gains()

@@ -45,6 +45,9 @@ def add_parser(sub) -> None:
     tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE",
                       help="replace a loop's tuning scenario (repeatable), e.g. "
                            "roll=step-roll-esc")
+    tune.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                      help="replace an option of the base gains (repeatable), e.g. "
+                           "saturation=airframe, mixer=airmode")
     tune.add_argument("--delays", default="0", metavar="LIST",
                       help="one-way link delays each candidate flies, both directions, e.g. "
                            "0,10ms (default 0: no link model)")
@@ -86,7 +89,7 @@ def _config(args: argparse.Namespace) -> TuneConfig:
     if len(jitter) != 1:
         raise ConfigError(f"tune: --jitter takes one duration, got {args.jitter!r}")
     return build(TuneConfig, {
-        "actuator": args.actuator or "scenario", "scenarios": args.scenario,
+        "actuator": args.actuator or "scenario", "scenarios": args.scenario, "options": args.option,
         "delays_s": delays, "jitter_s": jitter[0], "losses": losses, "combine": args.combine,
         "controller": args.controller, "loop": args.loop, "algo": args.algo,
         "trials": args.trials, "seed": args.seed, "budget": args.budget,

@@ -33,9 +33,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
-from autopilot.control.gains import (CONTROLLERS, Gains, default_preset, gains_mapping, load_gains,
-                                     write_gains)
+from autopilot.control.gains import (CONTROLLERS, Gains, Options, default_preset, gains_mapping,
+                                     load_gains, write_gains)
 from link.config import ConfigError, build, limits
 from autopilot.model import DEFAULT_MODEL, VehicleModel, load_model
 from link.shaping import Impairment
@@ -65,7 +66,8 @@ class TuneConfig:
     keeps each one's). ``scenarios``: ``LOOP=FILE`` entries replacing a loop's tuning scenario.
     Link conditions: every delay of ``delays_s`` with every loss of ``losses``, each with
     ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
-    ``combine`` (``tuning.search.problem``).
+    ``combine`` (``tuning.search.problem``). ``options``: ``KEY=VALUE`` entries replacing the
+    base gains' options (e.g. ``saturation=airframe``, ``mixer=airmode`` for the ESC vehicle).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -89,6 +91,7 @@ class TuneConfig:
     jitter_s: float = field(default=0.0, metadata=limits(ge=0))
     losses: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0, lt=1))
     combine: str = field(default="mean", metadata=limits(choices=COMBINE))
+    options: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -140,8 +143,9 @@ class TuneConfig:
             name = names.get(flag, flag)
             if getattr(self, name) != default[name]:
                 words += [f"--{flag}", text]
-        for entry in self.scenarios:
-            words += ["--scenario", entry]
+        for flag, entries in (("--scenario", self.scenarios), ("--option", self.options)):
+            for entry in entries:
+                words += [flag, entry]
         return " ".join(words)
 
     def problem(self, base: Gains, loop: str, airframe: Airframe,
@@ -156,11 +160,23 @@ class TuneConfig:
                              combine=self.combine)
 
     def base_gains(self) -> Gains:
+        """The gains the search starts from, with the ``options`` entries applied."""
         gains = load_gains(self.gains or default_preset(self.controller))
         if gains.controller != self.controller:
             raise ConfigError(f"--gains {self.gains} holds {gains.controller} gains, "
                               f"but --controller is {self.controller}")
-        return gains
+        if not self.options:
+            return gains
+        changes = {}
+        for entry in self.options:
+            key, sep, text = entry.partition("=")
+            if not sep or not key:
+                raise ConfigError(f"--option {entry!r} must be KEY=VALUE, KEY one of "
+                                  f"{', '.join(f.name for f in dataclasses.fields(Options))}")
+            changes[key] = yaml.safe_load(text)
+        options = build(Options, {**dataclasses.asdict(gains.options), **changes},
+                        source="--option")
+        return dataclasses.replace(gains, options=options)
 
     def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int) -> Optimizer:
         """A fresh GA or MPSO over the box [lower, upper] with this run's options."""
