@@ -1,0 +1,103 @@
+"""The physical-vehicle study: PD, SMC and BSC tuned by GA and MPSO for the ESC-driven ST-450.
+
+    python bench/vehicle_study.py [--trials 10] [--budget EVALS] [--workers N]
+                                  [--out runs/vehicle] [--presets]
+
+Every controller with both algorithms, all loops (roll, pitch, yaw, altitude, then position),
+on the ESC step scenarios (``step-*-esc``: from hover, through the ESCs and motors, in the
+paper's gusty wind), latency-aware (each candidate flies 0 and 10 ms one way with 1 ms jitter,
+both directions, J averaged), with the batch evaluator. Prints the wall time of each tuning
+and of the whole study, and first the batch evaluator's throughput on all workers against one
+worker, measured in the same run. ``--presets`` copies each run's best gains to
+``autopilot/presets/CONTROLLER-esc-{ga,pso}.yaml``; each file's header gives the
+``quadsitl tune`` command that made it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from link.config import build
+from tuning.search.executors import LocalExecutor
+from tuning.search.tuner import TuneConfig, TuningRun
+
+ROOT = Path(__file__).resolve().parents[1]
+CONTROLLERS = ("pd", "smc", "bsc")
+ALGOS = {"ga": "ga", "mpso": "pso"}  # our algorithm name: the paper's, in preset names
+BASE_GAINS = {"pd": "pd-esc"}  # the others start from their registered default preset
+ESC_SCENARIOS = tuple(f"{loop}=step-{loop}-esc"
+                      for loop in ("roll", "pitch", "yaw", "altitude", "position"))
+ESC_OPTIONS = ("saturation=airframe", "mixer=airmode")
+
+
+def study_config(controller: str, algo: str, trials: int, budget: int | None) -> TuneConfig:
+    """The tuning run of one controller and algorithm for the vehicle as built."""
+    return build(TuneConfig, {
+        "controller": controller, "loop": "all", "algo": algo, "trials": trials, "seed": 0,
+        "budget": budget, "evaluator": "batch", "gains": BASE_GAINS.get(controller),
+        "scenarios": list(ESC_SCENARIOS), "options": list(ESC_OPTIONS),
+        "delays_s": [0.0, 0.01], "jitter_s": 0.001}, source="vehicle study")
+
+
+def throughput(workers: int, chunk: int = 100) -> float:
+    """Batch evaluations per second of roll populations of 2 x ``chunk`` candidates (both link
+    conditions). One worker flies the two chunks one after the other, two workers one each, so
+    the ratio measures the cores, not a change of batch size."""
+    config = study_config("pd", "ga", 1, None)
+    run = TuningRun(Path(os.devnull), config, {"completed": [], "current": None, "history": []})
+    problem = run.stage_problem(0)
+    rng = np.random.default_rng(0)
+    with LocalExecutor(workers) as executor:
+        executor.evaluate(problem, rng.uniform(0.0, 10.0, (2, problem.n_vars)), "batch")  # warm
+        t0, done = time.perf_counter(), 0
+        for _ in range(3):
+            population = rng.uniform(0.0, 10.0, (2 * chunk, problem.n_vars))
+            for part in np.split(population, 2) if workers == 1 else [population]:
+                executor.evaluate(problem, part, "batch")
+            done += population.shape[0]
+        return done / (time.perf_counter() - t0)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--budget", type=int, help="most evaluations per trial and loop")
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--out", type=Path, default=Path("runs/vehicle"))
+    parser.add_argument("--presets", action="store_true",
+                        help="copy the best gains to autopilot/presets/CONTROLLER-esc-ALGO.yaml")
+    args = parser.parse_args()
+    one, many = throughput(1), throughput(args.workers)
+    print(f"batch evaluator, roll loop on step-roll-esc, 2 link conditions, chunks of 100:\n"
+          f"  1 worker: {one:7.0f} evaluations/s; {args.workers} workers: {many:7.0f} "
+          f"evaluations/s; ratio {many / one:.2f}x", flush=True)
+    began = time.perf_counter()
+    with LocalExecutor(args.workers) as executor:
+        for controller in CONTROLLERS:
+            for algo, paper_algo in ALGOS.items():
+                config = study_config(controller, algo, args.trials, args.budget)
+                run_dir = args.out / f"{controller}-esc-{paper_algo}"
+                run = (TuningRun.resume(run_dir) if (run_dir / "checkpoint.json").exists()
+                       else TuningRun.create(run_dir, config))
+                t0 = time.perf_counter()
+                summary = run.run(executor, progress=False)
+                evaluations = sum(s["mean_evaluations"] * args.trials for s in summary["stages"])
+                print(f"{controller}-esc-{paper_algo}: {time.perf_counter() - t0:6.1f} s, "
+                      f"{evaluations:.0f} evaluations; {config.command()}", flush=True)
+                if args.presets:
+                    preset = ROOT / "autopilot" / "presets" / f"{controller}-esc-{paper_algo}.yaml"
+                    shutil.copyfile(run_dir / "best-gains.yaml", preset)
+    print(f"whole study: {(time.perf_counter() - began) / 60:.1f} min on {args.workers} workers "
+          f"({args.trials} trials per loop)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
