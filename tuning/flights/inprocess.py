@@ -62,7 +62,6 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     n_ring = answers.shape[0]
     attitude_sp = np.zeros((n_vehicles, 2))
     u = np.zeros((n_vehicles, 4))
-    computed = np.zeros((n_vehicles, 4))
     command = np.zeros((n_vehicles, 4))  # what the motors hold; zero until an answer arrives
     odom = np.empty((n_vehicles, 13))
     ref = np.empty((n_vehicles, reference.shape[1]))
@@ -84,15 +83,13 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
                 odom[:] = odometry[s]
             for v in range(n_vehicles):
                 ref[v] = reference[k]  # the reference and outer tick of the stamp, not the sample
+            slot = answers[k % n_ring]  # computed straight into the ring: no copy per tick
             control_batch(kind, odom, ref, gains, model, k % outer_every == 0, position_control,
-                          attitude_sp, u, computed)
-            slot = answers[k % n_ring]
+                          attitude_sp, u, slot)
             if wire_float32:  # so are HIL_ACTUATOR_CONTROLS' controls
                 for v in range(n_vehicles):
                     for j in range(4):
-                        slot[v, j] = np.float32(computed[v, j])
-            else:
-                slot[:] = computed
+                        slot[v, j] = np.float32(slot[v, j])
             for j in range(3):
                 held[j] = reference[k, R_EUL + j]
         # the physics steps of the tick, cut where an answer takes effect
