@@ -1,4 +1,7 @@
+from pathlib import Path
+
 import pytest
+import yaml
 
 from autopilot.model import load_model
 from plant.airframe import load_airframe
@@ -13,3 +16,13 @@ def airframe():
 def vehicle_model():
     """The autopilot's model of the ST-450 (equal in value to ``airframe``)."""
     return load_model()
+
+
+@pytest.fixture
+def short_helix_file(tmp_path) -> Path:
+    """A scenario file: the helix cut to 1 s (a trajectory, so every axis has goodness)."""
+    path = tmp_path / "helix-1s.yaml"
+    helix = Path(__file__).resolve().parents[1] / "tuning" / "scenarios" / "helix.yaml"
+    data = yaml.safe_load(helix.read_text())
+    path.write_text(yaml.safe_dump({**data, "name": "helix-1s", "duration_s": 1.0}))
+    return path

@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
 from autopilot.control.gains import load_gains
 from link.config import ConfigError
@@ -28,14 +27,6 @@ QUADSITL = [sys.executable, "-m", "tuning.cli"]
 def short_helix():
     """The helix cut to 1 s: a trajectory, so every point has goodness."""
     return dataclasses.replace(load_scenario("helix"), name="helix-1s", duration_s=1.0)
-
-
-@pytest.fixture
-def short_helix_file(tmp_path):
-    path = tmp_path / "helix-1s.yaml"
-    data = yaml.safe_load((ROOT / "tuning" / "scenarios" / "helix.yaml").read_text())
-    path.write_text(yaml.safe_dump({**data, "name": "helix-1s", "duration_s": 1.0}))
-    return path
 
 
 def test_durations_and_fractions_parse_with_units():

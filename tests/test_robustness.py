@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from autopilot.control.gains import load_gains
 from tuning.analysis import robustness as rb
@@ -27,14 +26,6 @@ from tuning.scenarios import load_scenario
 ROOT = Path(__file__).resolve().parents[1]
 QUADSITL = [sys.executable, "-m", "tuning.cli"]
 PRESETS = ("pd-ga", "smc-ga", "bsc-ga")
-
-
-@pytest.fixture
-def short_helix_file(tmp_path):
-    path = tmp_path / "helix-1s.yaml"
-    data = yaml.safe_load((ROOT / "tuning" / "scenarios" / "helix.yaml").read_text())
-    path.write_text(yaml.safe_dump({**data, "name": "helix-1s", "duration_s": 1.0}))
-    return path
 
 
 def test_errors_parse_as_signed_fractions():
