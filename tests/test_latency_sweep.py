@@ -114,6 +114,19 @@ def test_dask_local_gives_the_local_table(short_helix_file):
     assert "2/2" in local.stderr and "2/2" not in dask.stderr  # the bar: stderr, or nothing
 
 
+def test_the_inprocess_sweep_gives_the_lockstep_table(short_helix_file):
+    """Same points, same numbers: goodness, J, divergence and the loop latency (from the same
+    delay lines), with delay, jitter and loss, including a point that diverges."""
+    common = [str(short_helix_file), "--gains", "smc-ga,pd-ga", "--delays", "0,4ms",
+              "--jitter", "1ms", "--loss", "5%", "--seed", "3", "--json", "--no-progress"]
+    lockstep, inprocess = _sweep(*common), _sweep(*common, "--inprocess")
+    assert lockstep.returncode == 0 and inprocess.returncode == 0, inprocess.stderr
+    ours, theirs = json.loads(inprocess.stdout), json.loads(lockstep.stdout)
+    assert ours == theirs
+    assert [p["diverged"] for p in ours["points"]] == [False, False, False, True]
+    assert ours["points"][1]["loop_latency_p50_s"] > 0.008
+
+
 @pytest.mark.parametrize("args, fragment", [
     (["--gains", "pd-ga,pd-ga"], "quadsitl: error: --gains: pd-ga given twice"),
     (["--gains", "pd-zz"], "quadsitl: error: --gains: unknown gain preset 'pd-zz' (presets: "),

@@ -17,11 +17,15 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from autopilot.control.gains import Gains, default_preset, load_gains
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
 from tuning.analysis.scoring import score
+from tuning.flights.inprocess import simulate
+from tuning.flights.link_schedule import link_schedule, loop_latencies_s
 from tuning.flights.pairs import fly_over_link
 from tuning.flights.setup import FlightSetup
 from tuning.scenarios import Scenario
@@ -82,19 +86,30 @@ PointMap = Callable[[Callable[..., SweepPoint], Sequence[tuple]], Iterable[tuple
 
 def fly_point(scenario: Scenario, gains_name: str, gains: Gains, delay_s: float, jitter_s: float,
               loss: float, airframe: Airframe, model: VehicleModel, seed: int,
-              fork: bool = False) -> SweepPoint:
+              fork: bool = False, inprocess: bool = False) -> SweepPoint:
     """Fly one point of the sweep: a lockstep pair (spawned, or ``fork``ed from this warm
-    process) with ``delay_s`` plus up to ``jitter_s`` and ``loss`` on both directions."""
+    process) with ``delay_s`` plus up to ``jitter_s`` and ``loss`` on both directions; or, with
+    ``inprocess``, the compiled loop flying the same seeded impairments and float32 wire (the
+    same flight, ``tuning.flights.inprocess``)."""
     impairment = Impairment(delay_s, jitter_s, loss)
-    log, link = fly_over_link(FlightSetup(scenario, gains, airframe, model, gains_name=gains_name,
-                                          sensor_link=impairment, actuator_link=impairment,
-                                          link_seed=seed), fork=fork)
+    setup = FlightSetup(scenario, gains, airframe, model, gains_name=gains_name,
+                        sensor_link=impairment, actuator_link=impairment, link_seed=seed)
+    if inprocess:
+        log = simulate(setup, wire_float32=True, end_diverged=True)
+        config = setup.plant_config()
+        flown = int(np.isfinite(log.odometry[:, 0, 0]).sum())  # a diverged flight ends early
+        latencies = loop_latencies_s(link_schedule(config, setup.n_ticks), config.tick_us,
+                                     1.0 / config.physics_rate_hz, flown)
+        latency = float(np.percentile(latencies, 50)) if latencies.size else None
+        link_diverged = False
+    else:
+        log, link = fly_over_link(setup, fork=fork)
+        latency, link_diverged = link.get("loop_latency_p50_s"), link["diverged"]
     result = score(log)
     goodness = {axis: (m.goodness_pct if m.goodness_pct is not None else math.nan)
                 for axis, m in result.metrics.items()}
-    diverged = result.diverged or link["diverged"]
-    return SweepPoint(gains_name, gains.controller, delay_s, loss, goodness,
-                      link.get("loop_latency_p50_s"), diverged,
+    diverged = result.diverged or link_diverged
+    return SweepPoint(gains_name, gains.controller, delay_s, loss, goodness, latency, diverged,
                       math.nan if diverged else result.objective.total)
 
 
@@ -116,19 +131,21 @@ def thread_map(jobs: int) -> PointMap:
 def sweep(scenario: Scenario, gains: Sequence[tuple[str, Gains]], delays_s: Sequence[float],
           jitter_s: float, losses: Sequence[float], airframe: Airframe, model: VehicleModel,
           seed: int = 0, jobs: int = 2, *, map_points: PointMap | None = None, fork: bool = False,
+          inprocess: bool = False,
           on_point: Callable[[SweepPoint], None] | None = None) -> list[SweepPoint]:
     """Fly every point; the points in (gains, loss, delay) order, the order of ``gains``.
 
     ``gains`` are (name, gains) pairs (``preset_gains`` for the controllers' presets). The
     points run on ``map_points`` (default ``thread_map(jobs)``, spawned pairs; a Dask client's
-    map with ``fork`` for warm workers) and are put back in grid order, so the result does not
+    map with ``fork`` for warm workers; ``inprocess`` flies the compiled loop instead of pairs)
+    and are put back in grid order, so the result does not
     depend on where they ran; ``on_point`` is called as each one finishes (a progress bar).
     """
     names = [name for name, _ in gains]
     twice = sorted({name for name in names if names.count(name) > 1})
     if twice:
         raise ValueError(f"gains named twice: {', '.join(twice)}")
-    grid = [(scenario, name, g, d, jitter_s, loss, airframe, model, seed, fork)
+    grid = [(scenario, name, g, d, jitter_s, loss, airframe, model, seed, fork, inprocess)
             for name, g in gains for loss in losses for d in delays_s]
     points: list[SweepPoint | None] = [None] * len(grid)
     for index, point in (map_points or thread_map(jobs))(fly_point, grid):

@@ -3,7 +3,8 @@
 The points are independent lockstep flights: on threads of this process (``--jobs``, spawned
 pairs) or as tasks of a Dask cluster (``--scheduler``, ``--dask-local``: pairs forked from the
 warm workers, ``tuning.search.executors.DaskExecutor``). Either way the results come back in
-grid order, so the table is the same whatever flew it. The progress bar goes to stderr.
+grid order, so the table is the same whatever flew it. ``--inprocess`` flies the compiled loop
+with the same seeded link model instead (the same numbers). The progress bar goes to stderr.
 """
 
 from __future__ import annotations
@@ -44,6 +45,9 @@ def add_parser(sub) -> None:
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask cluster")
     where.add_argument("--dask-local", type=int, metavar="N",
                        help="start a Dask LocalCluster with N workers")
+    where.add_argument("--inprocess", action="store_true",
+                       help="fly the compiled in-process loop with the same seeded link "
+                            "impairments and float32 wire: the lockstep numbers, much faster")
     sweep.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
     sweep.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
                        help="vehicle model the autopilot designs against (default: st450)")
@@ -84,6 +88,8 @@ def dask_map(client) -> Callable:
 
 def _executor(args: argparse.Namespace):
     """(Dask executor or None, its description) of ``--scheduler``/``--dask-local``/``--jobs``."""
+    if args.inprocess:
+        return None, "in-process"
     if args.scheduler is None and args.dask_local is None:
         if args.jobs < 1:
             raise ConfigError(f"--jobs must be >= 1, got {args.jobs}")
@@ -128,7 +134,7 @@ def run(args: argparse.Namespace) -> int:
             points = ls.sweep(scenario, gains, delays, jitter, losses, airframe, model, args.seed,
                               args.jobs, on_point=lambda _point: bar.update(1),
                               map_points=dask_map(executor.client) if executor else None,
-                              fork=executor is not None)
+                              fork=executor is not None, inprocess=args.inprocess)
     finally:
         if executor is not None:
             executor.close()
@@ -137,7 +143,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(_as_json(scenario.name, jitter, args.seed, points)))
     else:
-        print(f"{scenario.name}: lockstep flights, delay and jitter on both directions, "
+        how = "in-process flights (the lockstep link model)" if args.inprocess else "lockstep flights"
+        print(f"{scenario.name}: {how}, delay and jitter on both directions, "
               f"seed {args.seed}")
         print(ls.format_sweep(points, jitter))
     return 0

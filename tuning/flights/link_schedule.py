@@ -98,3 +98,17 @@ def _schedule(sensor_link: Impairment, actuator_link: Impairment, link_seed: int
     for array in (schedule.sample_tick, schedule.applied_tick):
         array.flags.writeable = False  # shared by every flight of the condition
     return schedule
+
+
+def loop_latencies_s(schedule: LinkSchedule, tick_us: int, dt_s: float,
+                     n_ticks: int | None = None) -> np.ndarray:
+    """The loop latency of every answer that takes effect in the first ``n_ticks`` ticks
+    (default all), s: from the sensor sample it was computed from to the physics step it takes
+    effect at, computed with the plant's times (``PlantProcess._apply``), so it is the plant's
+    ``loop_latency`` of the same flight (a diverged flight ends early: pass its length)."""
+    substeps = schedule.applied_tick.size // schedule.sample_tick.size
+    applied = schedule.applied_tick[:None if n_ticks is None else n_ticks * substeps]
+    steps = np.flatnonzero(applied >= 0)
+    sample = schedule.sample_tick[schedule.applied_tick[steps]]
+    now_s = (steps // substeps) * tick_us / 1e6 + (steps % substeps) * dt_s
+    return now_s - sample * tick_us / 1e6
