@@ -14,11 +14,12 @@ import json
 import numpy as np
 
 from autopilot.control.gains import CONTROLLERS, Gains, default_preset, load_gains, preset_names
-from autopilot.model import DEFAULT_MODEL, load_model
+from autopilot.model import load_model
 from link.config import ConfigError, build
 from link.shaping import Impairment
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
 from tuning.analysis.scoring import FlightScore, score
+from tuning.cli.options import add_vehicle_options
 from tuning.flights.log import FlightLog
 from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario, scenario_names
@@ -32,11 +33,7 @@ def add_parser(sub) -> None:
                      help="inner-loop controller (default: the one of --gains, else pd)")
     fly.add_argument("--gains", help=f"preset ({', '.join(preset_names())}) or gain file; "
                                      "default CONTROLLER-ga")
-    fly.add_argument("--airframe", default=str(DEFAULT_AIRFRAME),
-                     help="airframe YAML file of the vehicle the plant simulates")
-    fly.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
-                     help="vehicle model the autopilot designs against (default: st450, equal "
-                          "to the airframe; another file flies with a model mismatch)")
+    add_vehicle_options(fly)
     fly.add_argument("--actuator", choices=("esc", "ideal"), help="override the scenario's actuator")
     fly.add_argument("--seed", type=int, help="override the scenario's wind seed")
     mode = fly.add_mutually_exclusive_group()

@@ -17,10 +17,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from autopilot.control.gains import CONTROLLERS
-from autopilot.model import DEFAULT_MODEL, load_model
+from autopilot.model import load_model
 from link.config import ConfigError
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
 from tuning.cli.fly import parse_gain_list
+from tuning.cli.options import add_vehicle_options
 from tuning.scenarios import load_scenario
 
 
@@ -48,9 +49,7 @@ def add_parser(sub) -> None:
     where.add_argument("--inprocess", action="store_true",
                        help="fly the compiled in-process loop with the same seeded link "
                             "impairments and float32 wire: the lockstep numbers, much faster")
-    sweep.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
-    sweep.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
-                       help="vehicle model the autopilot designs against (default: st450)")
+    add_vehicle_options(sweep)
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
     sweep.add_argument("--plot", metavar="FILE", help="draw goodness and latency against delay")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")

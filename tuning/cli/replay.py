@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
+from tuning.cli.options import add_vehicle_options
 
 
 def add_parser(sub) -> None:
@@ -12,7 +13,7 @@ def add_parser(sub) -> None:
     replay = sub.add_parser("replay", help="open-loop replay of a motor log through the plant")
     replay.add_argument("input", help="CSV with t,w1..w4 (rad/s) or t,u1..u4 (normalized)")
     replay.add_argument("-o", "--output", required=True, help="output CSV of the flown state")
-    replay.add_argument("--airframe", default=str(DEFAULT_AIRFRAME))
+    add_vehicle_options(replay, model=False)
 
 
 def run(args: argparse.Namespace) -> int:

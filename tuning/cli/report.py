@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from autopilot.model import DEFAULT_MODEL, load_model
+from autopilot.model import load_model
 from link.config import ConfigError
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
+from tuning.cli.options import add_vehicle_options
 
 
 def add_parser(sub) -> None:
@@ -18,9 +19,7 @@ def add_parser(sub) -> None:
                              "a tuning run against Tables 6-12")
     report.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="tuning run directory")
     report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
-    report.add_argument("--airframe", default=str(DEFAULT_AIRFRAME), help="airframe YAML file")
-    report.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
-                        help="vehicle model the autopilot designs against (default: st450)")
+    add_vehicle_options(report)
 
 
 def run(args: argparse.Namespace) -> int:

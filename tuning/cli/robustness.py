@@ -13,10 +13,11 @@ import json
 import re
 
 from autopilot.control.gains import CONTROLLERS, default_preset
-from autopilot.model import DEFAULT_MODEL, load_model
+from autopilot.model import load_model
 from link.config import ConfigError
-from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.airframe import load_airframe
 from tuning.cli.fly import parse_gain_list
+from tuning.cli.options import add_vehicle_options
 from tuning.scenarios import load_scenario, scenario_names
 
 DEFAULT_GAINS = ",".join(default_preset(c) for c in CONTROLLERS)
@@ -42,10 +43,7 @@ def add_parser(sub) -> None:
     robust.add_argument("--inertia", default=DEFAULT_ERRORS, metavar="I,...",
                         help=f"errors of the believed inertias (all three), %% or fractions, "
                              f"each > -100 %% (default {shown})")
-    robust.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
-                        help="vehicle model the errors scale (default: st450)")
-    robust.add_argument("--airframe", default=str(DEFAULT_AIRFRAME),
-                        help="airframe YAML file of the vehicle the plant simulates (the truth)")
+    add_vehicle_options(robust)  # the errors scale --model; the plant flies --airframe
     robust.add_argument("--seed", type=int, help="override the scenario's wind seed")
     mode = robust.add_mutually_exclusive_group()
     mode.add_argument("--inprocess", action="store_true",

@@ -8,11 +8,10 @@ import signal
 import sys
 
 from autopilot.control.gains import CONTROLLERS
-from autopilot.model import DEFAULT_MODEL
 from link.config import ConfigError, build
-from plant.airframe import DEFAULT_AIRFRAME
-from tuning.search.evaluators import EVALUATORS
 from tuning.analysis.latency_sweep import parse_durations, parse_fractions
+from tuning.cli.options import add_vehicle_options
+from tuning.search.evaluators import EVALUATORS
 from tuning.search.problem import COMBINE, LOOPS
 from tuning.search.tuner import ALGORITHMS, TuneConfig, TuningRun
 
@@ -36,10 +35,7 @@ def add_parser(sub) -> None:
                       help="sitl: a forked plant-autopilot pair per candidate (default); "
                            "batch: the population as one in-process flight")
     tune.add_argument("--gains", help="base gains (preset or file); default CONTROLLER-ga")
-    tune.add_argument("--airframe", default=str(DEFAULT_AIRFRAME),
-                      help="airframe YAML file of the vehicle the plant simulates")
-    tune.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
-                      help="vehicle model the autopilot designs against (default: st450)")
+    add_vehicle_options(tune)
     tune.add_argument("--actuator", choices=("esc", "ideal"),
                       help="fly every loop's scenario with this actuator (default: the scenario's)")
     tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE",
