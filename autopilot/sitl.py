@@ -34,6 +34,7 @@ import numpy as np
 
 from autopilot.control.flight_controller import FlightController
 from autopilot.control.gains import Gains
+from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
 from link.hil import odometry_array
@@ -116,7 +117,7 @@ class AutopilotProcess:
         if self.log_path is not None:
             attitude = ref[9:12].copy()
             if position_control:
-                attitude[:2] = self.controller.attitude_sp[0]
+                attitude[:2] = self.controller.outer_state[0, [O_ROLL_SP, O_PITCH_SP]]
             for key, value in (("t_us", stamp), ("odometry", odom), ("reference", ref),
                                ("attitude_ref", attitude), ("u", self.controller.u[0].copy()),
                                ("command", command.copy())):

@@ -24,6 +24,7 @@ import numpy as np
 
 def helix_flight(duration_s: float, n_vehicles: int = 1, repeat: int = 3) -> dict:
     from autopilot.control.gains import load_gains, pack_gains
+    from autopilot.control.layout import G_COUNT
     from plant.airframe import load_airframe
     from tuning.flights.inprocess import simulate
     from tuning.flights.setup import FlightSetup
@@ -33,7 +34,7 @@ def helix_flight(duration_s: float, n_vehicles: int = 1, repeat: int = 3) -> dic
     scenario = dataclasses.replace(load_scenario("helix"), duration_s=duration_s)
     gains = load_gains("pd-ga")
     rng = np.random.default_rng(0)
-    matrix = pack_gains(gains) * rng.uniform(0.9, 1.1, (n_vehicles, 16))
+    matrix = pack_gains(gains) * rng.uniform(0.9, 1.1, (n_vehicles, G_COUNT))
     short = FlightSetup.of(dataclasses.replace(scenario, duration_s=0.01), gains, airframe)
     simulate(short, n_vehicles=n_vehicles, gain_matrix=matrix)  # load compiled kernels
     walls = []

@@ -9,13 +9,16 @@ from scipy.integrate import solve_ivp
 
 from autopilot.control.controllers import control_batch
 from autopilot.control.gains import KIND, load_gains, pack_gains
+from autopilot.control.layout import (G_COUNT, G_X, G_X_KI, G_Y, G_Y_KI, M_OUTER_DT, M_SPEED_MAX,
+                                      M_SPEED_MIN, O_COUNT, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
+                                      R_POS, R_VEL, pack_model)
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.layout import M_SPEED_MAX, M_SPEED_MIN, R_POS, R_VEL, pack_model
 from autopilot.control.outer import position_law
+from plant.wind import WindParams
+from tuning.analysis.scoring import axis_signals
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
 from tuning.scenarios import load_scenario
-from tuning.analysis.scoring import axis_signals
 
 
 def forward_eq8(speed, af):
@@ -68,6 +71,13 @@ def test_mixer_sacrifices_yaw_before_thrust_and_roll(airframe, vehicle_model):
     assert 0 < got[3] < u[3]
 
 
+def outer_setpoint(meas, ref, g_vec, model, state=None):
+    """(roll, pitch) setpoints of one outer tick from a fresh (or the given) outer state."""
+    state = np.zeros(O_COUNT) if state is None else state
+    position_law(meas, ref, g_vec, model, state)
+    return state[O_ROLL_SP], state[O_PITCH_SP]
+
+
 @pytest.mark.parametrize("yaw_deg", [0.0, 30.0, -120.0, 179.0])
 def test_outer_loop_inverts_thrust_direction_exactly(airframe, vehicle_model, yaw_deg):
     gains = load_gains("pd-ga")
@@ -79,7 +89,7 @@ def test_outer_loop_inverts_thrust_direction_exactly(airframe, vehicle_model, ya
     ref = np.zeros(18)
     ref[R_POS:R_POS + 2] = [0.21, -0.13]  # a 2-4 m/s^2 demand, inside the tilt limit
     ref[R_VEL:R_VEL + 2] = [0.1, 0.05]
-    roll, pitch = position_law(meas, ref, g_vec, model)
+    roll, pitch = outer_setpoint(meas, ref, g_vec, model)
     ax = gains.x.kp * 0.21 + gains.x.kd * 0.1
     ay = gains.y.kp * -0.13 + gains.y.kd * 0.05
     # thrust m g / (cos roll cos pitch) along -z_body of R = Rz(yaw) Ry(pitch) Rx(roll)
@@ -95,7 +105,7 @@ def test_outer_loop_respects_the_tilt_limit(airframe, vehicle_model):
     model = pack_model(vehicle_model, gains.options)
     ref = np.zeros(18)
     ref[R_POS:R_POS + 2] = [50.0, 40.0]
-    roll, pitch = position_law(np.zeros(12), ref, pack_gains(gains), model)
+    roll, pitch = outer_setpoint(np.zeros(12), ref, pack_gains(gains), model)
     tilt = math.acos(math.cos(roll) * math.cos(pitch))
     assert tilt == pytest.approx(math.radians(20.0), rel=1e-9)
 
@@ -154,12 +164,93 @@ def test_batch_control_equals_single_vehicle_calls(airframe, vehicle_model):
     odom[:, 10:13] = rng.normal(0, 0.5, (n, 3))
     odom[:, :6] = rng.normal(0, 1, (n, 6))
     ref = rng.normal(0, 0.2, (n, 18))
-    matrix = pack_gains(gains) * rng.uniform(0.5, 1.5, (n, 16))
-    u, cmd, sp = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 2))
+    matrix = pack_gains(gains) * rng.uniform(0.5, 1.5, (n, G_COUNT))
+    matrix[:, [G_X_KI, G_Y_KI]] = rng.uniform(0.5, 2.0, (n, 2))
+    u, cmd, sp = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, O_COUNT))
     kind = KIND[gains.controller]
     control_batch(kind, odom, ref, matrix, model, True, True, sp, u, cmd)
     for i in range(n):
-        u1, c1, s1 = np.zeros((1, 4)), np.zeros((1, 4)), np.zeros((1, 2))
+        u1, c1, s1 = np.zeros((1, 4)), np.zeros((1, 4)), np.zeros((1, O_COUNT))
         control_batch(kind, odom[i:i + 1], ref[i:i + 1], matrix[i:i + 1], model, True, True, s1, u1,
                       c1)
         assert np.array_equal(u1[0], u[i]) and np.array_equal(c1[0], cmd[i])
+        assert np.array_equal(s1[0], sp[i])
+
+
+def _hold_in_steady_wind(airframe, vehicle_model, ki: float, force_n=(0.3, -0.2, 0.0)):
+    """Hover at the step-position target for 30 s in a constant wind force; the log."""
+    scenario = dataclasses.replace(load_scenario("step-position"), duration_s=30.0,
+                                   wind=WindParams(mean_force_n=force_n))
+    gains = load_gains("pd-ga")
+    gains = dataclasses.replace(gains, x=dataclasses.replace(gains.x, ki=ki),
+                                y=dataclasses.replace(gains.y, ki=ki))
+    return simulate(FlightSetup(scenario, gains, airframe, vehicle_model)), gains
+
+
+def test_a_steady_wind_leaves_the_pd_position_loop_its_closed_form_offset(airframe, vehicle_model):
+    """Without integral, at rest kp e = -F / m per axis (eq. 51-52 balancing the wind force F)."""
+    log, gains = _hold_in_steady_wind(airframe, vehicle_model, ki=0.0)
+    last = log.t_s >= log.t_s[-1] - 2.0
+    error = (log.reference[last, None, :2] - log.odometry[last, 0, :2]).mean(axis=0)[0]
+    expected = -np.array([0.3, -0.2]) / (airframe.mass_kg * np.array([gains.x.kp, gains.y.kp]))
+    assert error == pytest.approx(expected, rel=0.02)
+
+
+def test_the_position_integral_removes_the_steady_wind_offset(airframe, vehicle_model):
+    """PID per axis, s^3 + kd s^2 + kp s + ki stable (kd kp > ki): a constant force leaves no
+    offset. With ki = kp / 2 the integral's mode has long decayed in the 30 s hold."""
+    log, gains = _hold_in_steady_wind(airframe, vehicle_model, ki=0.5 * load_gains("pd-ga").x.kp)
+    last = log.t_s >= log.t_s[-1] - 2.0
+    error = np.abs(log.reference[last, None, :2] - log.odometry[last, 0, :2]).max(axis=0)[0]
+    pd_offset = 0.2 / (airframe.mass_kg * max(gains.x.kp, gains.y.kp))
+    assert error.max() < 0.01 * pd_offset
+
+
+def test_the_position_integral_is_forward_euler_and_stops_at_the_tilt_limit(vehicle_model):
+    gains = load_gains("pd-ga")
+    model = pack_model(vehicle_model, gains.options)
+    g_vec = pack_gains(gains)
+    g_vec[G_X_KI], g_vec[G_Y_KI] = 0.5, 0.25
+    state = np.zeros(O_COUNT)
+    ref = np.zeros(18)
+    ref[R_POS:R_POS + 2] = [0.02, -0.01]  # far inside the tilt limit
+    for tick in range(1, 4):
+        position_law(np.zeros(12), ref, g_vec, model, state)
+        assert state[[O_INT_X, O_INT_Y]] == pytest.approx(
+            tick * model[M_OUTER_DT] * np.array([0.02, -0.01]), rel=1e-12)
+    before = state[[O_INT_X, O_INT_Y]].copy()
+    ref[R_POS:R_POS + 2] = [80.0, -60.0]  # a demand beyond the tilt limit: the integral holds
+    position_law(np.zeros(12), ref, g_vec, model, state)
+    assert np.array_equal(state[[O_INT_X, O_INT_Y]], before)
+
+
+def test_the_position_integral_share_never_exceeds_the_tilt_acceleration(vehicle_model):
+    gains = load_gains("pd-ga")
+    model = pack_model(vehicle_model, gains.options)
+    g_vec = pack_gains(gains)
+    g_vec[[G_X, G_X + 1, G_Y, G_Y + 1]] = 0.0  # integral only: the demand is ki * integral
+    g_vec[G_X_KI] = g_vec[G_Y_KI] = 2.0
+    state = np.zeros(O_COUNT)
+    ref = np.zeros(18)
+    ref[R_POS] = 1.0
+    cap = vehicle_model.gravity_m_s2 * math.tan(math.radians(gains.options.tilt_limit_deg))
+    for _ in range(20000):
+        position_law(np.zeros(12), ref, g_vec, model, state)
+    assert 2.0 * state[O_INT_X] == pytest.approx(cap, rel=1e-12)
+    assert state[O_INT_Y] == 0.0
+
+
+def test_leaving_position_control_resets_the_position_integral(vehicle_model):
+    gains = load_gains("pd-ga")
+    model = pack_model(vehicle_model, gains.options)
+    g_vec = pack_gains(gains)[None].copy()
+    g_vec[0, G_X_KI] = 1.0
+    odom = np.zeros((1, 13))
+    odom[0, 6] = 1.0
+    ref = np.zeros((1, 18))
+    ref[0, R_POS] = 0.05
+    state, u, cmd = np.zeros((1, O_COUNT)), np.zeros((1, 4)), np.zeros((1, 4))
+    control_batch(KIND["pd"], odom, ref, g_vec, model, True, True, state, u, cmd)
+    assert state[0, O_INT_X] > 0.0
+    control_batch(KIND["pd"], odom, ref, g_vec, model, True, False, state, u, cmd)
+    assert state[0, O_INT_X] == 0.0

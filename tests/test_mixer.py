@@ -16,6 +16,7 @@ from autopilot.control.gains import load_gains, preset_names
 from autopilot.control.layout import M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_U1_MAX, M_U1_MIN, pack_model
 from autopilot.control.mixer import mix, mix_airmode, saturate
 from autopilot.control.options import Options
+from autopilot.control.outer import PositionLoop
 from autopilot.control.pd import PdLoop
 from plant.airframe import pack
 from plant.motors import esc_pwm, motor_speed, trim_integral
@@ -310,7 +311,7 @@ def edge_gains(mixer: str):
     mixer on helix-esc."""
     base = load_gains("pd-esc")
     return dataclasses.replace(base, roll=PdLoop(2.5, 0.4), pitch=PdLoop(2.5, 0.4),
-                               x=PdLoop(3.5, 4.0), y=PdLoop(3.5, 4.0),
+                               x=PositionLoop(3.5, 4.0), y=PositionLoop(3.5, 4.0),
                                options=dataclasses.replace(base.options, mixer=mixer))
 
 

@@ -27,7 +27,7 @@ from autopilot.control.gains import (CONTROLLERS, G_COUNT, G_EXTRA, INNER_LOOPS,
 from autopilot.control.inner import loop_errors, measurement
 from autopilot.control.layout import N_MEAS, pack_model
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.pd import PdLoop
+from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import Controller, extra_field, param_tag, tuned_fields
 from autopilot.gcs.parameters import Parameters, gain_field
 from link.config import ConfigError
@@ -42,6 +42,8 @@ LEGACY_GAIN_PARAMS = (
     + [f"SMC_{loop}_{g}" for loop in ("ALT", "ROLL", "PITCH", "YAW") for g in ("K1", "K2", "BND")]
     + [f"BSC_{loop}_{g}" for loop in ("ALT", "ROLL", "PITCH", "YAW") for g in ("C1", "C2")]
     + [f"POS_{loop}_{g}" for loop in ("X", "Y") for g in ("KP", "KD")])
+# added since: the position loops' integral gain
+NEW_GAIN_PARAMS = ["POS_X_KI", "POS_Y_KI"]
 
 
 def random_odometry(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -71,7 +73,7 @@ def test_kind_preset_and_gain_class_agree(kind, spec):
     for loop in INNER_LOOPS:
         assert type(getattr(gains, loop)) is spec.loop
     for loop in POSITION_LOOPS:
-        assert type(getattr(gains, loop)) is PdLoop
+        assert type(getattr(gains, loop)) is PositionLoop
     # the law lives in the module that defines the loop class and the record
     module = inspect.getmodule(spec.law.py_func)
     assert module is inspect.getmodule(spec.loop) and module.CONTROLLER is spec
@@ -133,9 +135,11 @@ def test_parameter_names_come_from_the_loop_fields(kind, spec):
     assert params.value("AP_CONTROLLER") == kind
 
 
-def test_parameter_names_are_those_before_the_registry():
+def test_parameter_names_are_those_before_the_registry_and_the_position_integral():
     names = [s.name for s in Parameters(load_gains(default_preset())).specs]
-    assert [n for n in names if gain_field(n)] == LEGACY_GAIN_PARAMS
+    gain_names = [n for n in names if gain_field(n)]
+    assert [n for n in gain_names if n not in NEW_GAIN_PARAMS] == LEGACY_GAIN_PARAMS
+    assert sorted(set(gain_names) - set(LEGACY_GAIN_PARAMS)) == NEW_GAIN_PARAMS
 
 
 def test_dispatch_source_is_an_if_chain_over_the_registry():

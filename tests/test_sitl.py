@@ -253,7 +253,11 @@ def test_actuator_stream_lost_spins_the_motors_down(tmp_path):
     autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
                       '{"kind": "steps", "axis": "altitude", "times_s": [0], "values": [0]}')
     try:
-        time.sleep(2.0)
+        # the plant's clock starts with its autopilot's first packet; then 1 s (500 ticks) of
+        # real-time flight, far more than the 100 ticks checked, before the autopilot dies
+        line = plant.stdout.readline()
+        assert "flying" in line, line
+        time.sleep(1.0)
         autopilot.kill()
         assert plant.wait(15) == 0
         data = np.load(log)

@@ -25,7 +25,8 @@ import numpy as np
 
 from autopilot.control import bsc, pd, smc
 from autopilot.control.inner import loop_errors, measurement
-from autopilot.control.layout import N_MEAS, N_REF, R_EUL, R_EUL_ACC, R_EUL_RATE
+from autopilot.control.layout import (N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP, R_EUL, R_EUL_ACC,
+                                      R_EUL_RATE)
 from autopilot.control.mixer import mix, saturate
 from autopilot.control.outer import position_law
 from autopilot.control.registration import Controller
@@ -92,14 +93,15 @@ def _expand_dispatch(template: Callable[..., None]) -> Callable[..., None]:
 
 def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarray,
                   model: np.ndarray, run_outer: bool, position_control: bool,
-                  attitude_sp: np.ndarray, u_out: np.ndarray, command_out: np.ndarray) -> None:
+                  outer_state: np.ndarray, u_out: np.ndarray, command_out: np.ndarray) -> None:
     """Compute virtual inputs ``u_out`` (N, 4) and motor commands ``command_out`` (N, 4).
 
     ``kind`` is the controller's index in ``REGISTRY``; ``odom`` (N, 13) and ``ref`` (N, 18) as
-    in ``autopilot.control.layout``; ``gains`` (N, 16). With ``position_control`` the roll/pitch
+    in ``autopilot.control.layout``; ``gains`` (N, 18). With ``position_control`` the roll/pitch
     references come from the outer loop, recomputed when ``run_outer`` and held in
-    ``attitude_sp`` (N, 2) between outer ticks. Compiled with the ``call_law`` line expanded
-    into the registry's if-chain (``_expand_dispatch``).
+    ``outer_state`` (N, 4; layout ``O_*``) between outer ticks; without it the outer loop's
+    error integrals are reset, so a position hold starts from none. Compiled with the
+    ``call_law`` line expanded into the registry's if-chain (``_expand_dispatch``).
     """
     meas = np.empty(N_MEAS)
     r = np.empty(N_REF)
@@ -109,11 +111,14 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
         r[:] = ref[n]
         if position_control:
             if run_outer:
-                attitude_sp[n, 0], attitude_sp[n, 1] = position_law(meas, r, gains[n], model)
+                position_law(meas, r, gains[n], model, outer_state[n])
             for i in range(2):
-                r[R_EUL + i] = attitude_sp[n, i]
+                r[R_EUL + i] = outer_state[n, O_ROLL_SP + i]
                 r[R_EUL_RATE + i] = 0.0
                 r[R_EUL_ACC + i] = 0.0
+        else:
+            outer_state[n, O_INT_X] = 0.0
+            outer_state[n, O_INT_Y] = 0.0
         loop_errors(meas, r, e, de, acc)
         u = u_out[n]
         call_law(kind, meas, e, de, acc, gains[n], model, u)

@@ -11,14 +11,14 @@ import numpy as np
 
 from autopilot.control.controllers import control_batch
 from autopilot.control.gains import KIND, Gains, pack_gains, rate_divisors
-from autopilot.control.layout import pack_model
+from autopilot.control.layout import O_COUNT, pack_model
 from autopilot.model import VehicleModel
 
 
 class FlightController:
     """Nested-loop controller for ``n_vehicles`` sharing a controller kind and options.
 
-    ``gain_matrix`` (n_vehicles, 16) overrides the packed gains per vehicle (the tuner's
+    ``gain_matrix`` (n_vehicles, 18) overrides the packed gains per vehicle (the tuner's
     population); by default every vehicle flies ``gains``.
     """
 
@@ -34,7 +34,7 @@ class FlightController:
         if self.gain_matrix.shape != (n_vehicles, packed.size):
             raise ValueError(f"gain_matrix must have shape ({n_vehicles}, {packed.size}), "
                              f"got {self.gain_matrix.shape}")
-        self.attitude_sp = np.zeros((n_vehicles, 2))
+        self.outer_state = np.zeros((n_vehicles, O_COUNT))
         self.u = np.zeros((n_vehicles, 4))
         self.command = np.zeros((n_vehicles, 4))
 
@@ -43,6 +43,6 @@ class FlightController:
         """Motor commands (n_vehicles, 4) for odometry (n, 13) and reference (18,) or (n, 18)."""
         ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
         control_batch(self.kind, odometry, ref, self.gain_matrix, self.model,
-                      tick % self.outer_every == 0, position_control, self.attitude_sp,
+                      tick % self.outer_every == 0, position_control, self.outer_state,
                       self.u, self.command)
         return self.command

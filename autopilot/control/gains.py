@@ -3,8 +3,9 @@
 A gain file names its controller (one of ``controllers.REGISTRY``) and gives each of its
 altitude, roll, pitch and yaw loops the fields of that controller's loop class, with the
 paper's names: PD ``kp, kd`` (Table 10), SMC ``k1, k2`` and an optional boundary-layer width
-(Table 11), BSC ``c1, c2`` (Table 12). The outer position loop is PD for every controller
-(``x`` and ``y``, ``kp, kd``; the tables call them k_x1, k_x2 or c_x1, c_x2). ``options``
+(Table 11), BSC ``c1, c2`` (Table 12). The outer position loop is the same for every
+controller (``x`` and ``y``: ``kp, kd``, the tables' k_x1, k_x2 or c_x1, c_x2, and an optional
+integral gain ``ki``, 0 in the paper). ``options``
 holds loop rates, limits and the readings of the paper that its print leaves open (see
 ``Options``). Names, kinds and loop classes of the controllers all come from the registry.
 """
@@ -24,7 +25,7 @@ from autopilot.control.controllers import REGISTRY
 from autopilot.control.layout import (G_ALT, G_BOUNDARY, G_COUNT, G_EXTRA, G_PITCH, G_ROLL,  # noqa: F401
                                       G_X, G_Y, G_YAW)
 from autopilot.control.options import Options
-from autopilot.control.pd import PdLoop
+from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import Controller, extra_field, tuned_fields
 from link.config import ConfigError, build, builtin_names, read_yaml, resolve
 
@@ -53,8 +54,8 @@ def default_preset(controller: str | None = None) -> str:
 class _Shared:
     """What every gain file has besides its inner loops: position gains, name and options."""
 
-    x: PdLoop
-    y: PdLoop
+    x: PositionLoop
+    y: PositionLoop
     controller: str
     source: str = ""
     options: Options = Options()
@@ -80,8 +81,8 @@ class Gains(_Shared):
                 raise ValueError(f"{name} of {self.controller} gains must be a "
                                  f"{loop_class.__name__}, got {getattr(self, name)!r}")
         for name in POSITION_LOOPS:
-            if not isinstance(getattr(self, name), PdLoop):
-                raise ValueError(f"{name} must be a PdLoop, got {getattr(self, name)!r}")
+            if not isinstance(getattr(self, name), PositionLoop):
+                raise ValueError(f"{name} must be a PositionLoop, got {getattr(self, name)!r}")
 
 
 _SHARED = tuple(f.name for f in dataclasses.fields(_Shared))
@@ -126,8 +127,8 @@ def load_gains(name_or_path: str | Path) -> Gains:
 def pack_gains(gains: Gains) -> np.ndarray:
     """Flatten gains into the vector of the compiled laws (layout ``G_*``).
 
-    Per loop (``INNER_LOOPS`` then ``POSITION_LOOPS``) its two tuned gains; per inner loop its
-    extra setting, if its loop class has one, at ``G_EXTRA + i``.
+    Per loop (``INNER_LOOPS`` then ``POSITION_LOOPS``) its two tuned gains; per loop its extra
+    setting, if its loop class has one, at ``G_EXTRA + i``.
     """
     out = np.zeros(G_COUNT)
     for i, name in enumerate(INNER_LOOPS + POSITION_LOOPS):
@@ -135,7 +136,7 @@ def pack_gains(gains: Gains) -> np.ndarray:
         first, second = tuned_fields(type(loop))
         out[2 * i], out[2 * i + 1] = getattr(loop, first.name), getattr(loop, second.name)
         extra = extra_field(type(loop))
-        if extra is not None and name in INNER_LOOPS:
+        if extra is not None:
             out[G_EXTRA + i] = getattr(loop, extra.name)
     return out
 

@@ -12,9 +12,10 @@ Reference (18 values): position (3), velocity (3), acceleration (3), Euler angle
 rates (3), Euler accelerations (3). With position control on, the outer loop overwrites the
 roll and pitch references (and their derivatives with zero).
 
-Gains (16 values, ``G_*``, built by ``gains.pack_gains``): the two tuned gains of each loop in
-the order altitude, roll, pitch, yaw, x, y; then the extra setting of each inner loop (same
-order; SMC's boundary width, 0 for loops without one).
+Gains (18 values, ``G_*``, built by ``gains.pack_gains``): the two tuned gains of each loop in
+the order altitude, roll, pitch, yaw, x, y; then the extra setting of each loop (same order;
+SMC's boundary width, the position loops' integral gain, 0 for loops without one).
+Outer-loop state (``O_*``, per vehicle): what the position loop holds between its ticks.
 """
 
 from __future__ import annotations
@@ -27,7 +28,8 @@ from autopilot.control.options import Options
 from autopilot.model import VehicleModel
 
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
- M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_COUNT) = range(19)
+ M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
+ M_COUNT) = range(20)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -39,7 +41,11 @@ R_POS, R_VEL, R_ACC, R_EUL, R_EUL_RATE, R_EUL_ACC = 0, 3, 6, 9, 12, 15
 (G_ALT, G_ROLL, G_PITCH, G_YAW, G_X, G_Y) = (0, 2, 4, 6, 8, 10)
 G_EXTRA = 12
 G_BOUNDARY = G_EXTRA  # SMC's name for its loops' extra setting
-G_COUNT = 16
+G_X_KI, G_Y_KI = G_EXTRA + 4, G_EXTRA + 5  # the position loops' extra setting: integral gain
+G_COUNT = 18
+# the outer loop's state per vehicle, held between ticks: its roll and pitch setpoints (rad)
+# and the integrals of the x and y position errors (m s)
+O_ROLL_SP, O_PITCH_SP, O_INT_X, O_INT_Y, O_COUNT = range(5)
 
 
 def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
@@ -70,4 +76,5 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     else:
         out[M_U1_MAX] = options.max_thrust_to_weight * model.mass_kg * model.gravity_m_s2
     out[M_TX_MAX], out[M_TY_MAX], out[M_TZ_MAX] = model.torque_max_nm
+    out[M_OUTER_DT] = 1.0 / options.outer_rate_hz
     return out

@@ -1,39 +1,73 @@
-"""Outer loop: PD position control producing the roll and pitch references (eq. 51-55)."""
+"""Outer loop: PID position control producing the roll and pitch references (eq. 51-55)."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+
+from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_G, M_OUTER_DT, M_TILT_MAX,
+                                      O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP, R_POS, R_VEL)
+from autopilot.control.registration import gain
 from link.jit import kernel
 
-from autopilot.control.layout import G_X, G_Y, M_G, M_TILT_MAX, R_POS, R_VEL
+
+@dataclass(frozen=True)
+class PositionLoop:
+    """Gains of the x or y position loop: ``kp`` (1/s^2) and ``kd`` (1/s), the k_x1, k_x2 of
+    Tables 10-12, and the integral gain ``ki`` (1/s^3). The paper's tables have no integral
+    (``ki`` 0, the default); the ESC-driven vehicle needs one to hold its track in wind."""
+
+    kp: float = gain()
+    kd: float = gain()
+    ki: float = gain(default=0.0)
 
 
 @kernel
-def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray,
-                 model: np.ndarray) -> tuple[float, float]:
-    """Roll and pitch references (rad) that produce the PD accelerations of eq. (51)-(52).
+def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, model: np.ndarray,
+                 state: np.ndarray) -> None:
+    """Roll and pitch references (rad) that produce the PID accelerations of eq. (51)-(52).
 
-    a_x = kp_x (x_d - x) + kd_x (dx_d - dx), likewise a_y (the integral gains are zero, as in
-    Table 10-12). The thrust direction of eq. (53)-(54), with the altitude loop holding
-    U1 cos(phi) cos(theta) = m g, gives in the heading frame of the current yaw psi
+    a_x = kp_x (x_d - x) + kd_x (dx_d - dx) + ki_x int (x_d - x) dt, likewise a_y (NED, m/s^2).
+    Eq. (51)-(52) print the PD part; ``ki`` 0 gives them exactly. The thrust direction of eq.
+    (53)-(54), with the altitude loop holding U1 cos(phi) cos(theta) = m g, gives in the
+    heading frame of the current yaw psi
         a_fwd = -g tan(theta),   a_right = g tan(phi) / cos(theta),
     which is inverted exactly: theta_d = atan(-a_fwd / g), phi_d = atan(a_right cos(theta_d) / g).
     (Eq. 55 is its small-angle form.) The horizontal demand is first scaled, keeping its
     direction, to at most g tan(tilt limit), so the commanded tilt never exceeds the limit.
+
+    ``state`` (layout ``O_*``) holds the setpoints written here and the error integrals. The
+    integrals are anti-windup guarded as PX4's velocity integrator is: they do not grow while
+    the demand is at the tilt limit, and each one's share ki * int stays within that limit.
+    The step is forward Euler over the outer period (``model[M_OUTER_DT]``).
     """
-    ax = g[G_X] * (ref[R_POS] - meas[0]) + g[G_X + 1] * (ref[R_VEL] - meas[6])
-    ay = g[G_Y] * (ref[R_POS + 1] - meas[1]) + g[G_Y + 1] * (ref[R_VEL + 1] - meas[7])
+    ex, ey = ref[R_POS] - meas[0], ref[R_POS + 1] - meas[1]
+    ax = g[G_X] * ex + g[G_X + 1] * (ref[R_VEL] - meas[6]) + g[G_X_KI] * state[O_INT_X]
+    ay = g[G_Y] * ey + g[G_Y + 1] * (ref[R_VEL + 1] - meas[7]) + g[G_Y_KI] * state[O_INT_Y]
     grav = model[M_G]
     cap = grav * math.tan(model[M_TILT_MAX])
     norm = math.hypot(ax, ay)
     if norm > cap:
         ax *= cap / norm
         ay *= cap / norm
+    else:
+        dt = model[M_OUTER_DT]
+        state[O_INT_X] = _clamped(state[O_INT_X] + ex * dt, cap, g[G_X_KI])
+        state[O_INT_Y] = _clamped(state[O_INT_Y] + ey * dt, cap, g[G_Y_KI])
     cy, sy = math.cos(meas[5]), math.sin(meas[5])
     fwd = cy * ax + sy * ay
     right = -sy * ax + cy * ay
     pitch = math.atan(-fwd / grav)
-    roll = math.atan(right * math.cos(pitch) / grav)
-    return roll, pitch
+    state[O_PITCH_SP] = pitch
+    state[O_ROLL_SP] = math.atan(right * math.cos(pitch) / grav)
+
+
+@kernel
+def _clamped(integral: float, cap: float, ki: float) -> float:
+    """``integral`` limited so that |ki * integral| <= cap (unchanged when ki is 0)."""
+    if ki <= 0.0:
+        return 0.0
+    limit = cap / ki
+    return min(max(integral, -limit), limit)

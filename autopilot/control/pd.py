@@ -1,7 +1,6 @@
 """PD inner loop (paper eq. 21) with hover feed-forward and tilt compensation on altitude.
 
-Registers the ``pd`` controller. ``PdLoop`` is also the loop class of the outer position loop
-of every controller.
+Registers the ``pd`` controller.
 """
 
 from __future__ import annotations
@@ -10,11 +9,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from link.jit import kernel
 
 from autopilot.control.inner import MIN_TILT_COS
 from autopilot.control.layout import G_ALT, G_PITCH, G_ROLL, G_YAW, M_ATT_SCALE, M_G, M_MASS
 from autopilot.control.registration import Controller, gain
+from link.jit import kernel
 
 
 @dataclass(frozen=True)

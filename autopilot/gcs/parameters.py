@@ -32,7 +32,7 @@ from autopilot.control.flight_controller import FlightController
 from autopilot.control.gains import (CONTROLLERS, INNER_LOOPS, KIND, POSITION_LOOPS, Gains,
                                      load_gains, pack_gains)
 from autopilot.control.layout import M_TILT_MAX
-from autopilot.control.pd import PdLoop
+from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import param_tag
 from autopilot.model import VehicleModel
 
@@ -107,7 +107,7 @@ def gain_field(name: str) -> tuple[str, str, str] | None:
     loop_tag, _, field_tag = rest.partition("_")
     loops = {v: k for k, v in LOOP_TAG.items()}
     if prefix == POSITION_PREFIX:
-        kind, loop_class, allowed = POSITION_PREFIX.lower(), PdLoop, POSITION_LOOPS
+        kind, loop_class, allowed = POSITION_PREFIX.lower(), PositionLoop, POSITION_LOOPS
     else:
         spec = next((c for c in REGISTRY if c.prefix == prefix), None)
         if spec is None:

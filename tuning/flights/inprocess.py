@@ -22,7 +22,7 @@ import numpy as np
 
 from autopilot.control.controllers import control_batch
 from autopilot.control.flight_controller import FlightController
-from autopilot.control.layout import R_EUL
+from autopilot.control.layout import O_COUNT, O_PITCH_SP, O_ROLL_SP, R_EUL
 from link.jit import kernel
 from plant.airframe import pack
 from plant.integrator import step_batch
@@ -60,7 +60,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     """
     n_vehicles = x.shape[0]
     n_ring = answers.shape[0]
-    attitude_sp = np.zeros((n_vehicles, 2))
+    outer_state = np.zeros((n_vehicles, O_COUNT))
     u = np.zeros((n_vehicles, 4))
     command = np.zeros((n_vehicles, 4))  # what the motors hold; zero until an answer arrives
     odom = np.empty((n_vehicles, 13))
@@ -85,7 +85,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
                 ref[v] = reference[k]  # the reference and outer tick of the stamp, not the sample
             slot = answers[k % n_ring]  # computed straight into the ring: no copy per tick
             control_batch(kind, odom, ref, gains, model, k % outer_every == 0, position_control,
-                          attitude_sp, u, slot)
+                          outer_state, u, slot)
             if wire_float32:  # so are HIL_ACTUATOR_CONTROLS' controls
                 for v in range(n_vehicles):
                     for j in range(4):
@@ -107,8 +107,8 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
         command_log[k] = command
         for v in range(n_vehicles):
             if position_control:
-                attitude_ref[k, v, 0] = attitude_sp[v, 0]
-                attitude_ref[k, v, 1] = attitude_sp[v, 1]
+                attitude_ref[k, v, 0] = outer_state[v, O_ROLL_SP]
+                attitude_ref[k, v, 1] = outer_state[v, O_PITCH_SP]
             else:
                 attitude_ref[k, v, 0] = held[0]
                 attitude_ref[k, v, 1] = held[1]
@@ -121,7 +121,7 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1, gain_matrix: np.ndarray | 
 
     The plant starts as the plant process would (``setup.plant_config()``: the same initial
     state, seeded wind and seeded link impairments); the autopilot believes ``setup.model``.
-    ``gain_matrix`` (n_vehicles, 16) gives each vehicle its own packed gains (same controller
+    ``gain_matrix`` (n_vehicles, 18) gives each vehicle its own packed gains (same controller
     kind and options as ``setup.gains``); every vehicle flies the same impairment schedule,
     the one its own lockstep pair would. ``wire_float32`` rounds the odometry the autopilot
     sees and the commands the plant applies to float32, as MAVLink does. As in

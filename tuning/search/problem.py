@@ -142,7 +142,7 @@ class TuningProblem:
         return np.where(lost, DIVERGED_PENALTY, total), lost
 
     def gain_matrix(self, candidates: np.ndarray) -> np.ndarray:
-        """Packed gains (P, 16) of a population: the base with the loop's columns replaced."""
+        """Packed gains (P, 18) of a population: the base with the loop's columns replaced."""
         candidates = np.atleast_2d(np.asarray(candidates, dtype=float))
         if candidates.shape[1] != self.n_vars:
             raise ValueError(f"{self.loop} candidates have {self.n_vars} columns, "
