@@ -254,3 +254,24 @@ def test_leaving_position_control_resets_the_position_integral(vehicle_model):
     assert state[0, O_INT_X] > 0.0
     control_batch(KIND["pd"], odom, ref, g_vec, model, True, False, state, u, cmd)
     assert state[0, O_INT_X] == 0.0
+
+
+@pytest.mark.parametrize("rate_deg_s", [45.0, 90.0])
+def test_the_tilt_rate_limit_slews_the_setpoint_to_the_unlimited_one(vehicle_model, rate_deg_s):
+    limited = options("pd-ga", tilt_rate_limit_deg_s=rate_deg_s)
+    model = pack_model(vehicle_model, limited.options)
+    free = pack_model(vehicle_model, options("pd-ga").options)
+    g_vec = pack_gains(limited)
+    meas, ref = np.zeros(12), np.zeros(18)
+    ref[R_POS:R_POS + 2] = [0.3, -0.2]
+    target = outer_setpoint(meas, ref, g_vec, free)
+    step = math.radians(rate_deg_s) / limited.options.outer_rate_hz
+    state = np.zeros(O_COUNT)
+    ticks = math.ceil(max(abs(a) for a in target) / step)
+    for tick in range(1, ticks + 1):
+        previous = state[[O_ROLL_SP, O_PITCH_SP]].copy()
+        position_law(meas, ref, g_vec, model, state)
+        moved = np.abs(state[[O_ROLL_SP, O_PITCH_SP]] - previous)
+        assert moved.max() <= step * (1 + 1e-12)
+    assert state[[O_ROLL_SP, O_PITCH_SP]] == pytest.approx(target, rel=1e-12)
+    assert ticks > 1  # the limit did act

@@ -77,3 +77,32 @@ def test_a_caller_may_stop_a_run(make):
     opt.tell(sphere(opt.ask()))
     opt.done, opt.stop_reason = True, "budget"
     assert opt.done and opt.stop_reason == "budget" and opt.evaluations > 0
+
+
+@pytest.mark.parametrize("cls, options", [(GeneticAlgorithm, GaOptions(population_size=20)),
+                                          (ParticleSwarm, PsoOptions())])
+def test_initial_rows_lead_the_first_population_and_leave_the_rest_unchanged(cls, options):
+    start = np.array([[0.5, -0.25, 1.0], [2.0, 2.0, -2.0]])
+    plain, seeded = cls(LOWER, UPPER, options, 4), cls(LOWER, UPPER, options, 4, initial=start)
+    first, first_plain = seeded.ask(), plain.ask()
+    np.testing.assert_array_equal(first[:2], start)
+    np.testing.assert_array_equal(first[2:], first_plain[2:])
+
+
+def test_a_run_started_at_the_optimum_never_loses_it():
+    """The GA keeps its elite: with the minimum among its first population its best is exact."""
+    ga = GeneticAlgorithm(LOWER, UPPER, GaOptions(population_size=20, max_generations=5), 1,
+                          initial=np.zeros(3))
+    opt, _ = drive(ga)
+    assert opt.best_f == 0.0 and np.array_equal(opt.best_x, np.zeros(3))
+
+
+@pytest.mark.parametrize("initial, message", [
+    (np.zeros(2), "at most 20 rows of 3 values"),
+    (np.zeros((21, 3)), "at most 20 rows of 3 values"),
+    (np.array([0.0, 9.0, 0.0]), "finite and within the bounds"),
+    (np.array([0.0, np.nan, 0.0]), "finite and within the bounds"),
+])
+def test_bad_initial_rows_are_refused(initial, message):
+    with pytest.raises(ValueError, match=message):
+        GeneticAlgorithm(LOWER, UPPER, GaOptions(population_size=20), 0, initial=initial)

@@ -15,6 +15,7 @@ import os
 import re
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numpy as np
@@ -25,11 +26,12 @@ from autopilot.control.gains import (CONTROLLERS, G_COUNT, G_EXTRA, INNER_LOOPS,
                                      controller_spec, default_preset, gains_from_mapping,
                                      gains_mapping, load_gains, pack_gains, write_gains)
 from autopilot.control.inner import loop_errors, measurement
-from autopilot.control.layout import N_MEAS, pack_model
+from autopilot.control.layout import N_MEAS, O_COUNT, pack_model
 from autopilot.control.mixer import mix, saturate
 from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import Controller, extra_field, param_tag, tuned_fields
-from autopilot.gcs.parameters import Parameters, gain_field
+from autopilot.control.flight_controller import FlightController
+from autopilot.gcs.parameters import Parameters, RunningController, gain_field
 from link.config import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -161,7 +163,7 @@ def test_control_batch_dispatches_to_the_registered_law(vehicle_model, kind, spe
     odom = random_odometry(rng, n)
     ref = rng.normal(0.0, 0.3, (n, 18))
     matrix = pack_gains(gains) * rng.uniform(0.5, 1.5, (n, G_COUNT))
-    u, cmd, sp = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 2))
+    u, cmd, sp = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, O_COUNT))
     control_batch(kind, odom, ref, matrix, model, False, False, sp, u, cmd)
     for i in range(n):
         meas, e, de, acc = np.empty(N_MEAS), np.empty(4), np.empty(4), np.empty(4)
@@ -186,10 +188,11 @@ import warnings
 warnings.simplefilter("error")  # a NumbaExperimentalFeatureWarning fails the probe
 import numpy as np
 from autopilot.control.controllers import control_batch
+from autopilot.control.layout import G_COUNT, M_COUNT, N_REF, O_COUNT
 n = 2
 odom = np.zeros((n, 13)); odom[:, 6] = 1.0
-control_batch(0, odom, np.zeros((n, 18)), np.zeros((n, 16)), np.ones(19), True, True,
-              np.zeros((n, 2)), np.zeros((n, 4)), np.zeros((n, 4)))
+control_batch(0, odom, np.zeros((n, N_REF)), np.zeros((n, G_COUNT)), np.ones(M_COUNT), True, True,
+              np.zeros((n, O_COUNT)), np.zeros((n, 4)), np.zeros((n, 4)))
 """
 
 
@@ -252,3 +255,20 @@ def test_the_registry_module_names_controllers_only_through_their_records():
 def test_every_controller_has_its_default_preset():
     presets = {p.stem for p in (AUTOPILOT / "presets").glob("*.yaml")}
     assert {c.default_preset for c in REGISTRY} <= presets
+
+
+@pytest.mark.parametrize("name, option, value", [("AP_TILT_MAX_DEG", "tilt_limit_deg", 20.0),
+                                                 ("AP_TILT_RATE", "tilt_rate_limit_deg_s", 90.0),
+                                                 ("POS_X_KI", None, 1.5)])
+def test_position_loop_parameters_reach_the_running_controller(vehicle_model, name, option, value):
+    """PARAM_SET of a tilt option or the position integral rewrites the running controller's
+    packed model and gains in place, as packing the changed gain file would."""
+    gains = load_gains(default_preset())
+    host = types.SimpleNamespace(controller=FlightController(gains, vehicle_model, 1000.0))
+    params = Parameters(gains, RunningController(host, vehicle_model, 1000.0))
+    params.set(name, value)
+    changed = (dataclasses.replace(gains, options=dataclasses.replace(gains.options,
+                                                                      **{option: value}))
+               if option else dataclasses.replace(gains, x=dataclasses.replace(gains.x, ki=value)))
+    assert np.array_equal(host.controller.model, pack_model(vehicle_model, changed.options))
+    assert np.array_equal(host.controller.gain_matrix[0], pack_gains(changed))

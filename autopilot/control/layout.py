@@ -29,7 +29,7 @@ from autopilot.model import VehicleModel
 
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
- M_COUNT) = range(20)
+ M_TILT_STEP_MAX, M_COUNT) = range(21)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -77,4 +77,7 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
         out[M_U1_MAX] = options.max_thrust_to_weight * model.mass_kg * model.gravity_m_s2
     out[M_TX_MAX], out[M_TY_MAX], out[M_TZ_MAX] = model.torque_max_nm
     out[M_OUTER_DT] = 1.0 / options.outer_rate_hz
+    # the most the roll or pitch setpoint may change per outer tick, rad (inf: no limit)
+    rate = math.radians(options.tilt_rate_limit_deg_s)
+    out[M_TILT_STEP_MAX] = rate / options.outer_rate_hz if rate > 0 else math.inf
     return out

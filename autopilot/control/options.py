@@ -28,6 +28,8 @@ class Options:
     vehicle needs (its rotors slow down at only about 140 rad/s^2 near hover); ``priority`` is
     the default because it never raises the thrust above the command (the safe choice on the
     ground, as PX4's default).
+    ``tilt_rate_limit_deg_s``: the fastest the position loop may move its roll and pitch
+    setpoints, deg/s; 0 (the default, the paper's loop) means no limit.
     """
 
     inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
@@ -37,3 +39,4 @@ class Options:
     saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
     mixer: str = field(default="priority", metadata=limits(choices=("priority", "airmode")))
+    tilt_rate_limit_deg_s: float = field(default=0.0, metadata=limits(ge=0))

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_G, M_OUTER_DT, M_TILT_MAX,
-                                      O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP, R_POS, R_VEL)
+                                      M_TILT_STEP_MAX, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
+                                      R_POS, R_VEL)
 from autopilot.control.registration import gain
 from link.jit import kernel
 
@@ -42,6 +43,13 @@ def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, model: np.nda
     integrals are anti-windup guarded as PX4's velocity integrator is: they do not grow while
     the demand is at the tilt limit, and each one's share ki * int stays within that limit.
     The step is forward Euler over the outer period (``model[M_OUTER_DT]``).
+
+    Each setpoint then moves from its previous value by at most ``model[M_TILT_STEP_MAX]`` per
+    outer tick (the ``tilt_rate_limit_deg_s`` option; infinite, i.e. no limit, by default).
+    Why: the ESC-driven rotors speed up fast but slow down at only about 140 rad/s^2, so a
+    setpoint jump (a trajectory that starts at speed from hover gives ~12 deg at once) leaves
+    the rotors above the commanded thrust while the attitude loop swings; under 10 ms of link
+    delay that swing pumps the vehicle up by metres (docs/tuning.md).
     """
     ex, ey = ref[R_POS] - meas[0], ref[R_POS + 1] - meas[1]
     ax = g[G_X] * ex + g[G_X + 1] * (ref[R_VEL] - meas[6]) + g[G_X_KI] * state[O_INT_X]
@@ -60,8 +68,10 @@ def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, model: np.nda
     fwd = cy * ax + sy * ay
     right = -sy * ax + cy * ay
     pitch = math.atan(-fwd / grav)
-    state[O_PITCH_SP] = pitch
-    state[O_ROLL_SP] = math.atan(right * math.cos(pitch) / grav)
+    roll = math.atan(right * math.cos(pitch) / grav)
+    step = model[M_TILT_STEP_MAX]
+    state[O_PITCH_SP] = min(max(pitch, state[O_PITCH_SP] - step), state[O_PITCH_SP] + step)
+    state[O_ROLL_SP] = min(max(roll, state[O_ROLL_SP] - step), state[O_ROLL_SP] + step)
 
 
 @kernel

@@ -31,7 +31,7 @@ from autopilot.control.controllers import REGISTRY
 from autopilot.control.flight_controller import FlightController
 from autopilot.control.gains import (CONTROLLERS, INNER_LOOPS, KIND, POSITION_LOOPS, Gains,
                                      load_gains, pack_gains)
-from autopilot.control.layout import M_TILT_MAX
+from autopilot.control.layout import pack_model
 from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import param_tag
 from autopilot.model import VehicleModel
@@ -137,6 +137,11 @@ def gain_specs(banks: dict[str, Gains], running: Gains) -> list[ParamSpec]:
     return specs
 
 
+# the settable options, by parameter name
+OPTION_OF_PARAM = MappingProxyType({"AP_TILT_MAX_DEG": "tilt_limit_deg",
+                                    "AP_TILT_RATE": "tilt_rate_limit_deg_s"})
+
+
 def option_specs(gains: Gains) -> list[ParamSpec]:
     """The controller choice, loop rates and limits of the running autopilot."""
     o = gains.options
@@ -148,6 +153,9 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
         ParamSpec("AP_OUTER_HZ", o.outer_rate_hz, read_only=True, description="outer loop rate, Hz"),
         ParamSpec("AP_TILT_MAX_DEG", o.tilt_limit_deg, minimum=1.0, maximum=89.0,
                   description="tilt limit of the position loop, deg"),
+        ParamSpec("AP_TILT_RATE", o.tilt_rate_limit_deg_s, minimum=0.0, maximum=3600.0,
+                  description="fastest roll/pitch setpoint change of the position loop, deg/s "
+                              "(0: no limit)"),
         ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), integer=True,
                   read_only=True, description="attitude input reading: 0 torque, 1 force times arm"),
         ParamSpec("AP_SATURATION", SATURATIONS.index(o.saturation), integer=True, read_only=True,
@@ -230,10 +238,11 @@ class Parameters:
             self.running = CONTROLLERS[int(value)]
             changed += self._show_position_gains()
             self._apply()
-        elif name == "AP_TILT_MAX_DEG":
+        elif name in OPTION_OF_PARAM:
+            change = {OPTION_OF_PARAM[name]: float(value)}
             for kind, bank in self.banks.items():
                 self.banks[kind] = dataclasses.replace(
-                    bank, options=dataclasses.replace(bank.options, tilt_limit_deg=float(value)))
+                    bank, options=dataclasses.replace(bank.options, **change))
             self._apply()
         return changed
 
@@ -256,9 +265,9 @@ class Parameters:
 class RunningController:
     """Puts gains into the autopilot process's flight controller (``host.controller``) at once.
 
-    Same controller kind: the packed gains are written into ``gain_matrix`` and the tilt limit
-    into the model vector, in place. Another kind: a new FlightController replaces the old one
-    (its outer-loop attitude setpoint restarts from level).
+    Same controller kind: the packed gains and the model vector (tilt limits of the options)
+    are rewritten in place. Another kind: a new FlightController replaces the old one (its
+    outer-loop attitude setpoint restarts from level and its position integrals from zero).
     """
 
     def __init__(self, host, model: VehicleModel, physics_rate_hz: float) -> None:
@@ -270,7 +279,7 @@ class RunningController:
         controller = self.host.controller
         if controller.kind == KIND[gains.controller]:
             controller.gain_matrix[:] = pack_gains(gains)
-            controller.model[M_TILT_MAX] = math.radians(gains.options.tilt_limit_deg)
+            controller.model[:] = pack_model(self.vehicle_model, gains.options)
             controller.gains = gains
         else:
             self.host.controller = FlightController(gains, self.vehicle_model, self.physics_rate_hz)

@@ -59,6 +59,9 @@ def add_parser(sub) -> None:
                       help="GA generations / MPSO iterations (default: Table 3, 100 / 200 per gain)")
     tune.add_argument("--timeout-s", type=float,
                       help="kill a SITL pair after this long (default 10 s + the flight)")
+    tune.add_argument("--start-from-base", action="store_true",
+                      help="make the base gains of each loop the first member of every trial's "
+                           "initial population (MATLAB's InitialPopulationMatrix)")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -93,7 +96,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "model": args.model,
         "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "population": args.population,
-        "max_generations": args.max_generations}, source="quadsitl tune")
+        "max_generations": args.max_generations, "start_from_base": args.start_from_base},
+        source="quadsitl tune")
 
 
 def _executor(args: argparse.Namespace):

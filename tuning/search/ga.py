@@ -43,7 +43,8 @@ One generation follows MATLAB's ``stepGA`` for a single population:
 
 The next population is ``[elites; crossover children; mutation children]`` as in MATLAB.
 
-The initial population is uniform within the bounds (``gacreationuniform``).
+The initial population is uniform within the bounds (``gacreationuniform``), its first rows
+the ``initial`` ones if given (``InitialPopulationMatrix``).
 
 Stopping (checked after every ``tell``; generation 0 is the initial population, so at most
 ``max_generations + 1`` populations are evaluated, as in MATLAB):
@@ -72,6 +73,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from tuning.search.optimizer import place_initial
 
 __all__ = ["STOP_REASONS", "GaOptions", "GaResult", "GeneticAlgorithm", "minimize"]
 
@@ -245,7 +248,8 @@ class GeneticAlgorithm:
     ``from_state()`` checkpoint and resume it bit for bit.
     """
 
-    def __init__(self, bounds_lower, bounds_upper, options: GaOptions | None = None, seed=0):
+    def __init__(self, bounds_lower, bounds_upper, options: GaOptions | None = None, seed=0,
+                 initial=None):
         lower = np.atleast_1d(np.asarray(bounds_lower, dtype=float)).copy()
         upper = np.atleast_1d(np.asarray(bounds_upper, dtype=float)).copy()
         if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:
@@ -275,8 +279,10 @@ class GeneticAlgorithm:
         self._mean_hist: list[float] = []
         self._mutation_scale = 1.0
         n = self.options.population_size
-        # gacreationuniform: uniform within the bounds
+        # gacreationuniform: uniform within the bounds; ``initial`` rows first
+        # (MATLAB's InitialPopulationMatrix)
         self._population = lower + self._rng.random((n, self.n_vars)) * (upper - lower)
+        place_initial(self._population, initial, lower, upper)
 
     # ----------------------------------------------------------------- ask / tell
     def ask(self) -> np.ndarray:

@@ -52,3 +52,21 @@ class Optimizer(Protocol):
     def from_state(cls, state: dict) -> "Optimizer":
         """The optimizer of ``state()``, continuing exactly as the original would have."""
         ...
+
+
+def place_initial(population: np.ndarray, initial, lower: np.ndarray, upper: np.ndarray) -> None:
+    """Overwrite the first rows of ``population`` with the ``initial`` rows (None: no change).
+
+    ``initial`` is (k, n_vars) or (n_vars,), finite, within the bounds, with k at most the
+    population size; ValueError otherwise. The random rows it replaces are still drawn, so
+    the rest of the population is the same as without it.
+    """
+    if initial is None:
+        return
+    rows = np.atleast_2d(np.asarray(initial, dtype=float))
+    if rows.ndim != 2 or rows.shape[1] != population.shape[1] or rows.shape[0] > population.shape[0]:
+        raise ValueError(f"initial must have at most {population.shape[0]} rows of "
+                         f"{population.shape[1]} values, got shape {rows.shape}")
+    if not np.all(np.isfinite(rows)) or np.any(rows < lower) or np.any(rows > upper):
+        raise ValueError(f"initial rows must be finite and within the bounds, got {rows.tolist()}")
+    population[:rows.shape[0]] = rows

@@ -107,6 +107,13 @@ class TuningProblem:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
 
+    def base_candidate(self) -> np.ndarray:
+        """The base gains of this loop as a candidate (the inverse of ``gains``), clipped to the
+        bounds."""
+        x = [getattr(getattr(self.base, section), f.name) for section in self.sections
+             for f in dataclasses.fields(getattr(self.base, section))[:2]]
+        return np.clip(np.array(x, dtype=float), *self.bounds)
+
     def gains(self, x: np.ndarray) -> Gains:
         """The base gains with this loop's gains taken from the candidate ``x``."""
         x = np.asarray(x, dtype=float)

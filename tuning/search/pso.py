@@ -85,6 +85,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tuning.search.optimizer import place_initial
+
 STOP_MAX_ITERATIONS = "max iterations"
 STOP_STALL_ITERATIONS = "stall iterations"
 
@@ -203,7 +205,7 @@ class ParticleSwarm:
     ``personal_best_f``, ``history`` (one dict per evaluated iteration).
     """
 
-    def __init__(self, lower, upper, options: PsoOptions | None = None, seed=0):
+    def __init__(self, lower, upper, options: PsoOptions | None = None, seed=0, initial=None):
         lower = np.asarray(lower, dtype=float)
         upper = np.asarray(upper, dtype=float)
         if lower.ndim != 1 or upper.shape != lower.shape or lower.size == 0:
@@ -228,6 +230,7 @@ class ParticleSwarm:
             max(2, math.floor(self.swarm_size * options.min_neighbors_fraction)), self.swarm_size - 1)
         self.rng = np.random.default_rng(seed)
         self.positions = self._initial_positions()
+        place_initial(self.positions, initial, lower, upper)  # MATLAB's InitialSwarmMatrix
         span = options.initial_swarm_span
         vmax = np.minimum(self.upper - self.lower, span)  # inf - finite -> inf -> span
         self.velocities = -vmax + 2.0 * vmax * self.rng.random((self.swarm_size, self.n_vars))

@@ -68,6 +68,10 @@ class TuneConfig:
     ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
     ``combine`` (``tuning.search.problem``). ``options``: ``KEY=VALUE`` entries replacing the
     base gains' options (e.g. ``saturation=airframe``, ``mixer=airmode`` for the ESC vehicle).
+    ``start_from_base``: each trial's initial population holds the loop's base gains (the rest
+    is drawn as without it), so a trial never ends worse than the base; on the ESC vehicle,
+    whose stable attitude gains fill well under 0.1 % of the [0, 100]^2 box, a small budget
+    otherwise often finds no stable candidate at all.
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -92,6 +96,7 @@ class TuneConfig:
     losses: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0, lt=1))
     combine: str = field(default="mean", metadata=limits(choices=COMBINE))
     options: tuple[str, ...] = ()
+    start_from_base: bool = False
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -146,6 +151,8 @@ class TuneConfig:
         for flag, entries in (("--scenario", self.scenarios), ("--option", self.options)):
             for entry in entries:
                 words += [flag, entry]
+        if self.start_from_base:
+            words.append("--start-from-base")
         return " ".join(words)
 
     def problem(self, base: Gains, loop: str, airframe: Airframe,
@@ -178,15 +185,17 @@ class TuneConfig:
                         source="--option")
         return dataclasses.replace(gains, options=options)
 
-    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int) -> Optimizer:
-        """A fresh GA or MPSO over the box [lower, upper] with this run's options."""
+    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int,
+                  initial: np.ndarray | None = None) -> Optimizer:
+        """A fresh GA or MPSO over the box [lower, upper] with this run's options; ``initial``
+        rows (if any) are the first members of its initial population or swarm."""
         if self.algo == "ga":
             options = GaOptions(**_given(population_size=self.population,
                                          max_generations=self.max_generations))
-            return GeneticAlgorithm(lower, upper, options, seed=seed)
+            return GeneticAlgorithm(lower, upper, options, seed=seed, initial=initial)
         options = PsoOptions(**_given(swarm_size=self.population,
                                       max_iterations=self.max_generations))
-        return ParticleSwarm(lower, upper, options, seed=seed)
+        return ParticleSwarm(lower, upper, options, seed=seed, initial=initial)
 
     def restore(self, state: dict) -> Optimizer:
         """The optimizer of this run's algorithm continuing from its checkpointed ``state``."""
@@ -325,7 +334,8 @@ class TuningRun:
             current = {"stage": stage, "trial": trial, "seed": seed, "history": [],
                        "wall_s": 0.0, "archive": [], "statuses": dict.fromkeys(STATUSES, 0),
                        "start_s": [], "messages": []}
-            opt = config.optimizer(*problem.bounds, seed)
+            initial = problem.base_candidate() if config.start_from_base else None
+            opt = config.optimizer(*problem.bounds, seed, initial)
         keep = max(1, config.verify_top)
         while not opt.done:
             t0 = time.perf_counter()
