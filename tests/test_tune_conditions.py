@@ -53,7 +53,39 @@ def test_scenario_and_actuator_choices_reach_the_problem(airframe, vehicle_model
     assert kept.scenario == load_scenario("step-pitch") and kept.link_seed == 0
 
 
-@pytest.mark.parametrize("entry", ["rol=step-roll-esc", "roll", "roll=", "roll=no-such-scenario"])
+def test_a_loop_tuned_on_several_scenarios_flies_each_under_each_condition(airframe,
+                                                                           vehicle_model):
+    """Cases are scenario-major; J combines all of them, exactly as the one-scenario problems'
+    J of each case would (mean or worst)."""
+    short = {name: dataclasses.replace(load_scenario(name), duration_s=1.0)
+             for name in ("step-roll-esc", "step-roll")}
+    conditions = (Impairment(0.002), Impairment(0.004, 0.001, 0.05))  # both on the float32 wire
+    both = TuningProblem(load_gains("pd-esc"), "roll", short["step-roll-esc"], airframe,
+                         vehicle_model, conditions=conditions, link_seed=3,
+                         more_scenarios=(short["step-roll"],))
+    assert both.n_cases == 4
+    assert [(both.setup(case=k).scenario.name, both.setup(case=k).sensor_link)
+            for k in range(4)] == [(n, c) for n in short for c in conditions]
+    candidates = np.array([[2.0, 0.3], [1.0, 0.2], [60.0, 0.0]])
+    singles = [dataclasses.replace(both, scenario=short[n], more_scenarios=(), conditions=(c,))
+               for n in short for c in conditions]
+    each = np.array([evaluate_batch(p, candidates).objective for p in singles])
+    np.testing.assert_allclose(evaluate_batch(both, candidates).objective,
+                               np.where(each.max(axis=0) >= DIVERGED_PENALTY, DIVERGED_PENALTY,
+                                        each.mean(axis=0)), rtol=1e-12)
+    worst = dataclasses.replace(both, combine="worst")
+    np.testing.assert_allclose(evaluate_batch(worst, candidates).objective, each.max(axis=0),
+                               rtol=1e-12)
+
+
+def test_several_scenarios_of_a_loop_reach_its_problem(airframe, vehicle_model):
+    c = config(loop="all", scenarios=["position=helix-esc,triangle-esc"])
+    problem = c.problem(c.base_gains(), "position", airframe, vehicle_model)
+    assert [s.name for s in problem.scenarios] == ["helix-esc", "triangle-esc"]
+
+
+@pytest.mark.parametrize("entry", ["rol=step-roll-esc", "roll", "roll=", "roll=no-such-scenario",
+                                   "roll=step-roll-esc,", "roll=,step-roll-esc"])
 def test_a_bad_scenario_entry_is_refused_with_its_name(entry):
     with pytest.raises(ConfigError, match="roll"):
         config(scenarios=[entry])
@@ -72,11 +104,11 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
 @pytest.mark.parametrize("changes", [
     {},
     {"loop": "all", "evaluator": "batch", "seed": 7, "trials": 3, "budget": 200,
-     "actuator": "esc", "scenarios": ["roll=step-roll-esc", "yaw=step-yaw-esc"],
+     "actuator": "esc", "scenarios": ["roll=step-roll-esc", "position=helix-esc,triangle-esc"],
      "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
      "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
      "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"],
-     "start_from_base": True},
+     "start_from_base": True, "search_span": 4.0},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)
@@ -102,7 +134,7 @@ def test_a_sitl_candidate_flies_every_condition_and_j_is_their_mean():
     """Two conditions: the combined J of a SITL evaluation is the mean of the two J that each
     condition gives alone, each the lockstep flight of that condition and seed."""
     scenario = load_scenario("step-roll")
-    conditions = (Impairment(), Impairment(0.004, 0.001, 0.05))
+    conditions = (Impairment(0.002), Impairment(0.004, 0.001, 0.05))  # both on the float32 wire
     both = TuningProblem(load_gains("smc-ga"), "roll", scenario, load_airframe(), load_model(),
                          conditions=conditions, link_seed=3)
     x = np.array([[92.59, 72.72]])
@@ -138,3 +170,18 @@ def test_options_replace_the_base_gains_options_and_are_checked():
         config(options=["mixer=air"]).base_gains()
     with pytest.raises(ConfigError, match="must be KEY=VALUE"):
         config(options=["airmode"]).base_gains()
+
+
+def test_a_search_span_bounds_each_gain_around_its_base(airframe, vehicle_model):
+    problem = TuningProblem.for_loop(load_gains("pd-esc"), "position", airframe, vehicle_model)
+    spanned = dataclasses.replace(problem, span=4.0)
+    lower, upper = spanned.bounds
+    base = np.array([2.0, 2.5, 2.0, 2.5])  # pd-esc's x and y kp, kd
+    np.testing.assert_allclose(lower, base / 4.0)
+    np.testing.assert_allclose(upper, base * 4.0)
+    np.testing.assert_array_equal(problem.bounds[1], np.full(4, 100.0))
+    zero = dataclasses.replace(spanned, base=dataclasses.replace(
+        spanned.base, x=dataclasses.replace(spanned.base.x, kd=0.0)))
+    assert zero.bounds[0][1] == 0.0 and zero.bounds[1][1] == 100.0
+    with pytest.raises(ValueError, match="span must be above 1"):
+        dataclasses.replace(problem, span=1.0)

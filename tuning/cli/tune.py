@@ -38,9 +38,10 @@ def add_parser(sub) -> None:
     add_vehicle_options(tune)
     tune.add_argument("--actuator", choices=("esc", "ideal"),
                       help="fly every loop's scenario with this actuator (default: the scenario's)")
-    tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE",
+    tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE[,FILE]",
                       help="replace a loop's tuning scenario (repeatable), e.g. "
-                           "roll=step-roll-esc")
+                           "roll=step-roll-esc; several files: each candidate flies all, J "
+                           "combined as over --delays")
     tune.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                       help="replace an option of the base gains (repeatable), e.g. "
                            "saturation=airframe, mixer=airmode")
@@ -62,6 +63,8 @@ def add_parser(sub) -> None:
     tune.add_argument("--start-from-base", action="store_true",
                       help="make the base gains of each loop the first member of every trial's "
                            "initial population (MATLAB's InitialPopulationMatrix)")
+    tune.add_argument("--search-span", type=float, metavar="F",
+                      help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -96,7 +99,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "model": args.model,
         "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "population": args.population,
-        "max_generations": args.max_generations, "start_from_base": args.start_from_base},
+        "max_generations": args.max_generations, "start_from_base": args.start_from_base,
+        "search_span": args.search_span},
         source="quadsitl tune")
 
 

@@ -59,30 +59,30 @@ class Evaluation:
 
 def default_timeout_s(problem: TuningProblem) -> float:
     """Timeout of one lockstep pair: 10 s plus the flight's duration (pairs run >= 10x real time)."""
-    return 10.0 + problem.scenario.duration_s
+    return 10.0 + max(s.duration_s for s in problem.scenarios)
 
 
 def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation:
-    """J of every candidate, flown together as one vectorized in-process flight per link
-    condition (with the odometry rounded to float32 as the wire does when a condition is
-    impaired, so that J is the one a SITL pair gives)."""
+    """J of every candidate, flown together as one vectorized in-process flight per case
+    (scenario and link condition; with the odometry rounded to float32 as the wire does when a
+    condition is impaired, so that J is the one a SITL pair gives)."""
     t0 = time.perf_counter()
     candidates = np.atleast_2d(candidates)
     matrix = problem.gain_matrix(candidates)
     wire = problem.impaired
-    costs = [problem.cost(simulate(problem.setup(condition=c), n_vehicles=matrix.shape[0],
+    costs = [problem.cost(simulate(problem.setup(case=c), n_vehicles=matrix.shape[0],
                                    gain_matrix=matrix, wire_float32=wire))
-             for c in range(len(problem.conditions))]
+             for c in range(problem.n_cases)]
     j, diverged = problem.combined([c[0] for c in costs], [c[1] for c in costs])
     return Evaluation(j, tuple("diverged" if d else "ok" for d in diverged),
                       np.full(j.size, math.nan), time.perf_counter() - t0)
 
 
 def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray, timeout_s: float | None = None,
-                       condition: int = 0) -> tuple[FlightLog, dict]:
-    """Fly one candidate through a forked plant-autopilot pair under link condition number
-    ``condition``; (flight log, link statistics)."""
-    return fly_over_link(problem.setup(problem.gains(x), condition), fork=True,
+                       case: int = 0) -> tuple[FlightLog, dict]:
+    """Fly one candidate through a forked plant-autopilot pair in case number ``case`` (see
+    ``TuningProblem.setup``); (flight log, link statistics)."""
+    return fly_over_link(problem.setup(problem.gains(x), case), fork=True,
                          timeout_s=timeout_s or default_timeout_s(problem))
 
 
@@ -96,7 +96,7 @@ def evaluate_sitl(problem: TuningProblem, candidates: np.ndarray,
     status, messages = [], []
     for i, x in enumerate(candidates):
         costs, failure = [], None
-        for c in range(len(problem.conditions)):
+        for c in range(problem.n_cases):
             try:
                 log, stats = fly_candidate_sitl(problem, x, timeout_s, c)
             except PairTimeout as exc:

@@ -20,6 +20,11 @@ the J of the conditions are combined by ``combine``: ``mean`` (the default: ever
 counts, so the nominal performance is not traded away for the worst link alone) or ``worst``
 (minimax: the gains that are best on their worst link). A candidate that diverges under any
 condition gets the penalty.
+
+A loop may be tuned on more than one scenario (``more_scenarios``): every candidate then flies
+every scenario under every condition (the *cases*, scenario-major) and ``combine`` takes the
+mean or the worst over all of them. The ESC vehicle needs this: gains tuned on one trajectory
+start (the helix's) can diverge on another (the triangle's) as soon as x and y part ways.
 """
 
 from __future__ import annotations
@@ -57,7 +62,8 @@ class TuningProblem:
     """One loop search: the base gains, the loop whose gains vary, its scenario, the airframe
     flown and the model the autopilot believes, and the weights of J.
 
-    Bounds are the paper's [0, 100] per gain.
+    Bounds are the paper's [0, 100] per gain; with ``span`` each gain searches
+    [base / span, base * span] within them instead (a base gain of 0 keeps [0, upper]).
     """
 
     base: Gains
@@ -71,6 +77,8 @@ class TuningProblem:
     conditions: tuple[Impairment, ...] = (Impairment(),)
     link_seed: int = 0
     combine: str = "mean"
+    more_scenarios: tuple[Scenario, ...] = ()
+    span: float | None = None
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
@@ -79,6 +87,8 @@ class TuningProblem:
             raise ValueError(f"combine must be one of {', '.join(COMBINE)}, got {self.combine!r}")
         if not self.conditions:
             raise ValueError("a tuning problem needs at least one link condition")
+        if self.span is not None and not self.span > 1.0:
+            raise ValueError(f"span must be above 1, got {self.span!r}")
 
     @classmethod
     def for_loop(cls, base: Gains, loop: str, airframe: Airframe, model: VehicleModel,
@@ -105,14 +115,23 @@ class TuningProblem:
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
+        lower, upper = np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
+        if self.span is None:
+            return lower, upper
+        base = np.clip(self._base_vector(), lower, upper)
+        around = base > 0
+        lower[around] = np.maximum(lower[around], base[around] / self.span)
+        upper[around] = np.minimum(upper[around], base[around] * self.span)
+        return lower, upper
+
+    def _base_vector(self) -> np.ndarray:
+        return np.array([getattr(getattr(self.base, section), f.name) for section in self.sections
+                         for f in dataclasses.fields(getattr(self.base, section))[:2]], dtype=float)
 
     def base_candidate(self) -> np.ndarray:
         """The base gains of this loop as a candidate (the inverse of ``gains``), clipped to the
         bounds."""
-        x = [getattr(getattr(self.base, section), f.name) for section in self.sections
-             for f in dataclasses.fields(getattr(self.base, section))[:2]]
-        return np.clip(np.array(x, dtype=float), *self.bounds)
+        return np.clip(self._base_vector(), *self.bounds)
 
     def gains(self, x: np.ndarray) -> Gains:
         """The base gains with this loop's gains taken from the candidate ``x``."""
@@ -127,12 +146,24 @@ class TuningProblem:
                                                             second: float(x[2 * i + 1])})
         return dataclasses.replace(self.base, **changes)
 
-    def setup(self, gains: Gains | None = None, condition: int = 0) -> FlightSetup:
-        """The flight of ``gains`` (default: the base gains) on this problem's scenario, under
-        link condition number ``condition``."""
+    @property
+    def scenarios(self) -> tuple[Scenario, ...]:
+        """Every scenario a candidate flies: ``scenario`` first, then ``more_scenarios``."""
+        return (self.scenario,) + self.more_scenarios
+
+    @property
+    def n_cases(self) -> int:
+        """Flights per candidate: every scenario under every link condition."""
+        return len(self.scenarios) * len(self.conditions)
+
+    def setup(self, gains: Gains | None = None, case: int = 0) -> FlightSetup:
+        """The flight of ``gains`` (default: the base gains) in case number ``case``: scenario
+        ``case // len(conditions)`` under link condition ``case % len(conditions)``; case 0
+        is the first scenario on the first condition."""
         gains = self.base if gains is None else gains
-        link = self.conditions[condition]
-        return FlightSetup(self.scenario, gains, self.airframe, self.model,
+        scenario = self.scenarios[case // len(self.conditions)]
+        link = self.conditions[case % len(self.conditions)]
+        return FlightSetup(scenario, gains, self.airframe, self.model,
                            gains_name=gains.source, sensor_link=link, actuator_link=link,
                            link_seed=self.link_seed)
 
@@ -142,7 +173,7 @@ class TuningProblem:
         return not all(c.perfect for c in self.conditions)
 
     def combined(self, j: np.ndarray, lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J, diverged) per candidate from (conditions, P) arrays of each condition's."""
+        """(J, diverged) per candidate from (cases, P) arrays of each case's."""
         lost = np.asarray(lost).any(axis=0)
         j = np.asarray(j)
         total = j.mean(axis=0) if self.combine == "mean" else j.max(axis=0)

@@ -63,7 +63,8 @@ class TuneConfig:
     pairs (under the same link conditions).
 
     ``actuator``: ``esc`` or ``ideal`` replaces the loop scenarios' actuator (``scenario``
-    keeps each one's). ``scenarios``: ``LOOP=FILE`` entries replacing a loop's tuning scenario.
+    keeps each one's). ``scenarios``: ``LOOP=FILE[,FILE...]`` entries replacing a loop's tuning
+    scenario (several: every candidate flies all of them, combined as the link conditions).
     Link conditions: every delay of ``delays_s`` with every loss of ``losses``, each with
     ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
     ``combine`` (``tuning.search.problem``). ``options``: ``KEY=VALUE`` entries replacing the
@@ -71,7 +72,8 @@ class TuneConfig:
     ``start_from_base``: each trial's initial population holds the loop's base gains (the rest
     is drawn as without it), so a trial never ends worse than the base; on the ESC vehicle,
     whose stable attitude gains fill well under 0.1 % of the [0, 100]^2 box, a small budget
-    otherwise often finds no stable candidate at all.
+    otherwise often finds no stable candidate at all. ``search_span``: each gain searches
+    [base / F, base * F] (within [0, 100]) instead of the whole box.
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -97,6 +99,7 @@ class TuneConfig:
     combine: str = field(default="mean", metadata=limits(choices=COMBINE))
     options: tuple[str, ...] = ()
     start_from_base: bool = False
+    search_span: float | None = field(default=None, metadata=limits(gt=1))
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -113,15 +116,16 @@ class TuneConfig:
         return tuple(Impairment(delay_s, self.jitter_s, loss)
                      for loss in self.losses for delay_s in self.delays_s)
 
-    def scenario_overrides(self) -> dict[str, Scenario]:
-        """{loop: scenario} of the ``LOOP=FILE`` entries (ValueError naming a bad one)."""
+    def scenario_overrides(self) -> dict[str, tuple[Scenario, ...]]:
+        """{loop: scenarios} of the ``LOOP=FILE[,FILE...]`` entries (ValueError naming a bad
+        one)."""
         out = {}
         for entry in self.scenarios:
-            loop, sep, name = entry.partition("=")
-            if not sep or loop not in LOOPS or not name:
-                raise ValueError(f"scenario {entry!r} must be LOOP=FILE with LOOP one of "
-                                 f"{', '.join(LOOPS)}")
-            out[loop] = load_scenario(name)
+            loop, sep, names = entry.partition("=")
+            if not sep or loop not in LOOPS or not names or "" in names.split(","):
+                raise ValueError(f"scenario {entry!r} must be LOOP=FILE[,FILE...] with LOOP one "
+                                 f"of {', '.join(LOOPS)}")
+            out[loop] = tuple(load_scenario(name) for name in names.split(","))
         return out
 
     def command(self) -> str:
@@ -138,10 +142,11 @@ class TuneConfig:
                  "population": str(self.population), "max-generations": str(self.max_generations),
                  "actuator": self.actuator, "delays": ms(self.delays_s),
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
-                 "combine": self.combine}
+                 "combine": self.combine,
+                 "search-span": f"{self.search_span:g}" if self.search_span else ""}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
-                 "loss": "losses"}
+                 "loss": "losses", "search-span": "search_span"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
         for flag, text in flags.items():
@@ -159,12 +164,14 @@ class TuneConfig:
                 model: VehicleModel) -> TuningProblem:
         """The tuning problem of ``loop`` from ``base``: its scenario (replaced or standard,
         with this run's actuator), the link conditions and the weights of this run."""
-        scenario = self.scenario_overrides().get(loop) or load_scenario(LOOP_SCENARIOS[loop])
+        scenarios = (self.scenario_overrides().get(loop)
+                     or (load_scenario(LOOP_SCENARIOS[loop]),))
         if self.actuator != "scenario":
-            scenario = dataclasses.replace(scenario, actuator=self.actuator)
-        return TuningProblem(base, loop, scenario, airframe, model, self.weights,
+            scenarios = tuple(dataclasses.replace(s, actuator=self.actuator) for s in scenarios)
+        return TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
                              conditions=self.conditions, link_seed=self.seed,
-                             combine=self.combine)
+                             combine=self.combine, more_scenarios=scenarios[1:],
+                             span=self.search_span)
 
     def base_gains(self) -> Gains:
         """The gains the search starts from, with the ``options`` entries applied."""
