@@ -4,11 +4,14 @@
                                   [--out runs/vehicle] [--presets]
 
 Every controller with both algorithms, all loops (roll, pitch, yaw, altitude, then position),
-on the ESC step scenarios (``step-*-esc``: from hover, through the ESCs and motors, in the
-paper's gusty wind), latency-aware (each candidate flies 0 and 10 ms one way with 1 ms jitter,
-both directions, J averaged), with the batch evaluator. Prints the wall time of each tuning
-and of the whole study, and first the batch evaluator's throughput on all workers against one
-worker, measured in the same run. ``--presets`` copies each run's best gains to
+each candidate flown on the two trajectory starts (``helix-start-esc``, ``triangle-start-esc``:
+from hover, through the ESCs and motors, in the paper's gusty wind) under 0 and 10 ms one way
+with 1 ms jitter and 5 % loss each way, J the total of eq. (56) over all loops and the worst
+of the four flights, with the batch evaluator. Each trial starts from the controller's base
+gains (``bench/vehicle-base/``) and searches each gain within a factor of 4 of them
+(docs/tuning.md says why each of these choices). Prints the wall time of each tuning and of
+the whole study, and first the batch evaluator's throughput on all workers against one worker,
+measured in the same run. ``--presets`` copies each run's best gains to
 ``autopilot/presets/CONTROLLER-esc-{ga,pso}.yaml``; each file's header gives the
 ``quadsitl tune`` command that made it.
 """
@@ -31,25 +34,26 @@ from tuning.search.tuner import TuneConfig, TuningRun
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("pd", "smc", "bsc")
 ALGOS = {"ga": "ga", "mpso": "pso"}  # our algorithm name: the paper's, in preset names
-BASE_GAINS = {"pd": "pd-esc"}  # the others start from their registered default preset
-ESC_SCENARIOS = tuple(f"{loop}=step-{loop}-esc"
+BASE_DIR = Path("bench") / "vehicle-base"  # relative, so the commands in the presets are too
+TRAJECTORY_STARTS = "helix-start-esc,triangle-start-esc"
+ESC_SCENARIOS = tuple(f"{loop}={TRAJECTORY_STARTS}"
                       for loop in ("roll", "pitch", "yaw", "altitude", "position"))
-ESC_OPTIONS = ("saturation=airframe", "mixer=airmode")
 
 
 def study_config(controller: str, algo: str, trials: int, budget: int | None) -> TuneConfig:
     """The tuning run of one controller and algorithm for the vehicle as built."""
     return build(TuneConfig, {
         "controller": controller, "loop": "all", "algo": algo, "trials": trials, "seed": 0,
-        "budget": budget, "evaluator": "batch", "gains": BASE_GAINS.get(controller),
-        "scenarios": list(ESC_SCENARIOS), "options": list(ESC_OPTIONS),
-        "delays_s": [0.0, 0.01], "jitter_s": 0.001}, source="vehicle study")
+        "budget": budget, "evaluator": "batch", "gains": str(BASE_DIR / f"{controller}.yaml"),
+        "scenarios": list(ESC_SCENARIOS), "delays_s": [0.0, 0.01], "jitter_s": 0.001,
+        "losses": [0.05], "combine": "worst", "start_from_base": True, "search_span": 4.0,
+        "objective": "total"}, source="vehicle study")
 
 
-def throughput(workers: int, chunk: int = 100) -> float:
-    """Batch evaluations per second of roll populations of 2 x ``chunk`` candidates (both link
-    conditions). One worker flies the two chunks one after the other, two workers one each, so
-    the ratio measures the cores, not a change of batch size."""
+def throughput(workers: int, chunk: int = 50) -> float:
+    """Batch evaluations per second of roll populations of 2 x ``chunk`` candidates (each flies
+    every case of the study). One worker flies the two chunks one after the other, two workers
+    one each, so the ratio measures the cores, not a change of batch size."""
     config = study_config("pd", "ga", 1, None)
     run = TuningRun(Path(os.devnull), config, {"completed": [], "current": None, "history": []})
     problem = run.stage_problem(0)
@@ -57,7 +61,7 @@ def throughput(workers: int, chunk: int = 100) -> float:
     with LocalExecutor(workers) as executor:
         executor.evaluate(problem, rng.uniform(0.0, 10.0, (2, problem.n_vars)), "batch")  # warm
         t0, done = time.perf_counter(), 0
-        for _ in range(3):
+        for _ in range(2):
             population = rng.uniform(0.0, 10.0, (2 * chunk, problem.n_vars))
             for part in np.split(population, 2) if workers == 1 else [population]:
                 executor.evaluate(problem, part, "batch")
@@ -74,8 +78,10 @@ def main() -> int:
     parser.add_argument("--presets", action="store_true",
                         help="copy the best gains to autopilot/presets/CONTROLLER-esc-ALGO.yaml")
     args = parser.parse_args()
+    args.out = args.out.resolve()
+    os.chdir(ROOT)  # the base gains and the commands written into the presets are relative
     one, many = throughput(1), throughput(args.workers)
-    print(f"batch evaluator, roll loop on step-roll-esc, 2 link conditions, chunks of 100:\n"
+    print(f"batch evaluator, roll loop, 2 trajectory starts x 2 link conditions, chunks of 50:\n"
           f"  1 worker: {one:7.0f} evaluations/s; {args.workers} workers: {many:7.0f} "
           f"evaluations/s; ratio {many / one:.2f}x", flush=True)
     began = time.perf_counter()

@@ -21,7 +21,9 @@ from tuning.cli import _parser
 from tuning.cli.tune import _config
 from tuning.flights.template import warm_template
 from tuning.search.evaluators import evaluate_batch, evaluate_sitl
-from tuning.search.problem import DIVERGED_PENALTY, TuningProblem
+from tuning.analysis.objective import flight_objective
+from tuning.flights.inprocess import simulate
+from tuning.search.problem import DIVERGED_PENALTY, LOOPS, TuningProblem
 from tuning.search.tuner import TuneConfig
 from tuning.scenarios import load_scenario
 
@@ -108,7 +110,7 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
      "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
      "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
      "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"],
-     "start_from_base": True, "search_span": 4.0},
+     "start_from_base": True, "search_span": 4.0, "objective": "total"},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)
@@ -185,3 +187,18 @@ def test_a_search_span_bounds_each_gain_around_its_base(airframe, vehicle_model)
     assert zero.bounds[0][1] == 0.0 and zero.bounds[1][1] == 100.0
     with pytest.raises(ValueError, match="span must be above 1"):
         dataclasses.replace(problem, span=1.0)
+
+
+def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_model):
+    scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
+    problem = TuningProblem(load_gains("pd-esc"), "roll", scenario, airframe, vehicle_model)
+    total = dataclasses.replace(problem, objective="total")
+    candidates = np.array([[2.0, 0.3], [1.0, 0.2]])
+    log = simulate(problem.setup(), n_vehicles=2, gain_matrix=problem.gain_matrix(candidates))
+    terms = flight_objective(log, problem.weights, LOOPS)
+    np.testing.assert_allclose(evaluate_batch(total, candidates).objective,
+                               sum(terms.values()), rtol=1e-12)
+    np.testing.assert_allclose(evaluate_batch(problem, candidates).objective, terms["roll"],
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="objective must be one of loop, total"):
+        dataclasses.replace(problem, objective="sum")

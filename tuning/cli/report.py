@@ -1,4 +1,4 @@
-"""``quadsitl report paper|tuning``: our figures beside the paper's tables."""
+"""``quadsitl report paper|tuning|vehicle``: our figures beside the paper's tables."""
 
 from __future__ import annotations
 
@@ -14,11 +14,17 @@ from tuning.cli.options import add_vehicle_options
 def add_parser(sub) -> None:
     """Add ``report`` and its options to ``quadsitl``'s subparsers."""
     report = sub.add_parser("report", help="compare with the paper's tables")
-    report.add_argument("what", choices=("paper", "tuning"),
+    report.add_argument("what", choices=("paper", "tuning", "vehicle"),
                         help="paper: fly the presets against Tables 6-9, 13, 14; tuning RUN_DIR: "
-                             "a tuning run against Tables 6-12")
+                             "a tuning run against Tables 6-12; vehicle: the benchmark of the "
+                             "physical-vehicle presets on the ESC vehicle")
     report.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="tuning run directory")
     report.add_argument("--markdown", metavar="FILE", help="also write the report to FILE")
+    report.add_argument("--study", metavar="DIR",
+                        help="vehicle: the study's run directory (bench/vehicle_study.py --out) "
+                             "for the tuning statistics")
+    report.add_argument("--plots", metavar="DIR",
+                        help="vehicle: write the plots (PNG) here, linked from the report")
     add_vehicle_options(report)
 
 
@@ -32,6 +38,10 @@ def run(args: argparse.Namespace) -> int:
             text = report_tuning(args.run_dir) + "\n"
         except FileNotFoundError as exc:
             raise ConfigError(str(exc)) from None
+    elif args.what == "vehicle":
+        from tuning.analysis.vehicle_report import vehicle_report
+        text = vehicle_report(load_airframe(args.airframe), load_model(args.model), args.study,
+                              args.plots) + "\n"
     else:
         from tuning.analysis.paper_report import paper_report
         text = paper_report(load_airframe(args.airframe), load_model(args.model))

@@ -63,6 +63,9 @@ def add_parser(sub) -> None:
     tune.add_argument("--start-from-base", action="store_true",
                       help="make the base gains of each loop the first member of every trial's "
                            "initial population (MATLAB's InitialPopulationMatrix)")
+    tune.add_argument("--objective", choices=("loop", "total"), default="loop",
+                      help="J of a candidate: the tuned loop's term of eq. (56) (default, the "
+                           "paper's procedure) or the sum of every loop's (for trajectories)")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
@@ -100,7 +103,7 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "population": args.population,
         "max_generations": args.max_generations, "start_from_base": args.start_from_base,
-        "search_span": args.search_span},
+        "search_span": args.search_span, "objective": args.objective},
         source="quadsitl tune")
 
 

@@ -25,6 +25,10 @@ A loop may be tuned on more than one scenario (``more_scenarios``): every candid
 every scenario under every condition (the *cases*, scenario-major) and ``combine`` takes the
 mean or the worst over all of them. The ESC vehicle needs this: gains tuned on one trajectory
 start (the helix's) can diverge on another (the triangle's) as soon as x and y part ways.
+
+On a trajectory every loop acts at once, and a loop's own term misleads: roll gains that lower
+the roll term can pump the altitude away (docs/tuning.md). ``objective="total"`` makes J of a
+candidate the sum of every loop's term of eq. (56) on its flight, as the paper's J is.
 """
 
 from __future__ import annotations
@@ -55,6 +59,7 @@ SECTION_COLUMN = {"roll": G_ROLL, "pitch": G_PITCH, "yaw": G_YAW, "altitude": G_
                   "x": G_X, "y": G_Y}
 DIVERGED_PENALTY = 1e9
 COMBINE = ("mean", "worst")
+OBJECTIVES = ("loop", "total")
 
 
 @dataclass(frozen=True)
@@ -79,6 +84,7 @@ class TuningProblem:
     combine: str = "mean"
     more_scenarios: tuple[Scenario, ...] = ()
     span: float | None = None
+    objective: str = "loop"
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
@@ -87,6 +93,9 @@ class TuningProblem:
             raise ValueError(f"combine must be one of {', '.join(COMBINE)}, got {self.combine!r}")
         if not self.conditions:
             raise ValueError("a tuning problem needs at least one link condition")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, "
+                             f"got {self.objective!r}")
         if self.span is not None and not self.span > 1.0:
             raise ValueError(f"span must be above 1, got {self.span!r}")
 
@@ -192,7 +201,9 @@ class TuningProblem:
         return matrix
 
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
-        """(J, diverged) of every vehicle of ``log``, both of shape (N,)."""
-        j = flight_objective(log, self.weights, (self.loop,))[self.loop]
+        """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
+        eq. (56), or with ``objective`` ``total`` the sum of every loop's (position included)."""
+        loops = (self.loop,) if self.objective == "loop" else LOOPS
+        j = sum(flight_objective(log, self.weights, loops).values())
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost

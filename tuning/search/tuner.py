@@ -47,7 +47,7 @@ from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.analysis.objective import Weights
 from tuning.search.optimizer import Optimizer
 from tuning.search.problem import (COMBINE, INNER, LOOP_SCENARIOS, LOOP_SECTIONS, LOOPS,
-                                   TuningProblem)
+                                   OBJECTIVES, TuningProblem)
 from tuning.search.pso import ParticleSwarm, PsoOptions
 
 ALGORITHMS = ("ga", "mpso")
@@ -73,7 +73,8 @@ class TuneConfig:
     is drawn as without it), so a trial never ends worse than the base; on the ESC vehicle,
     whose stable attitude gains fill well under 0.1 % of the [0, 100]^2 box, a small budget
     otherwise often finds no stable candidate at all. ``search_span``: each gain searches
-    [base / F, base * F] (within [0, 100]) instead of the whole box.
+    [base / F, base * F] (within [0, 100]) instead of the whole box. ``objective``: ``loop``
+    (the tuned loop's term of eq. 56, the paper's procedure) or ``total`` (all loops' terms).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -100,6 +101,7 @@ class TuneConfig:
     options: tuple[str, ...] = ()
     start_from_base: bool = False
     search_span: float | None = field(default=None, metadata=limits(gt=1))
+    objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -143,7 +145,8 @@ class TuneConfig:
                  "actuator": self.actuator, "delays": ms(self.delays_s),
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
                  "combine": self.combine,
-                 "search-span": f"{self.search_span:g}" if self.search_span else ""}
+                 "search-span": f"{self.search_span:g}" if self.search_span else "",
+                 "objective": self.objective}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span"}
@@ -171,7 +174,7 @@ class TuneConfig:
         return TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
                              conditions=self.conditions, link_seed=self.seed,
                              combine=self.combine, more_scenarios=scenarios[1:],
-                             span=self.search_span)
+                             span=self.search_span, objective=self.objective)
 
     def base_gains(self) -> Gains:
         """The gains the search starts from, with the ``options`` entries applied."""
