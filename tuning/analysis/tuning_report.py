@@ -64,7 +64,11 @@ def trials_markdown(summary: dict) -> str:
              "",
              f"Seed {config['seed']}, evaluator `{config['evaluator']}`, effort weight "
              f"{config['weights']['effort']:g}, budget {config['budget'] or 'none'}.",
-             "J = integral(t |e| + w U^2) dt in SI units (docs/tuning.md).", ""]
+             "J = integral(t |e| + w U^2) dt in SI units (docs/tuning.md)"
+             + (", summed over every loop" if config.get("objective") == "total" else "")
+             + (f", {config['combine']} over the link conditions and scenarios"
+                if len(config.get("delays_s", [0])) * len(config.get("losses", [0])) > 1
+                or any("," in entry for entry in config.get("scenarios", [])) else "") + ".", ""]
     head = ("| Loop | Best J | Mean J | Std J | Avg computing time (min) | Evaluations (mean) "
             "| Rise time (s) | Overshoot % | Settling time (s) | Failed flights |")
     lines += [head, "|" + "---|" * 10]

@@ -131,9 +131,11 @@ def study_table(study_dir: Path) -> str:
 
 
 def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Path | None = None,
-                   plot_dir: str | Path | None = None) -> str:
-    """The whole report as markdown; with ``plot_dir`` also its plots (PNG), linked from it."""
-    presets = vehicle_presets()
+                   plot_dir: str | Path | None = None,
+                   presets: Sequence[tuple[str, Gains]] | None = None) -> str:
+    """The whole report as markdown; with ``plot_dir`` also its plots (PNG), linked from it.
+    ``presets`` (name, gains) replaces ``vehicle_presets()``."""
+    presets = vehicle_presets() if presets is None else list(presets)
     missing = [n for n in TUNED if n not in dict(presets)]
     tracks, scores = tracking_table(presets, airframe, model)
     points = sweep(load_scenario("helix-esc"), presets, SWEEP_DELAYS_S, LINK.jitter_s,
