@@ -13,7 +13,7 @@ from autopilot.control.layout import (G_COUNT, G_X, G_X_KI, G_Y, G_Y_KI, M_OUTER
                                       M_SPEED_MIN, O_COUNT, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
                                       R_POS, R_VEL, pack_model)
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.outer import position_law
+from autopilot.control.outer import limit_climb_rate, position_law
 from plant.wind import WindParams
 from tuning.analysis.scoring import axis_signals
 from tuning.flights.inprocess import simulate
@@ -275,3 +275,61 @@ def test_the_tilt_rate_limit_slews_the_setpoint_to_the_unlimited_one(vehicle_mod
         assert moved.max() <= step * (1 + 1e-12)
     assert state[[O_ROLL_SP, O_PITCH_SP]] == pytest.approx(target, rel=1e-12)
     assert ticks > 1  # the limit did act
+
+
+def _climb_limited(vehicle_model, climb=1.0, descent=0.5, accel=1.0):
+    gains = options("pd-esc", climb_rate_max_m_s=climb, descent_rate_max_m_s=descent,
+                    vertical_accel_max_m_s2=accel)
+    return gains, pack_model(vehicle_model, gains.options)
+
+
+@pytest.mark.parametrize("height_m, climb, accel", [(2.0, 1.0, 1.0), (0.5, 1.0, 1.0),
+                                                    (3.0, 0.7, 2.0)])
+def test_a_step_in_altitude_becomes_the_trapezoid_of_the_limits(vehicle_model, height_m, climb,
+                                                                 accel):
+    """Speed within the limit, acceleration within the limit until the setpoint snaps onto the
+    target (a last rate step of at most sqrt(2 a 2 step)), at rest at the target after the
+    closed-form time of a trapezoidal (or, when short, triangular) velocity profile."""
+    gains, model = _climb_limited(vehicle_model, climb=climb, accel=accel)
+    dt = 1.0 / gains.options.inner_rate_hz
+    state, z, v = np.zeros(O_COUNT), [], []
+    for _ in range(int(8.0 / dt)):
+        ref = np.zeros(18)
+        ref[R_POS + 2] = -height_m
+        limit_climb_rate(ref, 0.0, state, model)
+        z.append(ref[R_POS + 2])
+        v.append(ref[R_VEL + 2])
+    z, v = np.array(z), np.array(v)
+    arrived = np.argmax(z == -height_m)
+    assert np.all(-v <= climb + 1e-12)
+    assert np.all(np.abs(np.diff(v[:arrived])) <= accel * dt + 1e-12)
+    assert abs(v[arrived - 1]) <= math.sqrt(4 * accel * climb * dt)  # braking from <= 2 steps
+    cruise = min(climb, math.sqrt(height_m * accel))
+    expected_s = height_m / cruise + cruise / accel  # trapezoid; triangle when cruise < climb
+    assert z[-1] == -height_m and v[-1] == 0.0
+    assert arrived * dt == pytest.approx(expected_s, abs=0.1)  # the snap: within a tenth
+
+
+def test_a_reference_within_the_limits_passes_untouched(vehicle_model):
+    gains, model = _climb_limited(vehicle_model)
+    dt = 1.0 / gains.options.inner_rate_hz
+    state = np.zeros(O_COUNT)
+    for k in range(2000):  # the helix's 0.2 m/s climb, from the vehicle's altitude
+        ref = np.zeros(18)
+        ref[R_POS + 2], ref[R_VEL + 2] = -2.0 - 0.2 * k * dt, -0.2
+        before = ref.copy()
+        limit_climb_rate(ref, -2.0, state, model)
+        assert np.array_equal(ref, before)
+
+
+def test_the_climb_limit_keeps_the_esc_vehicle_near_a_2_m_step(airframe, vehicle_model):
+    """Raw, the 2 m step pumps the ESC vehicle up by metres (it brakes at 0.19 g); followed as
+    the trapezoid of 1 m/s and 1 m/s^2 it overshoots by less than a tenth."""
+    heights = {}
+    for limited in (False, True):
+        gains = _climb_limited(vehicle_model)[0] if limited else load_gains("pd-esc")
+        log = simulate(FlightSetup(load_scenario("step-altitude-esc"), gains, airframe,
+                                   vehicle_model))
+        heights[limited] = float(np.max(log.odometry[0, 0, 2] - log.odometry[:, 0, 2]))
+    assert heights[False] > 4.0
+    assert 2.0 < heights[True] < 2.2

@@ -259,6 +259,8 @@ def test_every_controller_has_its_default_preset():
 
 @pytest.mark.parametrize("name, option, value", [("AP_TILT_MAX_DEG", "tilt_limit_deg", 20.0),
                                                  ("AP_TILT_RATE", "tilt_rate_limit_deg_s", 90.0),
+                                                 ("AP_Z_VEL_UP", "climb_rate_max_m_s", 1.0),
+                                                 ("AP_Z_ACC_MAX", "vertical_accel_max_m_s2", 1.5),
                                                  ("POS_X_KI", None, 1.5)])
 def test_position_loop_parameters_reach_the_running_controller(vehicle_model, name, option, value):
     """PARAM_SET of a tilt option or the position integral rewrites the running controller's

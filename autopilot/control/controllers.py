@@ -28,7 +28,7 @@ from autopilot.control.inner import loop_errors, measurement
 from autopilot.control.layout import (N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP, R_EUL, R_EUL_ACC,
                                       R_EUL_RATE)
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.outer import position_law
+from autopilot.control.outer import limit_climb_rate, position_law
 from autopilot.control.registration import Controller
 from link.jit import kernel
 
@@ -99,9 +99,11 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
     ``kind`` is the controller's index in ``REGISTRY``; ``odom`` (N, 13) and ``ref`` (N, 18) as
     in ``autopilot.control.layout``; ``gains`` (N, 18). With ``position_control`` the roll/pitch
     references come from the outer loop, recomputed when ``run_outer`` and held in
-    ``outer_state`` (N, 4; layout ``O_*``) between outer ticks; without it the outer loop's
-    error integrals are reset, so a position hold starts from none. Compiled with the
-    ``call_law`` line expanded into the registry's if-chain (``_expand_dispatch``).
+    ``outer_state`` (N, O_COUNT; layout ``O_*``) between outer ticks; without it the outer
+    loop's error integrals are reset, so a position hold starts from none. The altitude
+    reference is first held to the climb and descent rate limits (``limit_climb_rate``).
+    Compiled with the ``call_law`` line expanded into the registry's if-chain
+    (``_expand_dispatch``).
     """
     meas = np.empty(N_MEAS)
     r = np.empty(N_REF)
@@ -109,6 +111,7 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
     for n in range(odom.shape[0]):
         measurement(odom[n], meas)
         r[:] = ref[n]
+        limit_climb_rate(r, meas[2], outer_state[n], model)
         if position_control:
             if run_outer:
                 position_law(meas, r, gains[n], model, outer_state[n])

@@ -29,7 +29,8 @@ from autopilot.model import VehicleModel
 
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
- M_TILT_STEP_MAX, M_COUNT) = range(21)
+ M_TILT_STEP_MAX, M_CLIMB_STEP_MAX, M_DESCENT_STEP_MAX, M_INNER_DT, M_Z_ACCEL_MAX,
+ M_COUNT) = range(25)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -43,9 +44,10 @@ G_EXTRA = 12
 G_BOUNDARY = G_EXTRA  # SMC's name for its loops' extra setting
 G_X_KI, G_Y_KI = G_EXTRA + 4, G_EXTRA + 5  # the position loops' extra setting: integral gain
 G_COUNT = 18
-# the outer loop's state per vehicle, held between ticks: its roll and pitch setpoints (rad)
-# and the integrals of the x and y position errors (m s)
-O_ROLL_SP, O_PITCH_SP, O_INT_X, O_INT_Y, O_COUNT = range(5)
+# the state held per vehicle between ticks: the outer loop's roll and pitch setpoints (rad)
+# and the integrals of the x and y position errors (m s); the rate-limited altitude setpoint
+# (NED z, m), its rate (m/s) and whether it holds one yet (0 or 1)
+O_ROLL_SP, O_PITCH_SP, O_INT_X, O_INT_Y, O_Z_SP, O_VZ_SP, O_Z_HELD, O_COUNT = range(8)
 
 
 def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
@@ -80,4 +82,11 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     # the most the roll or pitch setpoint may change per outer tick, rad (inf: no limit)
     rate = math.radians(options.tilt_rate_limit_deg_s)
     out[M_TILT_STEP_MAX] = rate / options.outer_rate_hz if rate > 0 else math.inf
+    # the most the altitude setpoint may rise or sink per inner tick, m (inf: no limit)
+    out[M_INNER_DT] = 1.0 / options.inner_rate_hz
+    for index, speed in ((M_CLIMB_STEP_MAX, options.climb_rate_max_m_s),
+                         (M_DESCENT_STEP_MAX, options.descent_rate_max_m_s)):
+        out[index] = speed / options.inner_rate_hz if speed > 0 else math.inf
+    accel = options.vertical_accel_max_m_s2
+    out[M_Z_ACCEL_MAX] = accel if accel > 0 else math.inf
     return out

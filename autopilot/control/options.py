@@ -30,6 +30,11 @@ class Options:
     ground, as PX4's default).
     ``tilt_rate_limit_deg_s``: the fastest the position loop may move its roll and pitch
     setpoints, deg/s; 0 (the default, the paper's loop) means no limit.
+    ``climb_rate_max_m_s``, ``descent_rate_max_m_s``: the fastest the altitude setpoint the
+    inner loop flies may rise or sink (PX4's ``MPC_Z_VEL_MAX_UP`` / ``_DN``); a reference
+    that moves faster (a step) is followed at that speed, speeding up and braking at
+    ``vertical_accel_max_m_s2`` (PX4's ``MPC_ACC_UP_MAX`` / ``_DOWN_MAX``). 0 (the defaults)
+    means no limit.
     """
 
     inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
@@ -40,3 +45,6 @@ class Options:
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
     mixer: str = field(default="priority", metadata=limits(choices=("priority", "airmode")))
     tilt_rate_limit_deg_s: float = field(default=0.0, metadata=limits(ge=0))
+    climb_rate_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
+    descent_rate_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
+    vertical_accel_max_m_s2: float = field(default=0.0, metadata=limits(ge=0))

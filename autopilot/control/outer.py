@@ -1,4 +1,5 @@
-"""Outer loop: PID position control producing the roll and pitch references (eq. 51-55)."""
+"""Outer loop: PID position control producing the roll and pitch references (eq. 51-55), and
+the rate limit of the altitude setpoint."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_G, M_OUTER_DT, M_TILT_MAX,
-                                      M_TILT_STEP_MAX, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
-                                      R_POS, R_VEL)
+from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_CLIMB_STEP_MAX,
+                                      M_DESCENT_STEP_MAX, M_G, M_INNER_DT, M_OUTER_DT,
+                                      M_TILT_MAX, M_TILT_STEP_MAX, M_Z_ACCEL_MAX, O_INT_X,
+                                      O_INT_Y, O_PITCH_SP, O_ROLL_SP, O_VZ_SP, O_Z_HELD, O_Z_SP,
+                                      R_ACC, R_POS, R_VEL)
 from autopilot.control.registration import gain
 from link.jit import kernel
 
@@ -81,3 +84,41 @@ def _clamped(integral: float, cap: float, ki: float) -> float:
         return 0.0
     limit = cap / ki
     return min(max(integral, -limit), limit)
+
+
+@kernel
+def limit_climb_rate(ref: np.ndarray, z_m: float, state: np.ndarray, model: np.ndarray) -> None:
+    """Hold the altitude reference to the vertical speed and acceleration limits, in place (NED).
+
+    The setpoint ``state[O_Z_SP]`` (m) starts at the vehicle's altitude ``z_m`` and follows
+    ``ref``'s altitude exactly while that is within ``model[M_CLIMB_STEP_MAX]`` up or
+    ``model[M_DESCENT_STEP_MAX]`` down of it per inner tick (``ref`` is then untouched: a
+    trajectory within the limits flies as without them). Otherwise it flies towards it as a
+    trapezoid: its rate ``state[O_VZ_SP]`` approaches the reference's rate plus
+    min(speed limit, sqrt(2 a d)) towards it (d the distance left; within the speed limits) at
+    acceleration ``a = model[M_Z_ACCEL_MAX]``, so it brakes at ``a`` to arrive on a resting
+    reference at rest; ``ref`` gets that altitude, rate and acceleration. Why: the ESC-driven
+    vehicle brakes a climb at only 0.19 g (its thrust floor is 0.81 g), so a raw 2 m step
+    climbs it 20 m.
+    """
+    if state[O_Z_HELD] == 0.0:
+        state[O_Z_SP] = z_m
+        state[O_VZ_SP] = 0.0
+        state[O_Z_HELD] = 1.0
+    dz = ref[R_POS + 2] - state[O_Z_SP]
+    up, down, dt = model[M_CLIMB_STEP_MAX], model[M_DESCENT_STEP_MAX], model[M_INNER_DT]
+    if -up <= dz <= down:
+        state[O_Z_SP] = ref[R_POS + 2]
+        state[O_VZ_SP] = dz / dt
+        return
+    accel = model[M_Z_ACCEL_MAX]
+    speed = (up if dz < 0.0 else down) / dt  # NED: a climb lowers z
+    # close the gap on top of the reference's own rate, so a moving reference is caught
+    wanted = ref[R_VEL + 2] + math.copysign(min(speed, math.sqrt(2.0 * accel * abs(dz))), dz)
+    wanted = min(max(wanted, -up / dt), down / dt)
+    change = min(max(wanted - state[O_VZ_SP], -accel * dt), accel * dt)
+    state[O_VZ_SP] += change
+    state[O_Z_SP] += state[O_VZ_SP] * dt
+    ref[R_POS + 2] = state[O_Z_SP]
+    ref[R_VEL + 2] = state[O_VZ_SP]
+    ref[R_ACC + 2] = change / dt if accel < math.inf else 0.0  # no feed-forward of a jump

@@ -139,7 +139,10 @@ def gain_specs(banks: dict[str, Gains], running: Gains) -> list[ParamSpec]:
 
 # the settable options, by parameter name
 OPTION_OF_PARAM = MappingProxyType({"AP_TILT_MAX_DEG": "tilt_limit_deg",
-                                    "AP_TILT_RATE": "tilt_rate_limit_deg_s"})
+                                    "AP_TILT_RATE": "tilt_rate_limit_deg_s",
+                                    "AP_Z_VEL_UP": "climb_rate_max_m_s",
+                                    "AP_Z_VEL_DN": "descent_rate_max_m_s",
+                                    "AP_Z_ACC_MAX": "vertical_accel_max_m_s2"})
 
 
 def option_specs(gains: Gains) -> list[ParamSpec]:
@@ -156,6 +159,13 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
         ParamSpec("AP_TILT_RATE", o.tilt_rate_limit_deg_s, minimum=0.0, maximum=3600.0,
                   description="fastest roll/pitch setpoint change of the position loop, deg/s "
                               "(0: no limit)"),
+        ParamSpec("AP_Z_VEL_UP", o.climb_rate_max_m_s, minimum=0.0, maximum=20.0,
+                  description="fastest climb of the altitude setpoint, m/s (0: no limit)"),
+        ParamSpec("AP_Z_VEL_DN", o.descent_rate_max_m_s, minimum=0.0, maximum=20.0,
+                  description="fastest descent of the altitude setpoint, m/s (0: no limit)"),
+        ParamSpec("AP_Z_ACC_MAX", o.vertical_accel_max_m_s2, minimum=0.0, maximum=50.0,
+                  description="vertical acceleration of the rate-limited altitude setpoint, "
+                              "m/s^2 (0: no limit)"),
         ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), integer=True,
                   read_only=True, description="attitude input reading: 0 torque, 1 force times arm"),
         ParamSpec("AP_SATURATION", SATURATIONS.index(o.saturation), integer=True, read_only=True,

@@ -5,6 +5,8 @@
 # the scans). In process it flies helix-esc at 99.17 / 99.35 / 99.23 % and triangle-esc at
 # 99.16 / 98.29 / 99.42 %, and under 10 ms + 1 ms jitter + 5 % loss at 99.05 / 99.33 / 99.07 %
 # and 99.16 / 98.29 / 99.37 %.
+# Altitude setpoint limited to 1 m/s up, 0.5 m/s down, 1 m/s^2 (a 2 m step would climb
+# the vehicle by metres; trajectories within the limits fly unchanged).
 controller: pd
 source: vehicle-study base (pd)
 roll:
@@ -36,3 +38,6 @@ options:
   max_thrust_to_weight: 2.0
   mixer: airmode
   tilt_rate_limit_deg_s: 90.0
+  climb_rate_max_m_s: 1.0
+  descent_rate_max_m_s: 0.5
+  vertical_accel_max_m_s2: 1.0

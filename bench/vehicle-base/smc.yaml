@@ -39,3 +39,6 @@ options:
   max_thrust_to_weight: 2.0
   mixer: airmode
   tilt_rate_limit_deg_s: 90.0
+  climb_rate_max_m_s: 1.0
+  descent_rate_max_m_s: 0.5
+  vertical_accel_max_m_s2: 1.0
