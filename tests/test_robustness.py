@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.control.gains import load_gains
+from autopilot.control.gains import load_gains, preset_names
 from tuning.analysis import robustness as rb
 from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
@@ -138,8 +138,7 @@ def test_help_prints(command):
     (["--inertia", "0,30x"], ("quadsitl: error: --inertia: not a percentage: '30x' (use e.g. "
                               "-30%,0,+30%)")),
     (["--gains", "pd-ga,nope"], ("quadsitl: error: --gains: unknown gain preset 'nope' (presets: "
-                                 "bsc-ga, bsc-pso, pd-esc, pd-ga, pd-pso, smc-ga, smc-pso; or "
-                                 "give a file path)")),
+                                 f"{', '.join(preset_names())}; or give a file path)")),
     (["--seed", "-2"], "quadsitl: error: --seed must be >= 0, got -2"),
 ])
 def test_bad_arguments_exit_2_naming_the_flag_and_range(args, message):
