@@ -36,8 +36,7 @@ from tuning.scenarios import load_scenario
 
 BASELINE = "pd-esc"
 CONTROLLERS = ("pd", "smc", "bsc")
-ALGORITHMS = {"ga": "ga", "pso": "mpso"}  # preset suffix: the tuner's algorithm name
-TUNED = tuple(f"{c}-esc-{a}" for c in CONTROLLERS for a in ALGORITHMS)
+TUNED = tuple(f"{c}-esc-{a}" for c in CONTROLLERS for a in ("ga", "pso"))  # the paper's names
 STEPS = ("step-roll-esc", "step-pitch-esc", "step-yaw-esc", "step-altitude-esc",
          "step-position-esc")
 TRACKS = ("triangle-esc", "helix-esc")
@@ -94,16 +93,20 @@ def step_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
 
 def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
                    model: VehicleModel) -> tuple[str, dict]:
-    """Tables 13-14's columns on both tracks, perfect link and ``LINK``; the table and
-    {preset: {(track, delayed): FlightScore}}."""
+    """Tables 13-14's columns on both tracks, perfect link and ``LINK``; the table,
+    {preset: {(track, delayed): FlightScore}} and {track: [perfect-link log per preset]}."""
     lines = ["| Preset | Track | Link | Axis | MSE (m^2) | NRMSE % | Goodness % |",
              "|---|---|---|---|---|---|---|"]
     scores: dict[str, dict] = {}
+    logs: dict[str, list] = {track: [] for track in TRACKS}
     for name, gains in presets:
         scores[name] = {}
         for track in TRACKS:
             for delayed, link in ((False, Impairment()), (True, LINK)):
-                result = score(fly(name, gains, track, airframe, model, link))
+                log = fly(name, gains, track, airframe, model, link)
+                if not delayed:
+                    logs[track].append(log)
+                result = score(log)
                 scores[name][track, delayed] = result
                 label = "10 ms + 1 ms, 5 %" if delayed else "perfect"
                 for axis in "xyz":
@@ -111,7 +114,7 @@ def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
                     lines.append(f"| {name} | {track} | {label} | {axis} | {_fmt(m.mse, 5)} | "
                                  f"{_fmt(m.nrmse_pct, 2)} | "
                                  f"{'diverged' if result.diverged else _fmt(m.goodness_pct, 2)} |")
-    return "\n".join(lines), scores
+    return "\n".join(lines), scores, logs
 
 
 def study_table(study_dir: Path) -> str:
@@ -137,7 +140,7 @@ def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Pat
     ``presets`` (name, gains) replaces ``vehicle_presets()``."""
     presets = vehicle_presets() if presets is None else list(presets)
     missing = [n for n in TUNED if n not in dict(presets)]
-    tracks, scores = tracking_table(presets, airframe, model)
+    tracks, scores, logs = tracking_table(presets, airframe, model)
     points = sweep(load_scenario("helix-esc"), presets, SWEEP_DELAYS_S, LINK.jitter_s,
                    [LINK.loss], airframe, model, seed=LINK_SEED, inprocess=True)
     survived = largest_survived(points)
@@ -181,7 +184,6 @@ def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Pat
         plot_sweep(points, plot_dir / "vehicle-delay.png")
         out += ["## Plots", "", "![goodness against delay](vehicle-delay.png)", ""]
         for track in TRACKS:
-            logs = [fly(n, g, track, airframe, model) for n, g in presets]
-            plot_flights(logs, plot_dir / f"vehicle-{track}.png")
+            plot_flights(logs[track], plot_dir / f"vehicle-{track}.png")
             out += [f"![{track}](vehicle-{track}.png)", ""]
     return "\n".join(out)
