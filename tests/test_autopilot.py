@@ -11,9 +11,9 @@ from autopilot.control.controllers import control_batch
 from autopilot.control.gains import KIND, load_gains, pack_gains
 from autopilot.control.layout import (G_COUNT, G_X, G_X_KI, G_Y, G_Y_KI, M_OUTER_DT, M_SPEED_MAX,
                                       M_SPEED_MIN, O_COUNT, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
-                                      R_POS, R_VEL, pack_model)
+                                      O_X_SP, O_XY_HELD, R_ACC, R_POS, R_VEL, pack_model)
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.outer import limit_climb_rate, position_law
+from autopilot.control.outer import limit_climb_rate, limit_horizontal_speed, position_law
 from plant.wind import WindParams
 from tuning.analysis.scoring import axis_signals
 from tuning.flights.inprocess import simulate
@@ -333,3 +333,95 @@ def test_the_climb_limit_keeps_the_esc_vehicle_near_a_2_m_step(airframe, vehicle
         heights[limited] = float(np.max(log.odometry[0, 0, 2] - log.odometry[:, 0, 2]))
     assert heights[False] > 4.0
     assert 2.0 < heights[True] < 2.2
+
+
+def _speed_limited(vehicle_model, speed=2.0, accel=1.0):
+    gains = options("pd-esc", horizontal_speed_max_m_s=speed, horizontal_accel_max_m_s2=accel)
+    return gains, pack_model(vehicle_model, gains.options)
+
+
+@pytest.mark.parametrize("target, speed, accel", [((3.0, 4.0), 2.0, 1.0), ((0.5, 0.5), 2.0, 1.0),
+                                                  ((-6.0, 1.0), 1.5, 3.0)])
+def test_a_position_step_becomes_a_straight_trapezoid_of_the_limits(vehicle_model, target, speed,
+                                                                     accel):
+    """From the vehicle's position at the origin: on the straight line to the target, speed and
+    acceleration within the limits (the feed-forward acceleration is the change of the
+    velocity) until the setpoint snaps onto the target from within one step (speed limit x
+    outer period, so from at most sqrt(2 a 2 step)), at rest on the target after the closed-form
+    trapezoid (or triangle) time less the braking that the snap skips."""
+    gains, model = _speed_limited(vehicle_model, speed, accel)
+    dt = 1.0 / gains.options.outer_rate_hz
+    state, p, v, a = np.zeros(O_COUNT), [], [], []
+    for _ in range(int(12.0 / dt)):
+        ref = np.zeros(18)
+        ref[R_POS:R_POS + 2] = target
+        limit_horizontal_speed(ref, 0.0, 0.0, state, model)
+        p.append(ref[R_POS:R_POS + 2].copy())
+        v.append(ref[R_VEL:R_VEL + 2].copy())
+        a.append(ref[R_ACC:R_ACC + 2].copy())
+    p, v, a = np.array(p), np.array(v), np.array(a)
+    direction = np.array(target) / np.hypot(*target)
+    arrived = int(np.argmax(np.all(p == target, axis=1)))
+    assert np.allclose(p[:, 0] * direction[1] - p[:, 1] * direction[0], 0.0, atol=1e-9)  # line
+    assert np.all(np.hypot(*v.T) <= speed + 1e-12)
+    assert np.all(np.hypot(*a[:arrived].T) <= accel + 1e-9)
+    assert np.allclose(np.diff(v[:arrived], axis=0), a[1:arrived] * dt)
+    step = speed * dt
+    assert np.hypot(*v[arrived - 1]) <= math.sqrt(4 * accel * step)  # braking from <= 2 steps
+    distance = float(np.hypot(*target))
+    cruise = min(speed, math.sqrt(distance * accel))
+    closed_form_s = distance / cruise + cruise / accel
+    skipped_s = math.sqrt(2 * step / accel)
+    assert closed_form_s - skipped_s - 0.05 <= arrived * dt <= closed_form_s + 0.05
+    assert np.array_equal(p[-1], target) and np.all(v[-1] == 0.0)
+
+
+def test_a_horizontal_reference_within_the_limits_passes_untouched(vehicle_model):
+    gains, model = _speed_limited(vehicle_model)
+    dt = 1.0 / gains.options.outer_rate_hz
+    state = np.zeros(O_COUNT)
+    for k in range(1000):  # the helix: 8 m radius at 0.1 rad/s, from the vehicle's position
+        t = k * dt
+        ref = np.zeros(18)
+        ref[R_POS:R_POS + 2] = 8 * math.sin(0.1 * t), 8 * math.cos(0.1 * t)
+        ref[R_VEL:R_VEL + 2] = 0.8 * math.cos(0.1 * t), -0.8 * math.sin(0.1 * t)
+        before = ref.copy()
+        limit_horizontal_speed(ref, 0.0, 8.0, state, model)
+        assert np.array_equal(ref, before)
+
+
+def test_the_limited_setpoint_restarts_where_the_vehicle_is(vehicle_model):
+    """Position control off resets it: the next hold starts from the vehicle, not the old
+    setpoint (which would fly the vehicle back to it)."""
+    gains, model = _speed_limited(vehicle_model)
+    kind, g = KIND[gains.controller], pack_gains(gains)[None]
+    state, u, cmd = np.zeros((1, O_COUNT)), np.zeros((1, 4)), np.zeros((1, 4))
+    odom = np.zeros((1, 13))
+    odom[0, 2], odom[0, 6] = -2.0, 1.0  # 2 m up, level (quaternion w = 1)
+    ref = np.zeros((1, 18))
+    ref[0, R_POS:R_POS + 3] = 5.0, 0.0, -2.0
+    control_batch(kind, odom, ref, g, model, True, True, state, u, cmd)
+    assert state[0, O_XY_HELD] == 1.0 and 0.0 < state[0, O_X_SP] < 0.05  # left at rest
+    control_batch(kind, odom, ref, g, model, True, False, state, u, cmd)
+    assert state[0, O_XY_HELD] == 0.0
+    odom[0, 0] = 3.0  # the vehicle was flown elsewhere meanwhile
+    control_batch(kind, odom, ref, g, model, True, True, state, u, cmd)
+    assert state[0, O_X_SP] == pytest.approx(3.0, abs=0.05)
+
+
+def test_the_speed_limit_takes_the_overshoot_out_of_a_position_step(airframe, vehicle_model):
+    """The 0.5 m position step of the study's PD base: raw, the PID loop lags the jump and winds
+    its integral up (most of the step past the target); followed at 3 m/s and 1 m/s^2, less
+    than half of that."""
+    base = load_gains("bench/vehicle-base/pd.yaml")
+    overshoot = {}
+    for limited in (False, True):
+        gains = base if limited else options("bench/vehicle-base/pd.yaml",
+                                             horizontal_speed_max_m_s=0.0,
+                                             horizontal_accel_max_m_s2=0.0)
+        log = simulate(FlightSetup(load_scenario("step-position-esc"), gains, airframe,
+                                   vehicle_model))
+        x = log.odometry[:, 0, 0]
+        overshoot[limited] = float(np.max(x) - 0.5) / 0.5
+    assert overshoot[False] > 0.6
+    assert overshoot[True] < 0.35

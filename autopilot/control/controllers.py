@@ -25,10 +25,10 @@ import numpy as np
 
 from autopilot.control import bsc, pd, smc
 from autopilot.control.inner import loop_errors, measurement
-from autopilot.control.layout import (N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP, R_EUL, R_EUL_ACC,
-                                      R_EUL_RATE)
+from autopilot.control.layout import (N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP, O_XY_HELD,
+                                      R_EUL, R_EUL_ACC, R_EUL_RATE)
 from autopilot.control.mixer import mix, saturate
-from autopilot.control.outer import limit_climb_rate, position_law
+from autopilot.control.outer import limit_climb_rate, limit_horizontal_speed, position_law
 from autopilot.control.registration import Controller
 from link.jit import kernel
 
@@ -100,8 +100,10 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
     in ``autopilot.control.layout``; ``gains`` (N, 18). With ``position_control`` the roll/pitch
     references come from the outer loop, recomputed when ``run_outer`` and held in
     ``outer_state`` (N, O_COUNT; layout ``O_*``) between outer ticks; without it the outer
-    loop's error integrals are reset, so a position hold starts from none. The altitude
-    reference is first held to the climb and descent rate limits (``limit_climb_rate``).
+    loop's error integrals and its limited setpoint are reset, so a position hold starts from
+    none and from where the vehicle is. The altitude reference is first held to the climb and
+    descent rate limits (``limit_climb_rate``), the horizontal one, on outer ticks, to the
+    horizontal limits (``limit_horizontal_speed``).
     Compiled with the ``call_law`` line expanded into the registry's if-chain
     (``_expand_dispatch``).
     """
@@ -114,6 +116,7 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
         limit_climb_rate(r, meas[2], outer_state[n], model)
         if position_control:
             if run_outer:
+                limit_horizontal_speed(r, meas[0], meas[1], outer_state[n], model)
                 position_law(meas, r, gains[n], model, outer_state[n])
             for i in range(2):
                 r[R_EUL + i] = outer_state[n, O_ROLL_SP + i]
@@ -122,6 +125,7 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
         else:
             outer_state[n, O_INT_X] = 0.0
             outer_state[n, O_INT_Y] = 0.0
+            outer_state[n, O_XY_HELD] = 0.0
         loop_errors(meas, r, e, de, acc)
         u = u_out[n]
         call_law(kind, meas, e, de, acc, gains[n], model, u)

@@ -30,7 +30,7 @@ from autopilot.model import VehicleModel
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
  M_TILT_STEP_MAX, M_CLIMB_STEP_MAX, M_DESCENT_STEP_MAX, M_INNER_DT, M_Z_ACCEL_MAX,
- M_COUNT) = range(25)
+ M_XY_STEP_MAX, M_XY_ACCEL_MAX, M_COUNT) = range(27)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -46,8 +46,10 @@ G_X_KI, G_Y_KI = G_EXTRA + 4, G_EXTRA + 5  # the position loops' extra setting: 
 G_COUNT = 18
 # the state held per vehicle between ticks: the outer loop's roll and pitch setpoints (rad)
 # and the integrals of the x and y position errors (m s); the rate-limited altitude setpoint
-# (NED z, m), its rate (m/s) and whether it holds one yet (0 or 1)
-O_ROLL_SP, O_PITCH_SP, O_INT_X, O_INT_Y, O_Z_SP, O_VZ_SP, O_Z_HELD, O_COUNT = range(8)
+# (NED z, m), its rate (m/s) and whether it holds one yet (0 or 1); the same of the
+# speed-limited horizontal setpoint (NED x, y in m, their rates in m/s, held 0 or 1)
+(O_ROLL_SP, O_PITCH_SP, O_INT_X, O_INT_Y, O_Z_SP, O_VZ_SP, O_Z_HELD, O_X_SP, O_Y_SP, O_VX_SP,
+ O_VY_SP, O_XY_HELD, O_COUNT) = range(13)
 
 
 def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
@@ -89,4 +91,9 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
         out[index] = speed / options.inner_rate_hz if speed > 0 else math.inf
     accel = options.vertical_accel_max_m_s2
     out[M_Z_ACCEL_MAX] = accel if accel > 0 else math.inf
+    # the most the horizontal setpoint may move per outer tick, m, and its acceleration
+    speed = options.horizontal_speed_max_m_s
+    out[M_XY_STEP_MAX] = speed / options.outer_rate_hz if speed > 0 else math.inf
+    accel = options.horizontal_accel_max_m_s2
+    out[M_XY_ACCEL_MAX] = accel if accel > 0 else math.inf
     return out

@@ -35,6 +35,10 @@ class Options:
     that moves faster (a step) is followed at that speed, speeding up and braking at
     ``vertical_accel_max_m_s2`` (PX4's ``MPC_ACC_UP_MAX`` / ``_DOWN_MAX``). 0 (the defaults)
     means no limit.
+    ``horizontal_speed_max_m_s``, ``horizontal_accel_max_m_s2``: the same for the horizontal
+    position setpoint of the position loop (PX4's ``MPC_XY_VEL_MAX`` and ``MPC_ACC_HOR``): a
+    reference that jumps (a position step, a new waypoint) is approached in a straight line at
+    that speed and acceleration; one that moves within the speed limit is flown untouched.
     """
 
     inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
@@ -48,3 +52,5 @@ class Options:
     climb_rate_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
     descent_rate_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
     vertical_accel_max_m_s2: float = field(default=0.0, metadata=limits(ge=0))
+    horizontal_speed_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
+    horizontal_accel_max_m_s2: float = field(default=0.0, metadata=limits(ge=0))

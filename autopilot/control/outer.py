@@ -1,5 +1,5 @@
 """Outer loop: PID position control producing the roll and pitch references (eq. 51-55), and
-the rate limit of the altitude setpoint."""
+the speed and acceleration limits of the horizontal and altitude setpoints."""
 
 from __future__ import annotations
 
@@ -10,9 +10,10 @@ import numpy as np
 
 from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_CLIMB_STEP_MAX,
                                       M_DESCENT_STEP_MAX, M_G, M_INNER_DT, M_OUTER_DT,
-                                      M_TILT_MAX, M_TILT_STEP_MAX, M_Z_ACCEL_MAX, O_INT_X,
-                                      O_INT_Y, O_PITCH_SP, O_ROLL_SP, O_VZ_SP, O_Z_HELD, O_Z_SP,
-                                      R_ACC, R_POS, R_VEL)
+                                      M_TILT_MAX, M_TILT_STEP_MAX, M_XY_ACCEL_MAX,
+                                      M_XY_STEP_MAX, M_Z_ACCEL_MAX, O_INT_X, O_INT_Y, O_PITCH_SP,
+                                      O_ROLL_SP, O_VX_SP, O_VY_SP, O_VZ_SP, O_X_SP, O_XY_HELD,
+                                      O_Y_SP, O_Z_HELD, O_Z_SP, R_ACC, R_POS, R_VEL)
 from autopilot.control.registration import gain
 from link.jit import kernel
 
@@ -122,3 +123,53 @@ def limit_climb_rate(ref: np.ndarray, z_m: float, state: np.ndarray, model: np.n
     ref[R_POS + 2] = state[O_Z_SP]
     ref[R_VEL + 2] = state[O_VZ_SP]
     ref[R_ACC + 2] = change / dt if accel < math.inf else 0.0  # no feed-forward of a jump
+
+
+@kernel
+def limit_horizontal_speed(ref: np.ndarray, x_m: float, y_m: float, state: np.ndarray,
+                           model: np.ndarray) -> None:
+    """Hold the horizontal position reference to the speed and acceleration limits, in place.
+
+    The 2-D counterpart of ``limit_climb_rate``, run once per outer tick (NED x, y in m). The
+    setpoint ``state[O_X_SP], state[O_Y_SP]`` starts at the vehicle's position and follows the
+    reference exactly while that is within ``model[M_XY_STEP_MAX]`` of it (``ref`` is then
+    untouched); otherwise it flies straight towards it: its velocity approaches the
+    reference's velocity plus min(speed limit, sqrt(2 a d)) along the line to it (d the
+    distance left, the sum within the speed limit) at acceleration ``a =
+    model[M_XY_ACCEL_MAX]`` (PX4's ``MPC_XY_VEL_MAX`` and ``MPC_ACC_HOR``), so it brakes at
+    ``a`` onto a resting reference. ``ref`` gets that position, velocity and acceleration; the
+    position loop's derivative term then feeds the velocity forward. Why: a PID loop flying a
+    raw position step winds its integral up while it lags the jump and overshoots by most of
+    the step (70-90 % for 0.5 m on the ESC vehicle).
+    """
+    if state[O_XY_HELD] == 0.0:
+        state[O_X_SP], state[O_Y_SP] = x_m, y_m
+        state[O_VX_SP], state[O_VY_SP] = 0.0, 0.0
+        state[O_XY_HELD] = 1.0
+    dx, dy = ref[R_POS] - state[O_X_SP], ref[R_POS + 1] - state[O_Y_SP]
+    distance = math.hypot(dx, dy)
+    step, dt = model[M_XY_STEP_MAX], model[M_OUTER_DT]
+    if distance <= step:
+        state[O_X_SP], state[O_Y_SP] = ref[R_POS], ref[R_POS + 1]
+        state[O_VX_SP], state[O_VY_SP] = dx / dt, dy / dt
+        return
+    accel, speed = model[M_XY_ACCEL_MAX], step / dt
+    closing = min(speed, math.sqrt(2.0 * accel * distance)) / distance
+    wx, wy = ref[R_VEL] + closing * dx, ref[R_VEL + 1] + closing * dy
+    norm = math.hypot(wx, wy)
+    if norm > speed:
+        wx, wy = wx * speed / norm, wy * speed / norm
+    cx, cy = wx - state[O_VX_SP], wy - state[O_VY_SP]
+    change = math.hypot(cx, cy)
+    if change > accel * dt:
+        cx, cy = cx * accel * dt / change, cy * accel * dt / change
+    state[O_VX_SP] += cx
+    state[O_VY_SP] += cy
+    state[O_X_SP] += state[O_VX_SP] * dt
+    state[O_Y_SP] += state[O_VY_SP] * dt
+    ref[R_POS], ref[R_POS + 1] = state[O_X_SP], state[O_Y_SP]
+    ref[R_VEL], ref[R_VEL + 1] = state[O_VX_SP], state[O_VY_SP]
+    if accel < math.inf:  # no feed-forward of a jump
+        ref[R_ACC], ref[R_ACC + 1] = cx / dt, cy / dt
+    else:
+        ref[R_ACC], ref[R_ACC + 1] = 0.0, 0.0

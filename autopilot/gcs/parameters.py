@@ -142,7 +142,9 @@ OPTION_OF_PARAM = MappingProxyType({"AP_TILT_MAX_DEG": "tilt_limit_deg",
                                     "AP_TILT_RATE": "tilt_rate_limit_deg_s",
                                     "AP_Z_VEL_UP": "climb_rate_max_m_s",
                                     "AP_Z_VEL_DN": "descent_rate_max_m_s",
-                                    "AP_Z_ACC_MAX": "vertical_accel_max_m_s2"})
+                                    "AP_Z_ACC_MAX": "vertical_accel_max_m_s2",
+                                    "AP_XY_VEL_MAX": "horizontal_speed_max_m_s",
+                                    "AP_XY_ACC_MAX": "horizontal_accel_max_m_s2"})
 
 
 def option_specs(gains: Gains) -> list[ParamSpec]:
@@ -165,6 +167,12 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
                   description="fastest descent of the altitude setpoint, m/s (0: no limit)"),
         ParamSpec("AP_Z_ACC_MAX", o.vertical_accel_max_m_s2, minimum=0.0, maximum=50.0,
                   description="vertical acceleration of the rate-limited altitude setpoint, "
+                              "m/s^2 (0: no limit)"),
+        ParamSpec("AP_XY_VEL_MAX", o.horizontal_speed_max_m_s, minimum=0.0, maximum=20.0,
+                  description="fastest horizontal move of the position setpoint, m/s "
+                              "(0: no limit)"),
+        ParamSpec("AP_XY_ACC_MAX", o.horizontal_accel_max_m_s2, minimum=0.0, maximum=50.0,
+                  description="horizontal acceleration of the speed-limited position setpoint, "
                               "m/s^2 (0: no limit)"),
         ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), integer=True,
                   read_only=True, description="attitude input reading: 0 torque, 1 force times arm"),

@@ -41,3 +41,5 @@ options:
   climb_rate_max_m_s: 1.0
   descent_rate_max_m_s: 0.5
   vertical_accel_max_m_s2: 1.0
+  horizontal_speed_max_m_s: 3.0
+  horizontal_accel_max_m_s2: 1.0
