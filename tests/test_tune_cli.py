@@ -15,6 +15,7 @@ import yaml
 
 from autopilot.control.gains import load_gains
 from link.config import ConfigError, build
+from tuning.search.evaluators import evaluate_batch
 from tuning.search.executors import LocalExecutor
 from tuning.search.tuner import TuneConfig, TuningRun
 
@@ -183,6 +184,29 @@ def test_loop_all_tunes_inner_loops_then_position_with_the_tuned_inner_gains(tmp
         assert getattr(position.base, loop) == getattr(tuned, loop)
         assert getattr(tuned, loop) != getattr(load_gains("smc-ga"), loop)
     assert all(t["evaluations"] <= 12 for t in summary["trials"])
+
+
+def test_validation_flights_pick_the_trial_of_a_stage(tmp_path):
+    """Each trial's best flies the validation scenario (its J is what an independent batch
+    evaluation of the validation problem gives); the stage's gains are those of the lowest
+    validation J, here not the lowest tuning J's: gains tuned on the ideal actuator's roll
+    step rank otherwise on the ESC vehicle's."""
+    config = build(TuneConfig, {"controller": "pd", "loop": "roll", "algo": "ga", "trials": 3,
+                                "seed": 1, "evaluator": "batch", "population": 4,
+                                "max_generations": 1, "validate": ["step-roll-esc"]},
+                   source="test")
+    with LocalExecutor(1) as executor:
+        run = TuningRun.create(tmp_path / "v", config)
+        run.run(executor, progress=False)
+    trials = run.trials_of(0)
+    problem = config.validation_problem(run.base, "roll", run.airframe, run.model)
+    for t in trials:
+        [j] = evaluate_batch(problem, np.array([t["best_x"]])).objective
+        assert t["validation_j"] == pytest.approx(j, rel=1e-12)
+    assert run.best_trial(0) == min(trials, key=lambda t: t["validation_j"])
+    assert run.best_trial(0) != min(trials, key=lambda t: t["best_j"])
+    resumed = TuningRun.resume(tmp_path / "v")
+    assert resumed.best_trial(0)["trial"] == run.best_trial(0)["trial"]
 
 
 def test_the_budget_caps_evaluations_per_trial(tmp_path):

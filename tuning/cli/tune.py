@@ -68,6 +68,9 @@ def add_parser(sub) -> None:
                            "paper's procedure) or the sum of every loop's (for trajectories)")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
+    tune.add_argument("--validate", metavar="FILE[,FILE]",
+                      help="pick each loop's best trial by J on these scenarios (e.g. the full "
+                           "helix-esc,triangle-esc), flown under the same --delays")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -103,7 +106,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "population": args.population,
         "max_generations": args.max_generations, "start_from_base": args.start_from_base,
-        "search_span": args.search_span, "objective": args.objective},
+        "search_span": args.search_span, "objective": args.objective,
+        "validate": args.validate.split(",") if args.validate else []},
         source="quadsitl tune")
 
 

@@ -75,6 +75,12 @@ class TuneConfig:
     otherwise often finds no stable candidate at all. ``search_span``: each gain searches
     [base / F, base * F] (within [0, 100]) instead of the whole box. ``objective``: ``loop``
     (the tuned loop's term of eq. 56, the paper's procedure) or ``total`` (all loops' terms).
+    ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) that pick each
+    stage's best trial: once a stage's trials are done, every trial's best gains fly them
+    under the same link conditions, combined as the cases are, and the trial with the lowest
+    validation J (ties: tuning J) gives the stage's gains. Why: the short tuning flights are
+    what makes a large search affordable, but an instability that grows over minutes under
+    10 ms of delay never shows in them (docs/tuning.md).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -102,9 +108,12 @@ class TuneConfig:
     start_from_base: bool = False
     search_span: float | None = field(default=None, metadata=limits(gt=1))
     objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
+    validate: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
+        for name in self.validate:
+            load_scenario(name)
         if not self.delays_s or not self.losses:
             raise ValueError("delays_s and losses need at least one value each")
 
@@ -146,7 +155,7 @@ class TuneConfig:
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
                  "combine": self.combine,
                  "search-span": f"{self.search_span:g}" if self.search_span else "",
-                 "objective": self.objective}
+                 "objective": self.objective, "validate": ",".join(self.validate)}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span"}
@@ -175,6 +184,13 @@ class TuneConfig:
                              conditions=self.conditions, link_seed=self.seed,
                              combine=self.combine, more_scenarios=scenarios[1:],
                              span=self.search_span, objective=self.objective)
+
+    def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
+                           model: VehicleModel) -> TuningProblem:
+        """``problem`` with the ``validate`` scenarios in place of the tuning scenarios."""
+        scenarios = tuple(load_scenario(name) for name in self.validate)
+        return dataclasses.replace(self.problem(base, loop, airframe, model),
+                                   scenario=scenarios[0], more_scenarios=scenarios[1:])
 
     def base_gains(self) -> Gains:
         """The gains the search starts from, with the ``options`` entries applied."""
@@ -303,7 +319,10 @@ class TuningRun:
         return [t for t in self.state["completed"] if t["stage"] == stage]
 
     def best_trial(self, stage: int) -> dict:
-        return min(self.trials_of(stage), key=lambda t: (t["best_j"], t["trial"]))
+        """The trial whose gains the stage gives: lowest validation J (with ``validate``),
+        then lowest tuning J, then first."""
+        return min(self.trials_of(stage),
+                   key=lambda t: (t.get("validation_j", 0.0), t["best_j"], t["trial"]))
 
     def best_gains(self) -> Gains:
         """The base gains with every stage's best gains applied."""
@@ -330,7 +349,27 @@ class TuningRun:
                         continue
                     done_gens = self._run_trial(stage, trial, executor, bar)
                     bar.update(max(0, slots[stage] - done_gens))
+                if config.validate:
+                    self._validate(stage, executor)
         return self.finish(executor)
+
+    def _validate(self, stage: int, executor) -> None:
+        """Fly every trial's best gains of ``stage`` on the validation scenarios (once: the
+        result is checkpointed in the trial records)."""
+        trials = self.trials_of(stage)
+        if all("validation_j" in t for t in trials):
+            return
+        base = self.stage_problem(stage).base
+        problem = self.config.validation_problem(base, self.config.stages[stage],
+                                                 self.airframe, self.model)
+        t0 = time.perf_counter()
+        evaluation = executor.evaluate(problem, np.array([t["best_x"] for t in trials]),
+                                       self.config.evaluator, self.config.timeout_s)
+        wall = (time.perf_counter() - t0) / len(trials)
+        for t, j, status in zip(trials, evaluation.objective, evaluation.status):
+            t["validation_j"], t["validation_status"] = float(j), status
+            t["validation_wall_s"] = wall
+        self.save()
 
     def _run_trial(self, stage: int, trial: int, executor, bar) -> int:
         config = self.config
