@@ -1,15 +1,18 @@
 """The physical-vehicle study: PD, SMC and BSC tuned by GA and MPSO for the ESC-driven ST-450.
 
-    python bench/vehicle_study.py [--trials 10] [--budget EVALS] [--workers N]
-                                  [--out runs/vehicle] [--presets]
+    python bench/vehicle_study.py [--trials 10] [--budget 100] [--population 20]
+                                  [--workers N] [--out runs/vehicle] [--presets]
 
 Every controller with both algorithms, all loops (roll, pitch, yaw, altitude, then position),
 each candidate flown on the two trajectory starts (``helix-start-esc``, ``triangle-start-esc``:
 from hover, through the ESCs and motors, in the paper's gusty wind) under 0 and 10 ms one way
 with 1 ms jitter and 5 % loss each way, J the total of eq. (56) over all loops and the worst
 of the four flights, with the batch evaluator. Each trial starts from the controller's base
-gains (``bench/vehicle-base/``) and searches each gain within a factor of 4 of them
-(docs/tuning.md says why each of these choices). Prints the wall time of each tuning and of
+gains (``bench/vehicle-base/``) and searches each gain within a factor of 4 of them; each
+stage's best trial is the one whose gains fly the full ``helix-esc`` and ``triangle-esc``
+best under the same conditions (``--validate``; docs/tuning.md says why each of these
+choices). The defaults (10 trials of 100 evaluations, populations of 20) fit the study in
+30 minutes on 2 cores. Prints the wall time of each tuning and of
 the whole study, and first the batch evaluator's throughput on all workers against one worker,
 measured in the same run. ``--presets`` copies each run's best gains to
 ``autopilot/presets/CONTROLLER-esc-{ga,pso}.yaml``; each file's header gives the
@@ -40,21 +43,26 @@ ESC_SCENARIOS = tuple(f"{loop}={TRAJECTORY_STARTS}"
                       for loop in ("roll", "pitch", "yaw", "altitude", "position"))
 
 
-def study_config(controller: str, algo: str, trials: int, budget: int | None) -> TuneConfig:
+VALIDATION = ("helix-esc", "triangle-esc")
+
+
+def study_config(controller: str, algo: str, trials: int, budget: int | None,
+                 population: int | None) -> TuneConfig:
     """The tuning run of one controller and algorithm for the vehicle as built."""
     return build(TuneConfig, {
         "controller": controller, "loop": "all", "algo": algo, "trials": trials, "seed": 0,
-        "budget": budget, "evaluator": "batch", "gains": str(BASE_DIR / f"{controller}.yaml"),
-        "scenarios": list(ESC_SCENARIOS), "delays_s": [0.0, 0.01], "jitter_s": 0.001,
-        "losses": [0.05], "combine": "worst", "start_from_base": True, "search_span": 4.0,
-        "objective": "total"}, source="vehicle study")
+        "budget": budget, "population": population, "evaluator": "batch",
+        "gains": str(BASE_DIR / f"{controller}.yaml"), "scenarios": list(ESC_SCENARIOS),
+        "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
+        "start_from_base": True, "search_span": 4.0, "objective": "total",
+        "validate": list(VALIDATION)}, source="vehicle study")
 
 
 def throughput(workers: int, chunk: int = 50) -> float:
     """Batch evaluations per second of roll populations of 2 x ``chunk`` candidates (each flies
     every case of the study). One worker flies the two chunks one after the other, two workers
     one each, so the ratio measures the cores, not a change of batch size."""
-    config = study_config("pd", "ga", 1, None)
+    config = study_config("pd", "ga", 1, None, None)
     run = TuningRun(Path(os.devnull), config, {"completed": [], "current": None, "history": []})
     problem = run.stage_problem(0)
     rng = np.random.default_rng(0)
@@ -72,7 +80,10 @@ def throughput(workers: int, chunk: int = 50) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--budget", type=int, help="most evaluations per trial and loop")
+    parser.add_argument("--budget", type=int, default=100,
+                        help="most evaluations per trial and loop (default 100)")
+    parser.add_argument("--population", type=int, default=20,
+                        help="GA population and MPSO swarm size (default 20)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=Path("runs/vehicle"))
     parser.add_argument("--presets", action="store_true",
@@ -88,7 +99,8 @@ def main() -> int:
     with LocalExecutor(args.workers) as executor:
         for controller in CONTROLLERS:
             for algo, paper_algo in ALGOS.items():
-                config = study_config(controller, algo, args.trials, args.budget)
+                config = study_config(controller, algo, args.trials, args.budget,
+                                      args.population)
                 run_dir = args.out / f"{controller}-esc-{paper_algo}"
                 run = (TuningRun.resume(run_dir) if (run_dir / "checkpoint.json").exists()
                        else TuningRun.create(run_dir, config))
