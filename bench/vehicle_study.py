@@ -1,6 +1,6 @@
 """The physical-vehicle study: PD, SMC and BSC tuned by GA and MPSO for the ESC-driven ST-450.
 
-    python bench/vehicle_study.py [--trials 10] [--budget 100] [--population 20]
+    python bench/vehicle_study.py [--trials 10] [--budget 90] [--population 20]
                                   [--workers N] [--out runs/vehicle] [--presets]
 
 Every controller with both algorithms, all loops (roll, pitch, yaw, altitude, then position),
@@ -10,9 +10,10 @@ with 1 ms jitter and 5 % loss each way, J the total of eq. (56) over all loops a
 of the four flights, with the batch evaluator. Each trial starts from the controller's base
 gains (``bench/vehicle-base/``) and searches each gain within a factor of 4 of them; each
 stage's best trial is the one whose gains fly the full ``helix-esc`` and ``triangle-esc``
-best under the same conditions (``--validate``; docs/tuning.md says why each of these
-choices). The defaults (10 trials of 100 evaluations, populations of 20) fit the study in
-30 minutes on 2 cores. Prints the wall time of each tuning and of
+best under the same conditions, each on 3 link realizations other than the tuning's
+(``--validate``, ``--validate-links``; docs/tuning.md says why each of these choices). The
+defaults (10 trials of 90 evaluations, populations of 20) fit the study in 30 minutes on 2
+cores. Prints the wall time of each tuning and of
 the whole study, and first the batch evaluator's throughput on all workers against one worker,
 measured in the same run. ``--presets`` copies each run's best gains to
 ``autopilot/presets/CONTROLLER-esc-{ga,pso}.yaml``; each file's header gives the
@@ -44,6 +45,7 @@ ESC_SCENARIOS = tuple(f"{loop}={TRAJECTORY_STARTS}"
 
 
 VALIDATION = ("helix-esc", "triangle-esc")
+VALIDATION_LINKS = 3  # link realizations of each validation flight
 
 
 def study_config(controller: str, algo: str, trials: int, budget: int | None,
@@ -55,7 +57,8 @@ def study_config(controller: str, algo: str, trials: int, budget: int | None,
         "gains": str(BASE_DIR / f"{controller}.yaml"), "scenarios": list(ESC_SCENARIOS),
         "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
         "start_from_base": True, "search_span": 4.0, "objective": "total",
-        "validate": list(VALIDATION)}, source="vehicle study")
+        "validate": list(VALIDATION), "validate_links": VALIDATION_LINKS},
+        source="vehicle study")
 
 
 def throughput(workers: int, chunk: int = 50) -> float:
@@ -80,8 +83,8 @@ def throughput(workers: int, chunk: int = 50) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--budget", type=int, default=100,
-                        help="most evaluations per trial and loop (default 100)")
+    parser.add_argument("--budget", type=int, default=90,
+                        help="most evaluations per trial and loop (default 90)")
     parser.add_argument("--population", type=int, default=20,
                         help="GA population and MPSO swarm size (default 20)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)

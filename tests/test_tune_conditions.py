@@ -111,7 +111,7 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
      "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
      "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"],
      "start_from_base": True, "search_span": 4.0, "objective": "total",
-     "validate": ["helix-esc", "triangle-esc"]},
+     "validate": ["helix-esc", "triangle-esc"], "validate_links": 3},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)

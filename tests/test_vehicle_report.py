@@ -31,7 +31,7 @@ def test_the_headline_row_is_the_flights_goodness_and_the_study_table_its_runs(
     subprocess.run([sys.executable, "-m", "tuning.cli", "tune", "--controller", "pd", "--loop",
                     "roll", "--algo", "ga", "--trials", "1", "--budget", "20", "--evaluator",
                     "batch", "--gains", "pd-esc", "--scenario", "roll=step-roll-esc",
-                    "--out", str(study / TUNED[0]), "--no-progress"], check=True, cwd=ROOT,
+                    "--validate", "step-roll-esc", "--out", str(study / TUNED[0]), "--no-progress"], check=True, cwd=ROOT,
                    capture_output=True, timeout=300)
     text = vehicle_report(airframe, vehicle_model, study, tmp_path / "plots",
                           presets=[("pd-esc", load_gains("pd-esc"))])
@@ -42,9 +42,11 @@ def test_the_headline_row_is_the_flights_goodness_and_the_study_table_its_runs(
     assert cells[2] == _goodness_cell("helix-esc", LINK, airframe, vehicle_model)
     assert cells[3] == _goodness_cell("triangle-esc", Impairment(), airframe, vehicle_model)
     stats = [line for line in text.splitlines() if line.startswith(f"| {TUNED[0]} | roll |")]
-    stage = json.loads((study / TUNED[0] / "summary.json").read_text())["stages"][0]
+    summary = json.loads((study / TUNED[0] / "summary.json").read_text())
+    stage, [trial] = summary["stages"][0], summary["trials"]
     assert len(stats) == 1
     assert stats[0] == (f"| {TUNED[0]} | roll | 1 | {stage['best_j']:.4g} | {stage['mean_j']:.4g} "
-                        f"| 0 | {stage['mean_time_min']:.2f} | {stage['mean_evaluations']:.0f} |")
+                        f"| 0 | {stage['mean_time_min']:.2f} | {stage['mean_evaluations']:.0f} "
+                        f"| 0 | {trial['validation_j']:.5g} |")
     for png in ("vehicle-delay.png", "vehicle-helix-esc.png", "vehicle-triangle-esc.png"):
         assert (tmp_path / "plots" / png).stat().st_size > 10_000

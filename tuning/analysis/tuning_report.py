@@ -20,10 +20,17 @@ AXIS_OF_LOOP = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",), "altitu
 PAPER_ALGO = {"ga": "ga", "mpso": "pso"}
 
 
+def picked_trial(trials: list[dict]) -> dict:
+    """The trial whose gains a stage gives: the lowest validation J (when the run validates),
+    then the lowest tuning J, then the first."""
+    return min(trials, key=lambda t: (t.get("validation_j", 0.0), t["best_j"], t["trial"]))
+
+
 def stage_statistics(trials: list[dict]) -> dict:
-    """Statistics of one stage's trials (the paper's columns, plus counts of failed flights)."""
+    """Statistics of one stage's trials (the paper's columns, plus counts of failed flights);
+    the gains, step metrics and validation J are those of the picked trial."""
     j = np.array([t["best_j"] for t in trials])
-    best = min(trials, key=lambda t: (t["best_j"], t["trial"]))
+    best = picked_trial(trials)
     loop = best["loop"]
     step = {axis: best["metrics"].get(axis, {}) for axis in AXIS_OF_LOOP[loop]}
     failed = {k: sum(t["statuses"][k] for t in trials) for k in ("diverged", "timeout", "crashed")}
@@ -35,6 +42,8 @@ def stage_statistics(trials: list[dict]) -> dict:
         "mean_time_min": float(np.mean([t["wall_s"] for t in trials]) / 60.0),
         "mean_evaluations": float(np.mean([t["evaluations"] for t in trials])),
         "best_trial": best["trial"], "best_gains": dict(zip(best["names"], best["best_x"])),
+        "validation_j": best.get("validation_j"),
+        "validation_status": best.get("validation_status"),
         "step": step, "failed": failed,
         "start_cost_s": ({"mean": float(np.average([s["mean"] for s in starts],
                                                    weights=[s["pairs"] for s in starts])),

@@ -64,6 +64,13 @@ def _fmt(value: float | None, digits: int = 3) -> str:
     return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
 
 
+def _validation(stage: dict) -> str:
+    if stage.get("validation_j") is None:
+        return "-"
+    return stage["validation_status"] if stage["validation_status"] != "ok" else \
+        f"{stage['validation_j']:.5g}"
+
+
 def _goodness(result: FlightScore) -> str:
     if result.diverged:
         return "diverged"
@@ -119,9 +126,11 @@ def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
 
 def study_table(study_dir: Path) -> str:
     """Per controller and algorithm and loop: best, mean and std J, time and evaluations, as
-    the paper's Tables 6-9 give them, from the study's run directories."""
+    the paper's Tables 6-9 give them, from the study's run directories; and the trial the
+    validation flights picked, with its J on them (the full tracks)."""
     lines = ["| Run | Loop | Trials | Best J | Mean J | Std J | Time per trial (min) | "
-             "Evaluations per trial |", "|---|---|---|---|---|---|---|---|"]
+             "Evaluations per trial | Picked trial | Its J on the full tracks |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name in TUNED:
         path = study_dir / name / "summary.json"
         if not path.exists():
@@ -129,7 +138,8 @@ def study_table(study_dir: Path) -> str:
         for stage in json.loads(path.read_text())["stages"]:
             lines.append(f"| {name} | {stage['loop']} | {stage['trials']} | "
                          f"{stage['best_j']:.4g} | {stage['mean_j']:.4g} | {stage['std_j']:.3g} | "
-                         f"{stage['mean_time_min']:.2f} | {stage['mean_evaluations']:.0f} |")
+                         f"{stage['mean_time_min']:.2f} | {stage['mean_evaluations']:.0f} | "
+                         f"{stage['best_trial']} | {_validation(stage)} |")
     return "\n".join(lines)
 
 

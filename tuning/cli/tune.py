@@ -71,6 +71,8 @@ def add_parser(sub) -> None:
     tune.add_argument("--validate", metavar="FILE[,FILE]",
                       help="pick each loop's best trial by J on these scenarios (e.g. the full "
                            "helix-esc,triangle-esc), flown under the same --delays")
+    tune.add_argument("--validate-links", type=int, default=1, metavar="N",
+                      help="link realizations (seeds) each validation flight flies (default 1)")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -107,7 +109,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "verify_top": args.verify_top, "population": args.population,
         "max_generations": args.max_generations, "start_from_base": args.start_from_base,
         "search_span": args.search_span, "objective": args.objective,
-        "validate": args.validate.split(",") if args.validate else []},
+        "validate": args.validate.split(",") if args.validate else [],
+        "validate_links": args.validate_links},
         source="quadsitl tune")
 
 

@@ -15,9 +15,12 @@ cluster with the same number of workers give the same tuning result.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import os
+import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -25,6 +28,31 @@ import numpy as np
 
 from tuning.search.evaluators import Evaluation, evaluate
 from tuning.search.problem import TuningProblem
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """Hold SIGINT and SIGTERM until the block ends (main thread only), then deliver them.
+
+    ``ProcessPoolExecutor.submit`` holds the pool's shutdown lock; a KeyboardInterrupt raised
+    inside it leaves the lock taken and the ``shutdown`` of the clean stop then waits for it
+    for ever (seen: ``quadsitl tune`` hanging after Ctrl-C under load). The signals are
+    recorded meanwhile and raised again when the submits are done, outside the lock. (Not a
+    signal mask: worker processes started by a submit would inherit it.)"""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending = []
+    held = (signal.SIGINT, signal.SIGTERM)
+    previous = {signum: signal.signal(signum, lambda number, _frame: pending.append(number))
+                for signum in held}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+        for signum in pending:
+            signal.raise_signal(signum)
 
 
 def _warm_worker() -> None:
@@ -65,8 +93,9 @@ class LocalExecutor:
                 self._warm_here()
             parts = [evaluate(problem, task, evaluator, timeout_s) for task in tasks]
         else:
-            futures = [self._pool.submit(evaluate, problem, task, evaluator, timeout_s)
-                       for task in tasks]
+            with _signals_deferred():
+                futures = [self._pool.submit(evaluate, problem, task, evaluator, timeout_s)
+                           for task in tasks]
             parts = [f.result() for f in futures]
         return Evaluation.concatenate(parts, time.perf_counter() - t0)
 
@@ -75,7 +104,9 @@ class LocalExecutor:
         if self._pool is None:
             self._warm_here()
             return fn(*args)
-        return self._pool.submit(fn, *args).result()
+        with _signals_deferred():
+            future = self._pool.submit(fn, *args)
+        return future.result()
 
     def _warm_here(self) -> None:
         if not self._warm:

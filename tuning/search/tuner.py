@@ -45,6 +45,7 @@ from tuning.scenarios import Scenario, load_scenario
 from tuning.search.evaluators import EVALUATORS, STATUSES, fly_best
 from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.analysis.objective import Weights
+from tuning.analysis.tuning_report import picked_trial
 from tuning.search.optimizer import Optimizer
 from tuning.search.problem import (COMBINE, INNER, LOOP_SCENARIOS, LOOP_SECTIONS, LOOPS,
                                    OBJECTIVES, TuningProblem)
@@ -52,6 +53,7 @@ from tuning.search.pso import ParticleSwarm, PsoOptions
 
 ALGORITHMS = ("ga", "mpso")
 STATE_VERSION = 1
+VALIDATION_SEED_OFFSET = 1000  # validation links: seeds apart from the tuning's and reports' (1)
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,10 @@ class TuneConfig:
     under the same link conditions, combined as the cases are, and the trial with the lowest
     validation J (ties: tuning J) gives the stage's gains. Why: the short tuning flights are
     what makes a large search affordable, but an instability that grows over minutes under
-    10 ms of delay never shows in them (docs/tuning.md).
+    10 ms of delay never shows in them (docs/tuning.md). ``validate_links``: how many link
+    realizations (seeds ``seed + VALIDATION_SEED_OFFSET + k``, none of them the tuning
+    flights' ``seed``) each validation case flies, combined as the cases are: gains that only
+    survive the one link realization they were tuned on are turned down.
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -109,6 +114,7 @@ class TuneConfig:
     search_span: float | None = field(default=None, metadata=limits(gt=1))
     objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
     validate: tuple[str, ...] = ()
+    validate_links: int = field(default=1, metadata=limits(ge=1))
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -155,10 +161,12 @@ class TuneConfig:
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
                  "combine": self.combine,
                  "search-span": f"{self.search_span:g}" if self.search_span else "",
-                 "objective": self.objective, "validate": ",".join(self.validate)}
+                 "objective": self.objective, "validate": ",".join(self.validate),
+                 "validate-links": str(self.validate_links)}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
-                 "loss": "losses", "search-span": "search_span"}
+                 "loss": "losses", "search-span": "search_span",
+                 "validate-links": "validate_links"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
         for flag, text in flags.items():
@@ -319,10 +327,8 @@ class TuningRun:
         return [t for t in self.state["completed"] if t["stage"] == stage]
 
     def best_trial(self, stage: int) -> dict:
-        """The trial whose gains the stage gives: lowest validation J (with ``validate``),
-        then lowest tuning J, then first."""
-        return min(self.trials_of(stage),
-                   key=lambda t: (t.get("validation_j", 0.0), t["best_j"], t["trial"]))
+        """The trial whose gains the stage gives (``picked_trial``)."""
+        return picked_trial(self.trials_of(stage))
 
     def best_gains(self) -> Gains:
         """The base gains with every stage's best gains applied."""
@@ -354,20 +360,31 @@ class TuningRun:
         return self.finish(executor)
 
     def _validate(self, stage: int, executor) -> None:
-        """Fly every trial's best gains of ``stage`` on the validation scenarios (once: the
-        result is checkpointed in the trial records)."""
+        """Fly every trial's best gains of ``stage`` on the validation scenarios under each of
+        ``validate_links`` link realizations (each distinct candidate once; the result is
+        checkpointed in the trial records)."""
         trials = self.trials_of(stage)
         if all("validation_j" in t for t in trials):
             return
+        config = self.config
         base = self.stage_problem(stage).base
-        problem = self.config.validation_problem(base, self.config.stages[stage],
-                                                 self.airframe, self.model)
+        problem = config.validation_problem(base, config.stages[stage], self.airframe,
+                                            self.model)
+        distinct = sorted({tuple(t["best_x"]) for t in trials})
         t0 = time.perf_counter()
-        evaluation = executor.evaluate(problem, np.array([t["best_x"] for t in trials]),
-                                       self.config.evaluator, self.config.timeout_s)
+        j, lost = [], []
+        for k in range(config.validate_links):
+            link = dataclasses.replace(problem, link_seed=config.seed + VALIDATION_SEED_OFFSET + k)
+            evaluation = executor.evaluate(link, np.array(distinct), config.evaluator,
+                                           config.timeout_s)
+            j.append(evaluation.objective)
+            lost.append(evaluation.failed)
+        combined, failed = problem.combined(np.array(j), np.array(lost))
         wall = (time.perf_counter() - t0) / len(trials)
-        for t, j, status in zip(trials, evaluation.objective, evaluation.status):
-            t["validation_j"], t["validation_status"] = float(j), status
+        for t in trials:
+            i = distinct.index(tuple(t["best_x"]))
+            t["validation_j"] = float(combined[i])
+            t["validation_status"] = "ok" if not failed[i] else "failed"
             t["validation_wall_s"] = wall
         self.save()
 
