@@ -10,8 +10,9 @@ with 1 ms jitter and 5 % loss each way, J the total of eq. (56) over all loops a
 of the four flights, with the batch evaluator. Each trial starts from the controller's base
 gains (``bench/vehicle-base/``) and searches each gain within a factor of 4 of them; each
 stage's best trial is the one whose gains fly the full ``helix-esc`` and ``triangle-esc``
-best under the same conditions, each on 3 link realizations other than the tuning's
-(``--validate``, ``--validate-links``; docs/tuning.md says why each of these choices). The
+best (the highest worst-axis goodness) under the same conditions, each on 3 link
+realizations other than the tuning's (``--validate``, ``--validate-links``,
+``--validate-objective nrmse``; docs/tuning.md says why each of these choices). The
 defaults (10 trials of 90 evaluations, populations of 20) fit the study in 30 minutes on 2
 cores. Prints the wall time of each tuning and of
 the whole study, and first the batch evaluator's throughput on all workers against one worker,
@@ -57,7 +58,8 @@ def study_config(controller: str, algo: str, trials: int, budget: int | None,
         "gains": str(BASE_DIR / f"{controller}.yaml"), "scenarios": list(ESC_SCENARIOS),
         "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
         "start_from_base": True, "search_span": 4.0, "objective": "total",
-        "validate": list(VALIDATION), "validate_links": VALIDATION_LINKS},
+        "validate": list(VALIDATION), "validate_links": VALIDATION_LINKS,
+        "validate_objective": "nrmse"},
         source="vehicle study")
 
 

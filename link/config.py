@@ -194,6 +194,8 @@ def _check_limits(meta: Mapping[str, Any], value: Any, source: str, key: str) ->
     accepted = " and ".join(f"{sym} {meta[name]:g}" for name, sym, _ in bounds
                             if meta.get(name) is not None)
     for v in items:
+        if v is None:  # an optional key left unset has no range
+            continue
         if choices is not None and v not in choices:
             raise ConfigError(f"{source}: key '{key}' must be one of {', '.join(choices)}; got {v!r}")
         for name, sym, ok in bounds:

@@ -22,6 +22,7 @@ from tuning.cli.tune import _config
 from tuning.flights.template import warm_template
 from tuning.search.evaluators import evaluate_batch, evaluate_sitl
 from tuning.analysis.objective import flight_objective
+from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.search.problem import DIVERGED_PENALTY, LOOPS, TuningProblem
 from tuning.search.tuner import TuneConfig
@@ -111,7 +112,8 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
      "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
      "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"],
      "start_from_base": True, "search_span": 4.0, "objective": "total",
-     "validate": ["helix-esc", "triangle-esc"], "validate_links": 3},
+     "validate": ["helix-esc", "triangle-esc"], "validate_links": 3,
+     "validate_objective": "nrmse"},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)
@@ -201,5 +203,20 @@ def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_mo
                                sum(terms.values()), rtol=1e-12)
     np.testing.assert_allclose(evaluate_batch(problem, candidates).objective, terms["roll"],
                                rtol=1e-12)
-    with pytest.raises(ValueError, match="objective must be one of loop, total"):
+    with pytest.raises(ValueError, match="objective must be one of loop, total, nrmse"):
         dataclasses.replace(problem, objective="sum")
+
+
+def test_the_nrmse_objective_is_100_less_the_worst_axis_goodness(airframe, vehicle_model):
+    """The reports' figure (eq. 60-61 through ``score``), per candidate of a batch: two
+    position loops on the first 3 s of the helix."""
+    scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=3.0)
+    problem = TuningProblem(load_gains("pd-esc"), "position", scenario, airframe, vehicle_model,
+                            objective="nrmse")
+    candidates = np.array([[6.0, 3.5, 6.0, 3.5], [1.0, 1.0, 1.0, 1.0]])
+    j = evaluate_batch(problem, candidates).objective
+    for row, x in zip(j, candidates):
+        flown = score(simulate(problem.setup(problem.gains(x))))
+        assert row == pytest.approx(100 - min(flown.metrics[a].goodness_pct for a in "xyz"),
+                                    rel=1e-9)
+    assert j[0] != j[1]  # two flights, two figures: not one value broadcast

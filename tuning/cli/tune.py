@@ -73,6 +73,9 @@ def add_parser(sub) -> None:
                            "helix-esc,triangle-esc), flown under the same --delays")
     tune.add_argument("--validate-links", type=int, default=1, metavar="N",
                       help="link realizations (seeds) each validation flight flies (default 1)")
+    tune.add_argument("--validate-objective", choices=("loop", "total", "nrmse"),
+                      help="judge the validation flights by this objective (default: "
+                           "--objective's; nrmse: the worst of x, y, z, 100 - goodness)")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -110,7 +113,7 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "max_generations": args.max_generations, "start_from_base": args.start_from_base,
         "search_span": args.search_span, "objective": args.objective,
         "validate": args.validate.split(",") if args.validate else [],
-        "validate_links": args.validate_links},
+        "validate_links": args.validate_links, "validate_objective": args.validate_objective},
         source="quadsitl tune")
 
 

@@ -29,6 +29,10 @@ start (the helix's) can diverge on another (the triangle's) as soon as x and y p
 On a trajectory every loop acts at once, and a loop's own term misleads: roll gains that lower
 the roll term can pump the altitude away (docs/tuning.md). ``objective="total"`` makes J of a
 candidate the sum of every loop's term of eq. (56) on its flight, as the paper's J is.
+``objective="nrmse"`` (trajectories only: a constant reference has no NRMSE) makes it the
+largest NRMSE of x, y and z (eq. 60, %): 100 minus the worst axis's goodness of fit, the
+figure the reports judge a track by. Eq. (56)'s time weight t |e| all but ignores an error in
+the first seconds, so J can prefer gains that lose metres of altitude at a trajectory's start.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gai
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
+from tuning.analysis.metrics import tracking_metrics
 from tuning.analysis.objective import Weights, flight_objective
 from tuning.analysis.scoring import diverged
 from tuning.flights.log import FlightLog
@@ -59,7 +64,7 @@ SECTION_COLUMN = {"roll": G_ROLL, "pitch": G_PITCH, "yaw": G_YAW, "altitude": G_
                   "x": G_X, "y": G_Y}
 DIVERGED_PENALTY = 1e9
 COMBINE = ("mean", "worst")
-OBJECTIVES = ("loop", "total")
+OBJECTIVES = ("loop", "total", "nrmse")
 
 
 @dataclass(frozen=True)
@@ -202,8 +207,14 @@ class TuningProblem:
 
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
-        eq. (56), or with ``objective`` ``total`` the sum of every loop's (position included)."""
-        loops = (self.loop,) if self.objective == "loop" else LOOPS
-        j = sum(flight_objective(log, self.weights, loops).values())
+        eq. (56), with ``objective`` ``total`` the sum of every loop's (position included), with
+        ``nrmse`` the largest NRMSE of x, y, z (%)."""
+        if self.objective == "nrmse":
+            j = np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
+                              .nrmse_pct for i in range(3))
+                          for v in range(log.odometry.shape[1])])
+        else:
+            loops = (self.loop,) if self.objective == "loop" else LOOPS
+            j = sum(flight_objective(log, self.weights, loops).values())
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost

@@ -86,6 +86,8 @@ class TuneConfig:
     realizations (seeds ``seed + VALIDATION_SEED_OFFSET + k``, none of them the tuning
     flights' ``seed``) each validation case flies, combined as the cases are: gains that only
     survive the one link realization they were tuned on are turned down.
+    ``validate_objective``: what the validation flights are judged by (default: the tuning
+    ``objective``; ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -115,6 +117,7 @@ class TuneConfig:
     objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
     validate: tuple[str, ...] = ()
     validate_links: int = field(default=1, metadata=limits(ge=1))
+    validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -162,11 +165,12 @@ class TuneConfig:
                  "combine": self.combine,
                  "search-span": f"{self.search_span:g}" if self.search_span else "",
                  "objective": self.objective, "validate": ",".join(self.validate),
-                 "validate-links": str(self.validate_links)}
+                 "validate-links": str(self.validate_links),
+                 "validate-objective": str(self.validate_objective)}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span",
-                 "validate-links": "validate_links"}
+                 "validate-links": "validate_links", "validate-objective": "validate_objective"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
         for flag, text in flags.items():
@@ -197,8 +201,9 @@ class TuneConfig:
                            model: VehicleModel) -> TuningProblem:
         """``problem`` with the ``validate`` scenarios in place of the tuning scenarios."""
         scenarios = tuple(load_scenario(name) for name in self.validate)
-        return dataclasses.replace(self.problem(base, loop, airframe, model),
-                                   scenario=scenarios[0], more_scenarios=scenarios[1:])
+        problem = self.problem(base, loop, airframe, model)
+        return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
+                                   objective=self.validate_objective or problem.objective)
 
     def base_gains(self) -> Gains:
         """The gains the search starts from, with the ``options`` entries applied."""
