@@ -1,19 +1,19 @@
-# Tuned by quadsitl tune: pd mpso, loop all, 2 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller pd --loop all --algo mpso --trials 2 --budget 300 --evaluator batch --gains bench/vehicle-base/pd.yaml --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Tuned by quadsitl tune: pd mpso, loop all, 10 trials, seed 0, evaluator batch
+# Made by (rerunning it gives this file): quadsitl tune --controller pd --loop all --algo mpso --budget 90 --evaluator batch --gains bench/vehicle-base/pd.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
 controller: pd
 source: quadsitl tune mpso all
 roll:
-  kp: 1.534096963104966
-  kd: 0.2505601653019213
+  kp: 1.5228498437680438
+  kd: 0.25124752772056747
 pitch:
-  kp: 1.6418519926521378
-  kd: 0.24883284854508875
+  kp: 1.5
+  kd: 0.25
 yaw:
-  kp: 0.6242010449720098
-  kd: 0.21303259672525704
+  kp: 0.4440453994525001
+  kd: 0.17049907162231248
 altitude:
-  kp: 28.363283582830505
-  kd: 10.81905379950822
+  kp: 28.624449104223835
+  kd: 9.121489741933514
 x:
   kp: 10.0
   kd: 5.0
@@ -34,3 +34,5 @@ options:
   climb_rate_max_m_s: 1.0
   descent_rate_max_m_s: 0.5
   vertical_accel_max_m_s2: 1.0
+  horizontal_speed_max_m_s: 3.0
+  horizontal_accel_max_m_s2: 1.0

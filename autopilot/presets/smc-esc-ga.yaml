@@ -1,25 +1,25 @@
-# Tuned by quadsitl tune: smc ga, loop all, 2 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo ga --trials 2 --budget 300 --evaluator batch --gains bench/vehicle-base/smc.yaml --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Tuned by quadsitl tune: smc ga, loop all, 10 trials, seed 0, evaluator batch
+# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo ga --budget 90 --evaluator batch --gains bench/vehicle-base/smc.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
 controller: smc
 source: quadsitl tune ga all
 roll:
-  k1: 10.242
-  k2: 25.64009474956505
+  k1: 13.454839572378006
+  k2: 20.484
   boundary: 2.0
 pitch:
-  k1: 17.678985033572282
-  k2: 17.686987545556757
+  k1: 10.937345630383986
+  k2: 20.134
   boundary: 2.0
 yaw:
-  k1: 5.421854977600469
-  k2: 7.866499488430458
+  k1: 18.032
+  k2: 7.657161260711142
   boundary: 2.0
 altitude:
   k1: 4.459
-  k2: 8.918
+  k2: 13.318382419293469
   boundary: 2.0
 x:
-  kp: 7.433412290274476
+  kp: 10.0
   kd: 5.0
   ki: 10.0
 y:
@@ -38,3 +38,5 @@ options:
   climb_rate_max_m_s: 1.0
   descent_rate_max_m_s: 0.5
   vertical_accel_max_m_s2: 1.0
+  horizontal_speed_max_m_s: 3.0
+  horizontal_accel_max_m_s2: 1.0

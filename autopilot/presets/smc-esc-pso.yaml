@@ -1,22 +1,22 @@
-# Tuned by quadsitl tune: smc mpso, loop all, 2 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo mpso --trials 2 --budget 300 --evaluator batch --gains bench/vehicle-base/smc.yaml --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Tuned by quadsitl tune: smc mpso, loop all, 10 trials, seed 0, evaluator batch
+# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo mpso --budget 90 --evaluator batch --gains bench/vehicle-base/smc.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
 controller: smc
 source: quadsitl tune mpso all
 roll:
-  k1: 11.963343096939385
-  k2: 21.904634195333156
+  k1: 11.742376369584335
+  k2: 22.99915199660682
   boundary: 2.0
 pitch:
-  k1: 15.622699705456597
-  k2: 19.571555705925267
+  k1: 12.729866125983186
+  k2: 17.550566054159322
   boundary: 2.0
 yaw:
-  k1: 4.493275260126002
-  k2: 9.757035105784022
+  k1: 3.3336064181285625
+  k2: 18.74222811497382
   boundary: 2.0
 altitude:
-  k1: 4.459
-  k2: 8.918
+  k1: 4.111850937615332
+  k2: 26.466410712167608
   boundary: 2.0
 x:
   kp: 10.0
@@ -38,3 +38,5 @@ options:
   climb_rate_max_m_s: 1.0
   descent_rate_max_m_s: 0.5
   vertical_accel_max_m_s2: 1.0
+  horizontal_speed_max_m_s: 3.0
+  horizontal_accel_max_m_s2: 1.0

@@ -1,7 +1,8 @@
 """``quadsitl report vehicle``: the benchmark on the ST-450 as built (``docs/vehicle-report.md``).
 
 The six presets the physical-vehicle study makes (``CONTROLLER-esc-{ga,pso}``, those that exist)
-and the hand-tuned baseline ``pd-esc``, flown on the ESC vehicle in the paper's gusty wind:
+and the hand-tuned baseline ``pd-esc``, flown on the ESC vehicle (the tracks in the paper's
+gusty wind, the steps in its mean wind):
 
 * the columns of Tables 6-9 (rise, overshoot, settling, J) on the ESC step scenarios;
 * the columns of Tables 13-14 (MSE, NRMSE, goodness) on ``triangle-esc`` and ``helix-esc``, on
@@ -129,7 +130,7 @@ def study_table(study_dir: Path) -> str:
     the paper's Tables 6-9 give them, from the study's run directories; and the trial the
     validation flights picked, with its J on them (the full tracks)."""
     lines = ["| Run | Loop | Trials | Best J | Mean J | Std J | Time per trial (min) | "
-             "Evaluations per trial | Picked trial | Its J on the full tracks |",
+             "Evaluations per trial | Picked trial | Its validation value |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     for name in TUNED:
         path = study_dir / name / "summary.json"
@@ -158,8 +159,9 @@ def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Pat
                           MISMATCH)
     out = ["# The benchmark on the ST-450 as built", "",
            "Made by `quadsitl report vehicle` (tuning/analysis/vehicle_report.py): every flight "
-           "in process through the ESCs and BLDC motors with the airframe's limits, in the "
-           "paper's gusty wind (seed 1); link impairments with seed 1.", ""]
+           "in process through the ESCs and BLDC motors with the airframe's limits, the tracks "
+           "in the paper's gusty wind (seed 1), the steps in its mean wind; link impairments "
+           "with seed 1.", ""]
     if missing:
         out += [f"Not yet made by the study (bench/vehicle_study.py --presets): "
                 f"{', '.join(missing)}.", ""]
@@ -187,7 +189,12 @@ def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Pat
             step_table(presets, airframe, model), "",
             "## Tracking (the columns of Tables 13-14)", "", tracks, ""]
     if study_dir is not None:
-        out += ["## Tuning statistics", "", study_table(Path(study_dir)), ""]
+        out += ["## Tuning statistics", "",
+                "J of the tuning flights (the trajectory starts); the picked trial is the one "
+                "the validation flights chose (the full tracks under the same link conditions "
+                "on further link seeds), its value the run's validation objective (the "
+                "study's: the worst NRMSE of x, y and z, %, i.e. 100 - the worst goodness).",
+                "", study_table(Path(study_dir)), ""]
     if plot_dir is not None:
         plot_dir = Path(plot_dir)
         plot_dir.mkdir(parents=True, exist_ok=True)
