@@ -50,10 +50,10 @@ from tuning.search.optimizer import Optimizer
 from tuning.search.problem import (COMBINE, INNER, LOOP_SCENARIOS, LOOP_SECTIONS, LOOPS,
                                    OBJECTIVES, TuningProblem)
 from tuning.search.pso import ParticleSwarm, PsoOptions
+from tuning.search.validation import validation_values
 
 ALGORITHMS = ("ga", "mpso")
 STATE_VERSION = 1
-VALIDATION_SEED_OFFSET = 1000  # validation links: seeds apart from the tuning's and reports' (1)
 
 
 @dataclass(frozen=True)
@@ -77,17 +77,11 @@ class TuneConfig:
     otherwise often finds no stable candidate at all. ``search_span``: each gain searches
     [base / F, base * F] (within [0, 100]) instead of the whole box. ``objective``: ``loop``
     (the tuned loop's term of eq. 56, the paper's procedure) or ``total`` (all loops' terms).
-    ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) that pick each
-    stage's best trial: once a stage's trials are done, every trial's best gains fly them
-    under the same link conditions, combined as the cases are, and the trial with the lowest
-    validation J (ties: tuning J) gives the stage's gains. Why: the short tuning flights are
-    what makes a large search affordable, but an instability that grows over minutes under
-    10 ms of delay never shows in them (docs/tuning.md). ``validate_links``: how many link
-    realizations (seeds ``seed + VALIDATION_SEED_OFFSET + k``, none of them the tuning
-    flights' ``seed``) each validation case flies, combined as the cases are: gains that only
-    survive the one link realization they were tuned on are turned down.
-    ``validate_objective``: what the validation flights are judged by (default: the tuning
-    ``objective``; ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure).
+    ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
+    stage's trial is picked, flown on ``validate_links`` link realizations
+    (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
+    ``validate_objective``: what they are judged by (default: the tuning ``objective``;
+    ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -365,26 +359,18 @@ class TuningRun:
         return self.finish(executor)
 
     def _validate(self, stage: int, executor) -> None:
-        """Fly every trial's best gains of ``stage`` on the validation scenarios under each of
-        ``validate_links`` link realizations (each distinct candidate once; the result is
-        checkpointed in the trial records)."""
+        """Validate each distinct trial best of ``stage`` once; checkpointed in the trials."""
         trials = self.trials_of(stage)
         if all("validation_j" in t for t in trials):
             return
         config = self.config
-        base = self.stage_problem(stage).base
-        problem = config.validation_problem(base, config.stages[stage], self.airframe,
-                                            self.model)
+        problem = config.validation_problem(self.stage_problem(stage).base, config.stages[stage],
+                                            self.airframe, self.model)
         distinct = sorted({tuple(t["best_x"]) for t in trials})
         t0 = time.perf_counter()
-        j, lost = [], []
-        for k in range(config.validate_links):
-            link = dataclasses.replace(problem, link_seed=config.seed + VALIDATION_SEED_OFFSET + k)
-            evaluation = executor.evaluate(link, np.array(distinct), config.evaluator,
-                                           config.timeout_s)
-            j.append(evaluation.objective)
-            lost.append(evaluation.failed)
-        combined, failed = problem.combined(np.array(j), np.array(lost))
+        combined, failed = validation_values(problem, np.array(distinct), config.validate_links,
+                                             config.seed, executor, config.evaluator,
+                                             config.timeout_s)
         wall = (time.perf_counter() - t0) / len(trials)
         for t in trials:
             i = distinct.index(tuple(t["best_x"]))

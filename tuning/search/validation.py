@@ -1,0 +1,34 @@
+"""Validation flights: each stage's trial picked on other flights than it was tuned on.
+
+The short tuning flights (the trajectory starts) are what make a large search affordable, but
+an instability that grows over minutes under 10 ms of delay never shows in them, and gains
+tuned on one link realization can fail on the next (docs/tuning.md). So, once a stage's
+trials are done, every distinct trial best flies the validation scenarios (e.g. the full
+``helix-esc`` and ``triangle-esc``) under the run's link conditions on ``links`` link
+realizations, seeds ``seed + VALIDATION_SEED_OFFSET + k`` (never the tuning's ``seed`` nor
+the reports' seed 1), combined as the cases are.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tuning.search.problem import TuningProblem
+
+VALIDATION_SEED_OFFSET = 1000
+
+
+def validation_values(problem: TuningProblem, candidates: np.ndarray, links: int, seed: int,
+                      executor, evaluator: str,
+                      timeout_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(value, failed) per candidate of ``problem`` (the validation problem) over ``links``
+    link realizations, combined by the problem's ``combine`` (a failure anywhere fails)."""
+    j, lost = [], []
+    for k in range(links):
+        link = dataclasses.replace(problem, link_seed=seed + VALIDATION_SEED_OFFSET + k)
+        evaluation = executor.evaluate(link, candidates, evaluator, timeout_s)
+        j.append(evaluation.objective)
+        lost.append(evaluation.failed)
+    return problem.combined(np.array(j), np.array(lost))
