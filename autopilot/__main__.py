@@ -2,7 +2,8 @@
 
 With ``--reference`` it flies that trajectory from t = 0 (the scenario flights). Without, it is
 a PX4-flavoured vehicle for ground stations: it sends to a GCS on udp 127.0.0.1:14550+instance
-and an API/offboard client on 127.0.0.1:14540+instance, each from its own ephemeral port.
+and an API/offboard client on 127.0.0.1:14540+instance, each from its own ephemeral port. With
+``--list-params`` it prints the parameters of the vehicle the other flags describe and exits.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from autopilot.commander.commander import VehicleCommander
 from autopilot.commander.mission import MissionStore
 from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
 from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
+from autopilot.gcs.param_metadata import FORMATS, render
 from autopilot.gcs.parameters import Parameters, RunningController
 from autopilot.model import DEFAULT_MODEL, load_model
 from autopilot.references import Reference
@@ -45,7 +47,8 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="quadsitl autopilot", description=(
         "Run the nested-loop autopilot against a plant process over MAVLink: one "
         "HIL_ACTUATOR_CONTROLS per sensor tick."))
-    p.add_argument("--plant", required=True, metavar="HOST:PORT", help="the plant's UDP address")
+    # required unless --list-params (main checks it: argparse cannot make it conditional)
+    p.add_argument("--plant", metavar="HOST:PORT", help="the plant's UDP address (required)")
     p.add_argument("--controller", choices=CONTROLLERS, help="inner-loop controller")
     p.add_argument("--gains", help="gain preset or file (default CONTROLLER-ga)")
     p.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
@@ -73,6 +76,13 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--gcs-host", default="127.0.0.1",
                    help="host of the ground stations (default 127.0.0.1)")
     g.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
+    m = p.add_argument_group("parameter metadata")
+    m.add_argument("--list-params", action="store_true",
+                   help="print every parameter (index, name, type, default, bounds, unit, "
+                        "read-only, description) of the vehicle of --controller, --gains and "
+                        "--model, then exit (needs no --plant)")
+    m.add_argument("--format", choices=FORMATS, default="table",
+                   help="--list-params output: aligned table (default), JSON or markdown")
     return p
 
 
@@ -102,7 +112,10 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the autopilot process; returns the exit code."""
-    args = parser().parse_args(argv)
+    p = parser()
+    args = p.parse_args(argv)
+    if args.plant is None and not args.list_params:
+        p.error("the following arguments are required: --plant")
     try:
         name = args.gains or default_preset(args.controller)
         gains = load_gains(name)
@@ -110,6 +123,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "
                               f"but --controller is {args.controller}")
         model = load_model(args.model)
+        if args.list_params:
+            vehicle = f"controller {gains.controller}, gains {name}, model {model.name}"
+            print(render(Parameters(gains), args.format, vehicle), end="")
+            return 0
         stations = tap = None
         if args.reference is None:
             if not 1 <= args.system_id <= 255:

@@ -18,8 +18,9 @@ from autopilot.control.registration import Controller, gain
 class BscLoop:
     """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (Table 12)."""
 
-    c1: float = gain()
-    c2: float = gain()
+    c1: float = gain(unit="1/s", doc="first-error gain, virtual rate dr + c1 e")
+    c2: float = gain(unit="1/s", doc="second-error gain; the law's bare L1 term carries an "
+                                     "implied 1/s^2, error polynomial s^2 + (c1+c2) s + 1 + c1 c2")
 
 
 @kernel

@@ -24,9 +24,10 @@ class PositionLoop:
     Tables 10-12, and the integral gain ``ki`` (1/s^3). The paper's tables have no integral
     (``ki`` 0, the default); the ESC-driven vehicle needs one to hold its track in wind."""
 
-    kp: float = gain()
-    kd: float = gain()
-    ki: float = gain(default=0.0)
+    kp: float = gain(unit="1/s^2", doc="proportional gain, acceleration per position error")
+    kd: float = gain(unit="1/s", doc="derivative gain, acceleration per velocity error")
+    ki: float = gain(default=0.0, unit="1/s^3",
+                     doc="integral gain, acceleration per integrated error (0 in the paper)")
 
 
 @kernel

@@ -20,8 +20,10 @@ from link.jit import kernel
 class PdLoop:
     """Proportional gain ``kp`` and derivative gain ``kd`` of one PD loop (Table 10)."""
 
-    kp: float = gain()
-    kd: float = gain()
+    kp: float = gain(unit="N m/rad", altitude_unit="N/m", force_times_arm_unit="N/rad",
+                     doc="proportional gain on the error")
+    kd: float = gain(unit="N m s/rad", altitude_unit="N s/m", force_times_arm_unit="N s/rad",
+                     doc="derivative gain on the error rate")
 
 
 @kernel

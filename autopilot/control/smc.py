@@ -23,9 +23,12 @@ class SmcLoop:
     sign function of eq. (28).
     """
 
-    k1: float = gain()
-    k2: float = gain()
-    boundary: float = gain(tag="BND", default=0.0)
+    k1: float = gain(unit="1/s", doc="sliding-surface slope, S = k1 e + de/dt")
+    k2: float = gain(unit="rad/s^2", altitude_unit="m/s^2",
+                     doc="switching gain: it multiplies the normalized sat(S / BND) "
+                         "(-1..1), so it is the switching acceleration itself")
+    boundary: float = gain(tag="BND", default=0.0, unit="rad/s", altitude_unit="m/s",
+                           doc="boundary-layer width in units of S (0: the pure sign of eq. 28)")
 
 
 @kernel

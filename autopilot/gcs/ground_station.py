@@ -7,6 +7,8 @@ ephemeral local port and sending to a ground station's port (GCS 14550 + instanc
 autopilot loop polls (``poll(now_s, odometry)``, wall clock): it reads every link, runs what
 arrived against the commander, the parameters and the mission, forwards the commander's
 events (STATUSTEXT, MISSION_ITEM_REACHED, MISSION_CURRENT) to every link and sends what is due.
+A refused PARAM_SET is answered, as PX4 does, with the unchanged PARAM_VALUE, and a WARNING
+STATUSTEXT says why (``Parameters.refusal``).
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ SENSOR_STALE_S = 0.5
 COMPONENT_ID = 1
 FTP_ACK, FTP_NAK, FTP_OPEN_READ_ONLY, FTP_TERMINATE, FTP_RESET = 128, 129, 4, 1, 2
 FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
+# a refused PARAM_SET changes nothing on the vehicle: a warning, not a failure of the vehicle
+PARAM_REFUSED_SEVERITY = M.MAV_SEVERITY_WARNING
 
 
 def ftp_refusal(msg):
@@ -210,10 +214,13 @@ class GroundStations:
         if msg is not None:
             self._broadcast(msg)
 
+    def _broadcast_text(self, event: StatusText) -> None:
+        self._broadcast(M.MAVLink_statustext_message(event.severity, event.text.encode(), 0, 0))
+
     def _forward_events(self) -> None:
         for event in self.commander.drain_events():
             if isinstance(event, StatusText):
-                self._broadcast(M.MAVLink_statustext_message(event.severity, event.text.encode(), 0, 0))
+                self._broadcast_text(event)
             elif isinstance(event, MissionEvent) and event.kind == "reached":
                 self._broadcast(M.MAVLink_mission_item_reached_message(event.seq))
             elif isinstance(event, MissionEvent):
@@ -287,6 +294,10 @@ class GroundStations:
             spec = self.params.spec(msg.param_id)
             if spec is None:
                 return  # unknown names get no answer, as PX4
-            changed = self.params.set(spec.name, decode_value(msg.param_value, msg.param_type))
+            value = decode_value(msg.param_value, msg.param_type)
+            reason = self.params.refusal(spec.name, value)
+            if reason:  # told before the unchanged PARAM_VALUE, so a client has it on its answer
+                self._broadcast_text(StatusText.of(PARAM_REFUSED_SEVERITY, reason))
+            changed = self.params.set(spec.name, value)
             for name in dict.fromkeys([spec.name] + changed):
                 self._broadcast(self._param_value(name))

@@ -12,6 +12,14 @@ tag being the loop-class field's upper-cased name or its metadata's ``tag`` (``b
 parameters hold them. A gain set while its controller runs takes effect on the next control
 tick.
 
+Every parameter has finite bounds, an SI unit and a description (``ParamSpec``;
+``autopilot.gcs.param_metadata`` exports them). A gain's bounds are the tuner's search range
+``GAIN_MIN``..``GAIN_MAX`` ([0, 100], the paper's Table 3) and its unit comes from its
+loop-class field (``registration.gain``); no preset holds a gain above 100, and a gain file
+that does widens that one parameter's maximum to its value (``ParamSpec.admitting``). A value
+outside the bounds, not finite, not whole for an integer, or for a read-only parameter is
+refused: ``refusal`` says why in at most 50 characters (the ground station's STATUSTEXT).
+
 Integer parameters (MAV_PARAM_TYPE_INT32) travel encoded bytewise in PARAM_VALUE's float field,
 as PX4 (and MAVSDK, QGroundControl talking to PX4) expect.
 """
@@ -33,7 +41,8 @@ from autopilot.control.gains import (CONTROLLERS, INNER_LOOPS, KIND, POSITION_LO
                                      load_gains, pack_gains)
 from autopilot.control.layout import pack_model
 from autopilot.control.outer import PositionLoop
-from autopilot.control.registration import param_tag
+from autopilot.control.registration import (GAIN_MAX, GAIN_MIN, TILT_LOOPS, gain_doc, gain_unit,
+                                            param_tag)
 from autopilot.model import VehicleModel
 
 INT32 = mavlink.MAV_PARAM_TYPE_INT32
@@ -44,55 +53,108 @@ POSITION_PREFIX = "POS"
 ATTITUDE_INPUTS = ("torque", "force_times_arm")
 SATURATIONS = ("airframe", "thrust")
 MIXERS = ("priority", "airmode")
+NAME_CHARS = 16  # PARAM_VALUE's param_id
+REASON_CHARS = 50  # STATUSTEXT's text (autopilot.commander.events.StatusText)
 
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name (<= 16 characters), default, INT32 or REAL32, bounds, meaning."""
+    """One parameter: name (<= 16 characters), default, finite bounds, SI unit (``""`` for
+    enums, ids and flags), meaning, INT32 or REAL32, and whether a ground station may set it.
+
+    A read-only parameter's bounds are its value range (an enum's indices) or its value.
+    """
 
     name: str
     default: float
+    minimum: float
+    maximum: float
+    unit: str
+    description: str
     integer: bool = False
     read_only: bool = False
-    minimum: float = -math.inf
-    maximum: float = math.inf
-    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not 0 < len(self.name) <= NAME_CHARS:
+            raise ValueError(f"parameter name must have 1..{NAME_CHARS} characters, "
+                             f"got {self.name!r}")
+        if not (math.isfinite(self.minimum) and math.isfinite(self.maximum)
+                and self.minimum <= self.maximum):
+            raise ValueError(f"{self.name}: bounds must be finite with minimum <= maximum, "
+                             f"got {self.minimum!r}..{self.maximum!r}")
+        if not self.description:
+            raise ValueError(f"{self.name}: a parameter needs a description")
 
     @property
     def param_type(self) -> int:
         return INT32 if self.integer else REAL32
 
+    @property
+    def type_name(self) -> str:
+        """``INT32`` or ``REAL32``, the MAV_PARAM_TYPE without its prefix."""
+        return "INT32" if self.integer else "REAL32"
+
+    def refusal(self, value: float) -> str:
+        """Why ``value`` may not be set ('' when it may), within STATUSTEXT's 50 characters."""
+        if self.read_only:
+            reason = f"{self.name} is read-only"
+        elif not math.isfinite(value):
+            reason = f"{self.name}: value not finite"
+        elif self.integer and value != round(value):
+            reason = f"{self.name} {short(value)} not a whole number"
+        elif not self.minimum <= value <= self.maximum:
+            bounds = f"{short(self.minimum)}..{short(self.maximum)} {self.unit}".rstrip()
+            reason = f"{self.name} {short(value)} out of range {bounds}"
+            if len(reason) > REASON_CHARS:  # the long units of the PD derivative gains
+                reason = f"{self.name} {short(value)} not in {bounds}"
+        else:
+            reason = ""
+        return reason[:REASON_CHARS]
+
     def accepts(self, value: float) -> bool:
         """True when ``value`` may be set (writable, finite, in bounds, whole for integers)."""
-        return (not self.read_only and math.isfinite(value) and self.minimum <= value <= self.maximum
-                and (not self.integer or value == round(value)))
+        return not self.refusal(value)
+
+    def admitting(self) -> ParamSpec:
+        """This spec, its bounds widened to hold its default when they do not.
+
+        A gain file may hold more than the bounds (loading asks only for a gain >= 0, an option
+        within its own limits): the vehicle flies the file's value and it stays settable.
+        """
+        if self.minimum <= self.default <= self.maximum:
+            return self
+        return dataclasses.replace(
+            self, minimum=min(self.minimum, self.default), maximum=max(self.maximum, self.default),
+            description=f"{self.description} (bounds widened to the gain file's "
+                        f"{short(self.default)})")
 
 
-# Commander and failsafe settings (units in the descriptions).
+def short(value: float) -> str:
+    """A number in at most 4 significant digits (``1e+30``, ``0.05``, ``3600``)."""
+    return f"{value:.4g}"
+
+
+def fixed(name: str, value: float, unit: str, description: str, integer: bool = False) -> ParamSpec:
+    """A read-only parameter whose bounds are its value."""
+    return ParamSpec(name, value, value, value, unit, description, integer=integer, read_only=True)
+
+
+# Commander and failsafe settings: name, default, minimum, maximum, unit, description.
 SETTINGS = (
-    ParamSpec("MIS_TAKEOFF_ALT", 2.5, minimum=0.5, maximum=100.0,
-              description="takeoff height above home, m"),
-    ParamSpec("MPC_XY_VEL_MAX", 2.0, minimum=0.1, maximum=10.0,
-              description="horizontal speed of the commanded point, m/s"),
-    ParamSpec("MPC_Z_VEL_MAX_UP", 1.0, minimum=0.1, maximum=5.0,
-              description="climb speed of the commanded point, m/s"),
-    ParamSpec("MPC_Z_VEL_MAX_DN", 1.0, minimum=0.1, maximum=5.0,
-              description="descent speed of the commanded point, m/s"),
-    ParamSpec("MPC_ACC_MAX", 2.0, minimum=0.2, maximum=10.0,
-              description="acceleration of the commanded point, m/s^2"),
-    ParamSpec("MPC_LAND_SPEED", 0.7, minimum=0.1, maximum=3.0, description="landing descent speed, m/s"),
-    ParamSpec("NAV_ACC_RAD", 0.5, minimum=0.05, maximum=50.0,
-              description="waypoint acceptance radius, m"),
-    ParamSpec("COM_OF_LOSS_T", 0.5, minimum=0.05, maximum=60.0,
-              description="offboard setpoint loss timeout, s (then hold)"),
-    ParamSpec("COM_DL_LOSS_T", 5.0, minimum=0.5, maximum=300.0,
-              description="ground-station heartbeat loss timeout, s"),
-    ParamSpec("NAV_GCS_ACT", 0, integer=True, minimum=0, maximum=3,
-              description="ground-station loss action: 0 none, 1 hold, 2 land, 3 return"),
-    ParamSpec("COM_SNS_LOSS_ACT", 2, integer=True, minimum=0, maximum=2,
-              description="sensor-stream loss action: 0 none, 1 hold, 2 land"),
-    ParamSpec("COM_ARM_MAX_TILT", 15.0, minimum=1.0, maximum=90.0,
-              description="arming check: largest tilt, deg"),
+    ParamSpec("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, "m", "takeoff height above home"),
+    ParamSpec("MPC_XY_VEL_MAX", 2.0, 0.1, 10.0, "m/s", "horizontal speed of the commanded point"),
+    ParamSpec("MPC_Z_VEL_MAX_UP", 1.0, 0.1, 5.0, "m/s", "climb speed of the commanded point"),
+    ParamSpec("MPC_Z_VEL_MAX_DN", 1.0, 0.1, 5.0, "m/s", "descent speed of the commanded point"),
+    ParamSpec("MPC_ACC_MAX", 2.0, 0.2, 10.0, "m/s^2", "acceleration of the commanded point"),
+    ParamSpec("MPC_LAND_SPEED", 0.7, 0.1, 3.0, "m/s", "landing descent speed"),
+    ParamSpec("NAV_ACC_RAD", 0.5, 0.05, 50.0, "m", "waypoint acceptance radius"),
+    ParamSpec("COM_OF_LOSS_T", 0.5, 0.05, 60.0, "s", "offboard setpoint loss timeout (then hold)"),
+    ParamSpec("COM_DL_LOSS_T", 5.0, 0.5, 300.0, "s", "ground-station heartbeat loss timeout"),
+    ParamSpec("NAV_GCS_ACT", 0, 0, 3, "", "ground-station loss action: 0 none, 1 hold, 2 land, "
+              "3 return", integer=True),
+    ParamSpec("COM_SNS_LOSS_ACT", 2, 0, 2, "", "sensor-stream loss action: 0 none, 1 hold, 2 land",
+              integer=True),
+    ParamSpec("COM_ARM_MAX_TILT", 15.0, 1.0, 90.0, "deg", "arming check: largest tilt"),
 )
 
 
@@ -119,21 +181,36 @@ def gain_field(name: str) -> tuple[str, str, str] | None:
     return kind, loops[loop_tag], fields[field_tag]
 
 
+def gain_spec(name: str, value: float, loop: str, f: dataclasses.Field, owner: str,
+              attitude_input: str) -> ParamSpec:
+    """The parameter of gain field ``f`` of ``loop``: bounds the tuner's range, the field's unit.
+
+    ``owner`` opens the description (``PD roll``). When the unit follows the ``attitude_input``
+    option the description names both readings; the unit is that of the running reading.
+    """
+    unit = gain_unit(f)
+    description = f"{owner}: {gain_doc(f)}"
+    if unit.force_times_arm is not None and loop in TILT_LOOPS:
+        description += (f" (attitude_input torque: {unit.of(loop)}; force_times_arm: "
+                        f"{unit.of(loop, 'force_times_arm')})")
+    return ParamSpec(name, value, GAIN_MIN, GAIN_MAX, unit.of(loop, attitude_input), description)
+
+
 def gain_specs(banks: dict[str, Gains], running: Gains) -> list[ParamSpec]:
     """Parameters of every inner-loop gain of each controller, then the running position loop."""
+    reading = running.options.attitude_input
     specs = []
     for spec in REGISTRY:
         for loop in INNER_LOOPS:
             gains = getattr(banks[spec.name], loop)
-            for f in dataclasses.fields(gains):
-                specs.append(ParamSpec(gain_param_name(spec.prefix, loop, f), getattr(gains, f.name),
-                                       minimum=0.0, description=f"{spec.name} {loop} {f.name}"))
+            specs += [gain_spec(gain_param_name(spec.prefix, loop, f), getattr(gains, f.name), loop,
+                                f, f"{spec.title} {loop}", reading)
+                      for f in dataclasses.fields(gains)]
     for loop in POSITION_LOOPS:
         gains = getattr(running, loop)
-        for f in dataclasses.fields(gains):
-            specs.append(ParamSpec(gain_param_name(POSITION_PREFIX, loop, f), getattr(gains, f.name),
-                                   minimum=0.0,
-                                   description=f"position loop {loop} {f.name} (running controller)"))
+        specs += [gain_spec(gain_param_name(POSITION_PREFIX, loop, f), getattr(gains, f.name), loop,
+                            f, f"position {loop} (running controller)", reading)
+                  for f in dataclasses.fields(gains)]
     return specs
 
 
@@ -151,37 +228,35 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
     """The controller choice, loop rates and limits of the running autopilot."""
     o = gains.options
     return [
-        ParamSpec("AP_CONTROLLER", CONTROLLERS.index(gains.controller), integer=True, minimum=0,
-                  maximum=len(CONTROLLERS) - 1, description="inner-loop controller: " + ", ".join(
-                      f"{i} {c.prefix}" for i, c in enumerate(REGISTRY))),
-        ParamSpec("AP_INNER_HZ", o.inner_rate_hz, read_only=True, description="inner loop rate, Hz"),
-        ParamSpec("AP_OUTER_HZ", o.outer_rate_hz, read_only=True, description="outer loop rate, Hz"),
-        ParamSpec("AP_TILT_MAX_DEG", o.tilt_limit_deg, minimum=1.0, maximum=89.0,
-                  description="tilt limit of the position loop, deg"),
-        ParamSpec("AP_TILT_RATE", o.tilt_rate_limit_deg_s, minimum=0.0, maximum=3600.0,
-                  description="fastest roll/pitch setpoint change of the position loop, deg/s "
-                              "(0: no limit)"),
-        ParamSpec("AP_Z_VEL_UP", o.climb_rate_max_m_s, minimum=0.0, maximum=20.0,
-                  description="fastest climb of the altitude setpoint, m/s (0: no limit)"),
-        ParamSpec("AP_Z_VEL_DN", o.descent_rate_max_m_s, minimum=0.0, maximum=20.0,
-                  description="fastest descent of the altitude setpoint, m/s (0: no limit)"),
-        ParamSpec("AP_Z_ACC_MAX", o.vertical_accel_max_m_s2, minimum=0.0, maximum=50.0,
-                  description="vertical acceleration of the rate-limited altitude setpoint, "
-                              "m/s^2 (0: no limit)"),
-        ParamSpec("AP_XY_VEL_MAX", o.horizontal_speed_max_m_s, minimum=0.0, maximum=20.0,
-                  description="fastest horizontal move of the position setpoint, m/s "
-                              "(0: no limit)"),
-        ParamSpec("AP_XY_ACC_MAX", o.horizontal_accel_max_m_s2, minimum=0.0, maximum=50.0,
-                  description="horizontal acceleration of the speed-limited position setpoint, "
-                              "m/s^2 (0: no limit)"),
-        ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), integer=True,
-                  read_only=True, description="attitude input reading: 0 torque, 1 force times arm"),
-        ParamSpec("AP_SATURATION", SATURATIONS.index(o.saturation), integer=True, read_only=True,
-                  description="saturation: 0 airframe limits, 1 thrust only"),
-        ParamSpec("AP_MAX_TWR", o.max_thrust_to_weight, read_only=True,
-                  description="thrust-to-weight limit of the thrust saturation"),
-        ParamSpec("AP_MIXER", MIXERS.index(o.mixer), integer=True, read_only=True,
-                  description="mixer at the rotor limits: 0 priority, 1 air mode"),
+        ParamSpec("AP_CONTROLLER", CONTROLLERS.index(gains.controller), 0, len(CONTROLLERS) - 1, "",
+                  "inner-loop controller: " + ", ".join(f"{i} {c.prefix}" for i, c in
+                                                        enumerate(REGISTRY)), integer=True),
+        fixed("AP_INNER_HZ", o.inner_rate_hz, "Hz", "inner loop rate (set by the gain file)"),
+        fixed("AP_OUTER_HZ", o.outer_rate_hz, "Hz", "outer loop rate (set by the gain file)"),
+        ParamSpec("AP_TILT_MAX_DEG", o.tilt_limit_deg, 1.0, 89.0, "deg",
+                  "tilt limit of the position loop"),
+        ParamSpec("AP_TILT_RATE", o.tilt_rate_limit_deg_s, 0.0, 3600.0, "deg/s",
+                  "fastest roll/pitch setpoint change of the position loop (0: no limit)"),
+        ParamSpec("AP_Z_VEL_UP", o.climb_rate_max_m_s, 0.0, 20.0, "m/s",
+                  "fastest climb of the altitude setpoint (0: no limit)"),
+        ParamSpec("AP_Z_VEL_DN", o.descent_rate_max_m_s, 0.0, 20.0, "m/s",
+                  "fastest descent of the altitude setpoint (0: no limit)"),
+        ParamSpec("AP_Z_ACC_MAX", o.vertical_accel_max_m_s2, 0.0, 50.0, "m/s^2",
+                  "vertical acceleration of the rate-limited altitude setpoint (0: no limit)"),
+        ParamSpec("AP_XY_VEL_MAX", o.horizontal_speed_max_m_s, 0.0, 20.0, "m/s",
+                  "fastest horizontal move of the position setpoint (0: no limit)"),
+        ParamSpec("AP_XY_ACC_MAX", o.horizontal_accel_max_m_s2, 0.0, 50.0, "m/s^2",
+                  "horizontal acceleration of the speed-limited position setpoint (0: no limit)"),
+        ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), 0,
+                  len(ATTITUDE_INPUTS) - 1, "", "attitude input reading: 0 torque, "
+                  "1 force times arm", integer=True, read_only=True),
+        ParamSpec("AP_SATURATION", SATURATIONS.index(o.saturation), 0, len(SATURATIONS) - 1, "",
+                  "saturation: 0 airframe limits, 1 thrust only", integer=True, read_only=True),
+        fixed("AP_MAX_TWR", o.max_thrust_to_weight, "N/N",
+              "thrust-to-weight limit of the thrust saturation"),
+        ParamSpec("AP_MIXER", MIXERS.index(o.mixer), 0, len(MIXERS) - 1, "",
+                  "mixer at the rotor limits: 0 priority, 1 air mode", integer=True,
+                  read_only=True),
     ]
 
 
@@ -216,7 +291,8 @@ class Parameters:
                       for c in REGISTRY}
         self.running = gains.controller
         self.apply = apply
-        self.specs = gain_specs(self.banks, gains) + option_specs(gains) + list(settings)
+        self.specs = [spec.admitting() for spec in
+                      gain_specs(self.banks, gains) + option_specs(gains) + list(settings)]
         self.index = {spec.name: i for i, spec in enumerate(self.specs)}
         self.values = [float(spec.default) for spec in self.specs]
 
@@ -236,10 +312,20 @@ class Parameters:
         """The running controller's gains."""
         return self.banks[self.running]
 
-    def set(self, name: str, value: float) -> list[str]:
-        """Set ``name``; returns the names whose values changed (empty if refused or unchanged)."""
+    def refusal(self, name: str, value: float) -> str:
+        """Why ``set(name, value)`` would refuse ``value`` ('' when it would take it), e.g.
+        ``PD_ROLL_KP 1e+30 out of range 0..100 N m/rad``; at most 50 characters."""
         spec = self.spec(name)
-        if spec is None or not spec.accepts(value) or self.value(name) == value:
+        if spec is None:
+            return f"{name}: no such parameter"[:REASON_CHARS]
+        return spec.refusal(value)
+
+    def set(self, name: str, value: float) -> list[str]:
+        """Set ``name``; returns the names whose values changed (empty if refused or unchanged).
+
+        ``refusal(name, value)`` says why a value is refused.
+        """
+        if self.refusal(name, value) or self.value(name) == value:
             return []
         self.values[self.index[name]] = float(value)
         changed = [name]

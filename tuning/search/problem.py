@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gains, pack_gains
+from autopilot.control.registration import GAIN_MAX, GAIN_MIN
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
@@ -72,8 +73,9 @@ class TuningProblem:
     """One loop search: the base gains, the loop whose gains vary, its scenario, the airframe
     flown and the model the autopilot believes, and the weights of J.
 
-    Bounds are the paper's [0, 100] per gain; with ``span`` each gain searches
-    [base / span, base * span] within them instead (a base gain of 0 keeps [0, upper]).
+    Bounds are the paper's [0, 100] per gain (``GAIN_MIN``, ``GAIN_MAX``, which also bound the
+    gain parameters); with ``span`` each gain searches [base / span, base * span] within them
+    instead (a base gain of 0 keeps [0, upper]).
     """
 
     base: Gains
@@ -82,8 +84,8 @@ class TuningProblem:
     airframe: Airframe
     model: VehicleModel
     weights: Weights = Weights()
-    lower: float = 0.0
-    upper: float = 100.0
+    lower: float = GAIN_MIN
+    upper: float = GAIN_MAX
     conditions: tuple[Impairment, ...] = (Impairment(),)
     link_seed: int = 0
     combine: str = "mean"
