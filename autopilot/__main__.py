@@ -9,14 +9,15 @@ and an API/offboard client on 127.0.0.1:14540+instance, each from its own epheme
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 from typing import Sequence
 
-from autopilot.commander.commander import VehicleCommander
+from autopilot.commander.commander import DEFAULT_ORIGIN, VehicleCommander
 from autopilot.commander.mission import MissionStore
-from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
+from autopilot.control.gains import ACTUATORS, CONTROLLERS, Gains, default_preset, load_gains
 from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
 from autopilot.gcs.param_metadata import FORMATS, render
 from autopilot.gcs.parameters import Parameters, RunningController
@@ -24,6 +25,7 @@ from autopilot.model import DEFAULT_MODEL, load_model
 from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
+from link.geo import home_argument
 from link.mavlink import UdpEndpoint, parse_address
 from link.process import install_stop_handlers
 from link.tlog import TlogWriter
@@ -50,7 +52,12 @@ def parser() -> argparse.ArgumentParser:
     # required unless --list-params (main checks it: argparse cannot make it conditional)
     p.add_argument("--plant", metavar="HOST:PORT", help="the plant's UDP address (required)")
     p.add_argument("--controller", choices=CONTROLLERS, help="inner-loop controller")
-    p.add_argument("--gains", help="gain preset or file (default CONTROLLER-ga)")
+    p.add_argument("--gains", help="gain preset or file (default: the controller's preset for "
+                                   "--actuator)")
+    p.add_argument("--actuator", choices=ACTUATORS, default="esc",
+                   help="the plant's actuator, for the default gains: esc (the plant's default, "
+                        "the ST-450 as built) flies the tuned CONTROLLER-esc-pso presets, ideal "
+                        "the paper's CONTROLLER-ga")
     p.add_argument("--model", default=str(DEFAULT_MODEL), metavar="FILE",
                    help="vehicle model the controllers design against: a file or a built-in "
                         "name (default: st450, equal to the plant's ST-450)")
@@ -76,6 +83,9 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--gcs-host", default="127.0.0.1",
                    help="host of the ground stations (default 127.0.0.1)")
     g.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
+    g.add_argument("--home", type=home_argument, default=DEFAULT_ORIGIN, metavar="LAT,LON,ALT",
+                   help="geodetic origin of the local NED frame: degrees, degrees, m AMSL "
+                        "(default PX4's Zurich)")
     m = p.add_argument_group("parameter metadata")
     m.add_argument("--list-params", action="store_true",
                    help="print every parameter (index, name, type, default, bounds, unit, "
@@ -86,10 +96,19 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def vehicle_gains(gains: Gains) -> Gains:
+    """The gains a ground-station vehicle flies: ``gains`` with the navigator's acceleration
+    fed forward (``AP_ACC_FF`` 1, as PX4's position control), because its commanded point is a
+    jerk-limited trajectory whose acceleration is known; scenario flights keep the file's."""
+    return dataclasses.replace(gains, options=dataclasses.replace(gains.options,
+                                                                  acceleration_feedforward=1.0))
+
+
 def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None):
     """The autopilot process as a ground-station vehicle: commander, parameters, links."""
-    params = Parameters(gains)
-    commander = VehicleCommander(params, MissionStore())
+    gains = vehicle_gains(gains)
+    params = Parameters(gains, actuator=args.actuator)
+    commander = VehicleCommander(params, MissionStore(), origin=args.home)
     gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
     api_port = API_BASE_PORT + args.instance if args.api_port is None else args.api_port
     links = [(LinkConfig(name, (args.gcs_host, port), rates),
@@ -117,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.plant is None and not args.list_params:
         p.error("the following arguments are required: --plant")
     try:
-        name = args.gains or default_preset(args.controller)
+        name = args.gains or default_preset(args.controller, args.actuator)
         gains = load_gains(name)
         if args.controller and gains.controller != args.controller:
             raise ConfigError(f"--gains {name} holds {gains.controller} gains, "
@@ -125,7 +144,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         model = load_model(args.model)
         if args.list_params:
             vehicle = f"controller {gains.controller}, gains {name}, model {model.name}"
-            print(render(Parameters(gains), args.format, vehicle), end="")
+            params = Parameters(vehicle_gains(gains), actuator=args.actuator)
+            print(render(params, args.format, vehicle), end="")
             return 0
         stations = tap = None
         if args.reference is None:

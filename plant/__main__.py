@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Sequence
 
 from link.config import ConfigError, build
+from link.geo import Home, home_argument
 from link.mavlink import UdpEndpoint
 from link.process import install_stop_handlers
 from link.shaping import Impairment
@@ -46,6 +47,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", type=json.loads, default={}, metavar="JSON",
                    help='wind parameters, e.g. \'{"gust_force_std_n": 0.5}\'')
     p.add_argument("--seed", type=int, default=0, help="wind seed")
+    p.add_argument("--home", type=home_argument, default=Home(), metavar="LAT,LON,ALT",
+                   help="geodetic origin of the NED frame (HIL_GPS, barometer): degrees, degrees, "
+                        "m AMSL (default PX4's Zurich)")
     p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
     p.add_argument("--realtime", action="store_true", help="run on the wall clock, not lockstep")
     p.add_argument("--pace", type=float, metavar="FACTOR",
@@ -79,13 +83,13 @@ def config_from_args(args: argparse.Namespace) -> PlantConfig:
         start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
         duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
         sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
-        link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log)
+        link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log, home=args.home)
     config.substeps, config.tick_us  # validate the rates before binding
     return config
 
 
 # PlantConfig fields without a flag: a config to be started from a command line keeps them
-_NO_FLAG = ("gps_rate_hz", "home", "resend_s", "dead_after_s", "motor_timeout_s")
+_NO_FLAG = ("gps_rate_hz", "resend_s", "dead_after_s", "motor_timeout_s")
 
 
 def arguments(config: PlantConfig, airframe_path: str | Path) -> list[str]:
@@ -101,7 +105,8 @@ def arguments(config: PlantConfig, airframe_path: str | Path) -> list[str]:
             "--physics-rate-hz", number(config.physics_rate_hz), "--actuator", config.actuator,
             "--start-ned=" + ",".join(number(v) for v in config.start_ned_m),
             "--wind", json.dumps(dataclasses.asdict(config.wind)), "--seed", str(config.seed),
-            "--link-seed", str(config.link_seed), "--spin-us", number(config.spin_s * 1e6)]
+            "--link-seed", str(config.link_seed), "--spin-us", number(config.spin_s * 1e6),
+            "--home", ",".join(number(v) for v in dataclasses.astuple(config.home))]
     for side, imp in (("sensor", config.sensor_link), ("actuator", config.actuator_link)):
         args += [f"--{side}-delay-s", number(imp.delay_s), f"--{side}-jitter-s",
                  number(imp.jitter_s), f"--{side}-loss", number(imp.loss)]

@@ -52,6 +52,7 @@ class Vehicle:
             else:  # a port nobody answers on: the autopilot never gets odometry
                 plant_address = f"127.0.0.1:{free_udp_port()}"
             self._start("autopilot", ["-m", "autopilot", "--plant", plant_address,
+                                      "--actuator", actuator,
                                       "--gcs-port", str(self.gcs_port), "--api-port", str(self.api_port),
                                       *autopilot_args])
         except Exception:

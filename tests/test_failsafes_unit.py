@@ -1,6 +1,7 @@
 """The failsafes alone and applied by the commander, on clocks the test drives: offboard
 setpoints lost after COM_OF_LOSS_T, the ground-station heartbeat lost after COM_DL_LOSS_T with
-NAV_GCS_ACT's action and "regained", the sensor stream lost with COM_SNS_LOSS_ACT. No sockets.
+NAV_GCS_ACT's action and "regained", the sensor stream lost with COM_SNS_LOSS_ACT; a silence
+counts the lesser of wall-clock and simulated time (the same timeouts at any speed). No sockets.
 
 (The end-to-end failsafes over real processes are in test_failsafes.py.)"""
 
@@ -14,7 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.commander import VehicleCommander
 from autopilot.commander.events import OffboardSetpoint
-from autopilot.commander.failsafes import FailsafeAction, Failsafes
+from autopilot.commander.failsafes import FailsafeAction, Failsafes, Instant
 from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
 from autopilot.control.gains import load_gains
@@ -33,8 +34,30 @@ def params():
     return Parameters(load_gains("pd-ga"))
 
 
+class Flight:
+    """A commander hovering 2 m up, its plant clock driven by ``to``; at speed 1 the wall clock
+    reads ``WALL_OFFSET_S`` more than the plant's."""
+
+    WALL_OFFSET_S = 100.0
+
+    def __init__(self, commander: VehicleCommander, t_s: float) -> None:
+        self.commander = commander
+        self.t_s = t_s
+
+    def to(self, t_s: float) -> None:
+        """Control ticks (hovering 2 m up) until plant time ``t_s``."""
+        while self.t_s + TICK_S <= t_s + 1e-12:
+            self.t_s += TICK_S
+            self.commander.setpoint(self.t_s, odometry(-2.0))
+
+    def supervise_at(self, wall_s: float) -> None:
+        """Run the plant clock to ``wall_s - WALL_OFFSET_S``, then the link failsafes at ``wall_s``."""
+        self.to(wall_s - self.WALL_OFFSET_S)
+        self.commander.supervise(wall_s)
+
+
 @pytest.fixture
-def flying(params):
+def flight(params):
     """A commander armed on the ground, then hovering 2 m up in POSCTL (plant time 0.1 s)."""
     commander = VehicleCommander(params, MissionStore())
     commander.setpoint(0.0, odometry(0.0))
@@ -45,7 +68,12 @@ def flying(params):
         commander.setpoint(k * TICK_S, odometry(-2.0))
     assert not commander.landed and commander.mode is Mode.POSCTL
     commander.drain_events()
-    return commander
+    return Flight(commander, 24 * TICK_S)
+
+
+@pytest.fixture
+def flying(flight):
+    return flight.commander
 
 
 def texts(commander) -> list[str]:
@@ -54,27 +82,47 @@ def texts(commander) -> list[str]:
 
 # --- the unit -----------------------------------------------------------------------------------
 
+def at(s: float) -> Instant:
+    """The instant ``s`` on both clocks (real time)."""
+    return Instant(s, s)
+
+
 def test_offboard_setpoints_are_fresh_for_com_of_loss_t(params):
     failsafes = Failsafes(params)
-    setpoint = OffboardSetpoint((0.0, 0.0, -2.0), None, math.nan, received_s=10.0)
+    received = at(10.0)
     assert params.value("COM_OF_LOSS_T") == 0.5
-    assert failsafes.offboard_fresh(setpoint, 10.5)
-    assert not failsafes.offboard_fresh(setpoint, 10.51)
-    assert not failsafes.offboard_fresh(None, 10.0)
-    assert failsafes.check_offboard(True, setpoint, 10.5) is None
-    assert failsafes.check_offboard(False, setpoint, 99.0) is None   # not in OFFBOARD: nothing
-    decision = failsafes.check_offboard(True, setpoint, 10.51)
+    assert failsafes.offboard_fresh(received, at(10.5))
+    assert not failsafes.offboard_fresh(received, at(10.51))
+    assert not failsafes.offboard_fresh(None, at(10.0))
+    assert failsafes.check_offboard(True, received, at(10.5)) is None
+    assert failsafes.check_offboard(False, received, at(99.0)) is None  # not in OFFBOARD: nothing
+    decision = failsafes.check_offboard(True, received, at(10.51))
     assert decision.action is FailsafeAction.HOLD
     assert [t.text for t in decision.texts] == ["Offboard setpoints lost: holding"]
 
 
+@pytest.mark.parametrize(("speed", "wall_gap_s", "fresh"), [
+    (5.0, 0.5, True),     # 2.5 s of plant time, but the wall-clock sender kept its rate
+    (5.0, 0.51, False),
+    (0.1, 0.51, True),    # a slowed simulation: 51 ms of plant time, far from a loss
+    (0.1, 5.0, True),     # 0.5 s of plant time: exactly COM_OF_LOSS_T, not yet
+    (0.1, 5.2, False),
+    (0.0, 1e6, True),     # the plant stopped (lockstep, paused): no time passes, nothing lost
+])
+def test_a_silence_counts_the_lesser_of_wall_and_plant_time(params, speed, wall_gap_s, fresh):
+    received = Instant(10.0, 3.0)
+    now = Instant(10.0 + wall_gap_s, 3.0 + speed * wall_gap_s)
+    assert now.since(received) == pytest.approx(min(wall_gap_s, speed * wall_gap_s))
+    assert Failsafes(params).offboard_fresh(received, now) is fresh
+
+
 def test_the_ground_station_is_watched_only_once_heard(params):
     failsafes = Failsafes(params)
-    assert failsafes.check_gcs(1000.0, flying=True) is None
-    failsafes.gcs_heartbeat(0.0)
-    assert failsafes.check_gcs(params.value("COM_DL_LOSS_T"), flying=True) is None  # not yet
-    assert failsafes.check_gcs(5.01, flying=True) is not None
-    assert failsafes.check_gcs(6.0, flying=True) is None  # said once
+    assert failsafes.check_gcs(at(1000.0), flying=True) is None
+    failsafes.gcs_heartbeat(at(0.0))
+    assert failsafes.check_gcs(at(params.value("COM_DL_LOSS_T")), flying=True) is None  # not yet
+    assert failsafes.check_gcs(at(5.01), flying=True) is not None
+    assert failsafes.check_gcs(at(6.0), flying=True) is None  # said once
     assert failsafes.gcs_lost
 
 
@@ -88,12 +136,12 @@ def test_the_ground_station_is_watched_only_once_heard(params):
 def test_gcs_loss_decisions(params, nav_gcs_act, flying, action, said):
     params.set("NAV_GCS_ACT", nav_gcs_act)
     failsafes = Failsafes(params)
-    failsafes.gcs_heartbeat(0.0)
-    decision = failsafes.check_gcs(5.5, flying)
+    failsafes.gcs_heartbeat(at(0.0))
+    decision = failsafes.check_gcs(at(5.5), flying)
     assert decision.action is action
     assert [t.text for t in decision.texts] == ["Connection to ground station lost"] + said
-    failsafes.gcs_heartbeat(6.0)
-    back = failsafes.check_gcs(6.1, flying)
+    failsafes.gcs_heartbeat(at(6.0))
+    back = failsafes.check_gcs(at(6.1), flying)
     assert back.action is FailsafeAction.NONE and not failsafes.gcs_lost
     assert [t.text for t in back.texts] == ["Ground station connection regained"]
 
@@ -110,19 +158,21 @@ def test_sensor_loss_decisions(params, com_sns_loss_act, flying, action):
 
 # --- applied by the commander -------------------------------------------------------------------
 
-def test_nav_gcs_act_2_lands_once_the_heartbeat_is_silent_then_says_regained(params, flying):
+def test_nav_gcs_act_2_lands_once_the_heartbeat_is_silent_then_says_regained(params, flight):
+    flying = flight.commander
     params.set("NAV_GCS_ACT", 2)
     params.set("COM_DL_LOSS_T", 1.0)
-    flying.gcs_heartbeat(100.0)
-    for now_s in np.arange(100.0, 101.0, 0.01):   # the ground-station poll, every 10 ms
-        flying.supervise(float(now_s))
-    flying.supervise(101.0)                         # silent exactly COM_DL_LOSS_T: not yet
+    flight.to(0.2)
+    flying.gcs_heartbeat(100.2)
+    for now_s in np.arange(100.2, 101.2, 0.01):   # the ground-station poll, every 10 ms
+        flight.supervise_at(float(now_s))
+    flight.supervise_at(101.2)                      # silent exactly COM_DL_LOSS_T: not yet
     assert flying.mode is Mode.POSCTL and not flying.gcs_lost
-    flying.supervise(101.01)
+    flight.supervise_at(101.212)
     assert flying.mode is Mode.LAND and flying.gcs_lost
     assert flying.status().gcs_lost
     assert texts(flying) == ["Connection to ground station lost", "Failsafe: landing"]
-    flying.setpoint(0.2, odometry(-2.0))
+    flight.to(1.22)
     assert flying.landed_state == mavlink.MAV_LANDED_STATE_LANDING
     flying.gcs_heartbeat(103.0)
     flying.supervise(103.0)
@@ -130,14 +180,26 @@ def test_nav_gcs_act_2_lands_once_the_heartbeat_is_silent_then_says_regained(par
     assert texts(flying) == ["Ground station connection regained"]
 
 
+def test_a_ground_station_silent_on_the_wall_clock_only_is_not_lost(params, flight):
+    """A stalled plant (no control ticks) never runs the 5 s out, however long the wall says."""
+    flying = flight.commander
+    params.set("NAV_GCS_ACT", 2)
+    flying.gcs_heartbeat(100.1)
+    flying.supervise(1000.0)
+    assert not flying.gcs_lost and flying.mode is Mode.POSCTL
+    flight.to(0.1 + params.value("COM_DL_LOSS_T") + 0.01)   # the plant runs again
+    flying.supervise(1000.0)
+    assert flying.gcs_lost and flying.mode is Mode.LAND
+
+
 @pytest.mark.parametrize(("nav_gcs_act", "mode"), [
     (0, Mode.POSCTL), (1, Mode.LOITER), (2, Mode.LAND), (3, Mode.RTL),
 ])
-def test_nav_gcs_act_picks_the_mode(params, flying, nav_gcs_act, mode):
+def test_nav_gcs_act_picks_the_mode(params, flight, nav_gcs_act, mode):
     params.set("NAV_GCS_ACT", nav_gcs_act)
-    flying.gcs_heartbeat(0.0)
-    flying.supervise(params.value("COM_DL_LOSS_T") + 0.01)
-    assert flying.mode is mode
+    flight.commander.gcs_heartbeat(100.1)
+    flight.supervise_at(100.1 + params.value("COM_DL_LOSS_T") + 0.01)
+    assert flight.commander.mode is mode
 
 
 def test_gcs_loss_on_the_ground_is_only_told(params):
@@ -145,17 +207,20 @@ def test_gcs_loss_on_the_ground_is_only_told(params):
     commander = VehicleCommander(params, MissionStore())
     commander.setpoint(0.0, odometry(0.0))
     commander.gcs_heartbeat(0.0)
+    commander.setpoint(6.0, odometry(0.0))
     commander.supervise(6.0)
     assert commander.gcs_lost and commander.mode is Mode.LOITER
     assert texts(commander) == ["Connection to ground station lost"]
 
 
-def test_offboard_loss_holds_where_braking_ends(params, flying):
-    flying.set_offboard_setpoint(OffboardSetpoint((1.0, 0.0, -2.0), None, math.nan, 50.0))
-    assert flying.start_offboard(50.2).accepted
-    flying.supervise(50.5)
+def test_offboard_loss_holds_where_braking_ends(params, flight):
+    flying = flight.commander
+    flight.to(0.2)
+    flying.set_offboard_setpoint(OffboardSetpoint((1.0, 0.0, -2.0), None, math.nan, 100.2))
+    assert flying.start_offboard(100.4).accepted
+    flight.supervise_at(100.7)
     assert flying.mode is Mode.OFFBOARD
-    flying.supervise(50.51)
+    flight.supervise_at(100.712)
     assert flying.mode is Mode.LOITER
     assert texts(flying) == ["Offboard setpoints lost: holding"]
 

@@ -173,7 +173,8 @@ def test_arm_and_a_gain_change_takes_effect_at_once(flight):
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert heartbeat_of_vehicle(conn, lambda m: m.base_mode & ARMED) is not None
     assert recv(conn, "HOME_POSITION", 2.0) is not None
-    # altitude loop without gains: U1 = m g exactly, so a takeoff cannot climb
+    # altitude loop without gains or feed-forward: U1 = m g exactly, so a takeoff cannot climb
+    assert set_param(conn, "AP_ACC_FF", 0.0).param_value == 0.0
     assert set_param(conn, "PD_ALT_KP", 0.0).param_value == 0.0
     assert set_param(conn, "PD_ALT_KD", 0.0).param_value == 0.0
     assert command_long(conn, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, 2.0).result == 0

@@ -1,5 +1,5 @@
-"""The navigator alone: each mode's commanded point with numbers (climb at MPC_Z_VEL_MAX_UP,
-takeoff done within 0.1 m and |vz| < 0.3 m/s, descent at MPC_LAND_SPEED to a touchdown, RTL's
+"""The navigator alone: each mode's commanded point with numbers (a jerk-limited climb at
+MPC_Z_VEL_MAX_UP against the closed-form profile, takeoff done within 0.1 m and |vz| < 0.3 m/s, descent at MPC_LAND_SPEED to a touchdown, RTL's
 go-then-descend, a two-waypoint mission's events in order, offboard velocity, hold's stopping
 point) and offboard refused without a fresh setpoint. The vehicle is an ideal follower of the
 commanded point on the plant's clock; no sockets."""
@@ -107,17 +107,24 @@ def test_takeoff_climbs_the_point_at_mpc_z_vel_max_up_then_loiters(params):
     assert flight.nav.takeoff().result == ACCEPTED
     assert flight.nav.mode is Mode.TAKEOFF and flight.nav.taking_off
     np.testing.assert_allclose(flight.nav.target, (0.0, 0.0, -params.value("MIS_TAKEOFF_ALT")))
-    flight.run(0.5)  # accelerating at MPC_ACC_MAX to the climb speed
+    accel, jerk = params.value("MPC_ACC_UP_MAX"), params.value("MPC_JERK_AUTO")
+    # the time-optimal jerk-limited climb: jerk to the acceleration limit, hold it, jerk back
+    # to zero at the climb speed after v/a + a/j; the climb's mean speed is then half of it
+    ramp_s = up_m_s / accel + accel / jerk
+    flight.run(ramp_s)
+    assert flight.nav.shaper.v[2] == pytest.approx(-up_m_s, abs=1e-9)
+    assert flight.position[2] == pytest.approx(-up_m_s * ramp_s / 2, rel=1e-6)
     z0 = flight.position[2]
     flight.run(1.0)
-    assert flight.nav.shaper.v[2] == pytest.approx(-up_m_s)
     assert z0 - flight.position[2] == pytest.approx(up_m_s * 1.0, rel=1e-6)
     flight.run(10.0, until=lambda: flight.nav.mode is Mode.LOITER)
     assert flight.nav.mode is Mode.LOITER
     assert abs(flight.position[2] + 2.5) < 0.1 and abs(flight.velocity[2]) < 0.3
     assert flight.texts() == ["Takeoff to 2.5 m", "Takeoff complete"]
-    # 2.5 m at 1 m/s with the 0.5 s speed ramps at each end, done 0.1 m early
-    assert 2.6 < flight.t_s < 3.0
+    # the point arrives at rest after d/v + v/a + a/j (4 s); it is slower than 0.3 m/s (and
+    # within 0.1 m) from 0.55 s before: 0.5 s of jerk down from 0.25 m/s, 0.05 s of braking
+    arrival_s = 2.5 / up_m_s + ramp_s
+    assert flight.t_s == pytest.approx(arrival_s - 0.55, abs=2 * TICK_S)
 
 
 @pytest.mark.parametrize(("height_error_m", "vz_m_s", "done"), [
@@ -235,10 +242,13 @@ def test_hold_while_moving_targets_the_stopping_point(params):
     flight = Flight(params, start=(0.0, 0.0, -2.0))
     flight.nav.set_offboard_setpoint(OffboardSetpoint(None, (2.0, 0.0, 0.0), math.nan, 0.0))
     flight.nav.start_offboard()
-    flight.run(2.0)
+    flight.run(3.0)  # at 2 m/s after v/a + a/j = 2.25 s
     x, v = flight.nav.shaper.p[0], flight.nav.shaper.v[0]
+    assert v == pytest.approx(2.0, abs=1e-9)
     flight.nav.hold(Mode.POSCTL)
-    assert flight.nav.target[0] == pytest.approx(x + v * v / (2 * params.value("MPC_ACC_MAX")))
+    accel, jerk = params.value("MPC_ACC_HOR"), params.value("MPC_JERK_AUTO")
+    # jerk-limited braking lasts v/a + a/j with a mean speed of v/2
+    assert flight.nav.target[0] == pytest.approx(x + v * v / (2 * accel) + v * accel / (2 * jerk))
     flight.run(5.0)
     assert flight.position[0] == pytest.approx(flight.nav.target[0], abs=1e-3)
 
@@ -254,6 +264,7 @@ def test_offboard_needs_a_fresh_setpoint(params, setpoint_age_s, result):
     if setpoint_age_s is not None:
         commander.set_offboard_setpoint(OffboardSetpoint((1.0, 0.0, -2.0), None, math.nan,
                                                          now_s - setpoint_age_s))
+    commander.setpoint(setpoint_age_s or 0.0, odometry((0.0, 0.0, 0.0)))  # as old in plant time
     verdict = commander.start_offboard(now_s)
     assert verdict.result == result
     assert (commander.mode is Mode.OFFBOARD) is (result == ACCEPTED)

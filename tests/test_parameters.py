@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from gcs_helpers import Vehicle, connect, mavlink, recv  # first: it sets MAVLINK20 for pymavlink
-from autopilot.__main__ import main as autopilot_main
+from autopilot.__main__ import main as autopilot_main, vehicle_gains
 from autopilot.control.controllers import REGISTRY
 from autopilot.control.gains import default_preset, load_gains
 from autopilot.control.registration import GAIN_MAX, GAIN_MIN
@@ -209,9 +209,15 @@ def listed(capsys, *args: str) -> str:
     return capsys.readouterr().out
 
 
+def default_vehicle() -> Parameters:
+    """The parameters of ``python -m autopilot`` without flags: the ESC plant's tuned preset,
+    flown as a ground-station vehicle."""
+    return Parameters(vehicle_gains(load_gains(default_preset(actuator="esc"))), actuator="esc")
+
+
 def test_list_params_json_has_every_parameter_with_its_metadata(capsys):
     rows = json.loads(listed(capsys, "--format", "json"))
-    params = Parameters(load_gains(default_preset()))
+    params = default_vehicle()
     assert [r["name"] for r in rows] == [s.name for s in params.specs]
     assert [r["index"] for r in rows] == list(range(len(params)))
     for r, spec in zip(rows, params.specs):
@@ -233,6 +239,9 @@ def listed_json(capsys, *args: str) -> dict:
 def test_list_params_follows_the_controller_and_gains_flags(capsys):
     rows = listed_json(capsys, "--controller", "bsc")
     assert rows["AP_CONTROLLER"]["default"] == [c.name for c in REGISTRY].index("bsc")
+    assert rows["POS_X_KP"]["default"] == load_gains("bsc-esc-pso").x.kp
+    assert rows["AP_ACC_FF"]["default"] == 1.0  # a ground-station vehicle feeds forward
+    rows = listed_json(capsys, "--controller", "bsc", "--actuator", "ideal")
     assert rows["POS_X_KP"]["default"] == load_gains("bsc-ga").x.kp
     rows = listed_json(capsys, "--gains", "pd-esc-ga")
     assert rows["POS_X_KI"]["default"] == load_gains("pd-esc-ga").x.ki > 0
@@ -241,7 +250,7 @@ def test_list_params_follows_the_controller_and_gains_flags(capsys):
 
 def test_list_params_table_prints_aligned_columns(capsys):
     lines = listed(capsys).splitlines()
-    params = Parameters(load_gains(default_preset()))
+    params = default_vehicle()
     assert lines[0].split() == list(COLUMNS) and len(lines) == 1 + len(params)
     start = lines[0].index("description")
     for line, spec in zip(lines[1:], params.specs):
@@ -260,7 +269,7 @@ def test_the_command_line_lists_the_parameters():
     out = subprocess.run([sys.executable, "-m", "autopilot", "--list-params", "--format", "json"],
                          capture_output=True, text=True, timeout=120, check=True).stdout
     rows = json.loads(out)
-    assert len(rows) == len(Parameters(load_gains(default_preset())))
+    assert len(rows) == len(default_vehicle())
     assert all(math.isfinite(r["minimum"]) and math.isfinite(r["maximum"]) for r in rows)
 
 

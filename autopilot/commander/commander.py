@@ -12,7 +12,8 @@ and take its announcements with ``drain_events()``.
 The flight modes are the navigator's (``navigator``, ``mission_flight``); a touchdown the land
 detector declares disarms the vehicle here; the failsafes decide and the commander applies.
 Home is where the vehicle armed (the first position until then). Dynamics use the plant's
-clock; link timeouts (offboard, ground-station heartbeat) use the wall clock.
+clock; link timeouts (offboard, ground-station heartbeat) count both clocks
+(``failsafes.Instant``): the verbs' wall-clock ``now_s`` and the plant time of the last tick.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from autopilot.commander.events import (
     VehicleStatus,
     Verdict,
 )
-from autopilot.commander.failsafes import Decision, FailsafeAction, Failsafes
+from autopilot.commander.failsafes import Decision, FailsafeAction, Failsafes, Instant
 from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
@@ -65,6 +66,7 @@ class VehicleCommander:
         self._odometry: np.ndarray | None = None
         self._euler = (0.0, 0.0, 0.0)
         self._last_t_s: float | None = None
+        self._offboard_at: Instant | None = None  # when the last offboard setpoint arrived
 
     # --- the commander interface of autopilot.sitl -------------------------------------------
 
@@ -236,7 +238,7 @@ class VehicleCommander:
 
     def start_offboard(self, now_s: float) -> Verdict:
         """OFFBOARD, only while setpoints stream (the last one younger than COM_OF_LOSS_T)."""
-        if not self._failsafes.offboard_fresh(self._navigator.offboard, now_s):
+        if not self._failsafes.offboard_fresh(self._offboard_at, self._now(now_s)):
             return self._refused(Verdict(TEMPORARILY_REJECTED, "Offboard denied: no setpoints"))
         return self._navigator.start_offboard()
 
@@ -261,7 +263,9 @@ class VehicleCommander:
         return self.hold(mode)
 
     def set_offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
-        """Keep the latest offboard setpoint (flown in OFFBOARD)."""
+        """Keep the latest offboard setpoint (flown in OFFBOARD; it arrived at wall-clock
+        ``setpoint.received_s``)."""
+        self._offboard_at = self._now(setpoint.received_s)
         self._navigator.set_offboard_setpoint(setpoint)
 
     def set_mission_current(self, seq: int) -> bool:
@@ -278,15 +282,20 @@ class VehicleCommander:
 
     def gcs_heartbeat(self, now_s: float) -> None:
         """A ground station's HEARTBEAT arrived (wall clock, s)."""
-        self._failsafes.gcs_heartbeat(now_s)
+        self._failsafes.gcs_heartbeat(self._now(now_s))
 
     def supervise(self, now_s: float) -> None:
-        """Link failsafes on the wall clock: offboard setpoint loss, ground-station loss."""
+        """Link failsafes at wall-clock ``now_s``: offboard setpoint loss, ground-station loss."""
+        now = self._now(now_s)
         self._apply(self._failsafes.check_offboard(self.mode == Mode.OFFBOARD,
-                                                   self._navigator.offboard, now_s))
-        self._apply(self._failsafes.check_gcs(now_s, self._flying()))
+                                                   self._offboard_at, now))
+        self._apply(self._failsafes.check_gcs(now, self._flying()))
 
     # --- inside ----------------------------------------------------------------------------------
+
+    def _now(self, wall_s: float) -> Instant:
+        """``wall_s`` paired with the plant time of the last control tick (0 before one)."""
+        return Instant(wall_s, self._last_t_s or 0.0)
 
     def _flying(self) -> bool:
         return self.armed and not self.landed

@@ -7,23 +7,46 @@
   (0 nothing, 1 hold, 2 land).
 
 ``Failsafes`` only decides (a ``Decision``: an action and the texts to announce); the commander
-applies it. Link timeouts run on the wall clock the ground-station poll passes in.
+applies it.
+
+Link timeouts count an ``Instant`` pair of clocks: the wall clock (the ground-station poll's)
+and the simulated time (the plant's). A peer counts as silent for the lesser of the two times
+since it was last heard, so a timeout means the same at any simulation speed: at ``--speed 5``
+a client that sends on the wall clock (MAVSDK's 20 Hz setpoints, a GCS's 1 Hz heartbeat) is
+never lost early because simulated time runs five times faster, and a simulation slowed or
+stopped (a loaded host, a paused plant in lockstep) does not fail safe on wall time the
+vehicle never flew. At real time the two agree.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from enum import Enum
 from types import MappingProxyType
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from autopilot.commander.events import OffboardSetpoint, StatusText
+from autopilot.commander.events import StatusText
 from autopilot.commander.settings import Settings
 
 INFO = mavlink.MAV_SEVERITY_INFO
 WARNING = mavlink.MAV_SEVERITY_WARNING
 CRITICAL = mavlink.MAV_SEVERITY_CRITICAL
+
+
+@dataclass(frozen=True)
+class Instant:
+    """A moment on both clocks: wall clock and simulated (plant) time, s."""
+
+    wall_s: float
+    sim_s: float
+
+    def since(self, earlier: Instant | None) -> float:
+        """How long ago ``earlier`` was, s: the lesser of the two clocks' times (inf if None)."""
+        if earlier is None:
+            return math.inf
+        return min(self.wall_s - earlier.wall_s, self.sim_s - earlier.sim_s)
 
 
 class FailsafeAction(Enum):
@@ -55,31 +78,31 @@ class Failsafes:
 
     def __init__(self, settings: Settings) -> None:
         self.settings = settings
-        self.gcs_seen_s: float | None = None
+        self.gcs_seen: Instant | None = None
         self.gcs_lost = False
 
-    def offboard_fresh(self, setpoint: OffboardSetpoint | None, now_s: float) -> bool:
-        """True when the last offboard setpoint is younger than ``COM_OF_LOSS_T``."""
-        timeout_s = self.settings.value("COM_OF_LOSS_T")
-        return setpoint is not None and now_s - setpoint.received_s <= timeout_s
+    def offboard_fresh(self, received: Instant | None, now: Instant) -> bool:
+        """True when the last offboard setpoint (``received`` then) is younger than
+        ``COM_OF_LOSS_T``."""
+        return now.since(received) <= self.settings.value("COM_OF_LOSS_T")
 
-    def check_offboard(self, in_offboard: bool, setpoint: OffboardSetpoint | None,
-                       now_s: float) -> Decision | None:
+    def check_offboard(self, in_offboard: bool, received: Instant | None,
+                       now: Instant) -> Decision | None:
         """Hold when OFFBOARD's setpoints have stopped (None: nothing to do)."""
-        if not in_offboard or self.offboard_fresh(setpoint, now_s):
+        if not in_offboard or self.offboard_fresh(received, now):
             return None
         return Decision(FailsafeAction.HOLD,
                         (StatusText.of(WARNING, "Offboard setpoints lost: holding"),))
 
-    def gcs_heartbeat(self, now_s: float) -> None:
-        """A ground station's HEARTBEAT arrived (wall clock, s)."""
-        self.gcs_seen_s = now_s
+    def gcs_heartbeat(self, now: Instant) -> None:
+        """A ground station's HEARTBEAT arrived."""
+        self.gcs_seen = now
 
-    def check_gcs(self, now_s: float, flying: bool) -> Decision | None:
-        """The ground-station link at wall-clock ``now_s``: a Decision when it is lost or back."""
-        if self.gcs_seen_s is None:
+    def check_gcs(self, now: Instant, flying: bool) -> Decision | None:
+        """The ground-station link at ``now``: a Decision when it is lost or back."""
+        if self.gcs_seen is None:
             return None
-        lost = now_s - self.gcs_seen_s > self.settings.value("COM_DL_LOSS_T")
+        lost = now.since(self.gcs_seen) > self.settings.value("COM_DL_LOSS_T")
         if lost and not self.gcs_lost:
             self.gcs_lost = True
             said = StatusText.of(CRITICAL, "Connection to ground station lost")

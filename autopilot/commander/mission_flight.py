@@ -99,7 +99,7 @@ class MissionFlight:
         """After a touchdown: a land or return leg is reached, and the mission is finished."""
         if self.leg is not None and self.leg.kind in ("land", "rtl"):
             self.outbox.append(MissionEvent("reached", self.store.current))
-            self._finish(nav, brake=False)
+            self._finish(nav)
 
     def _speed(self) -> float | None:
         return self.speed_m_s if math.isfinite(self.speed_m_s) else None
@@ -147,10 +147,9 @@ class MissionFlight:
         store.current += 1
         self.outbox.append(MissionEvent("current", store.current))
 
-    def _finish(self, nav: Navigator, brake: bool = True) -> None:
-        """Hold where braking ends (``brake``; on the ground after a touchdown: nothing to do)."""
+    def _finish(self, nav: Navigator) -> None:
+        """End the mission: the vehicle holds the last target (the last waypoint reached, as
+        PX4 loiters there; on the ground after a touchdown nothing moves)."""
         self.finished = True
         self.leg = None
-        if brake:
-            nav.target = nav.stopping_point()
         nav.say("Mission finished")

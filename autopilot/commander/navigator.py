@@ -9,8 +9,10 @@ fly to the landing point at the current altitude (``Phase.GO``), then descend at
 follows the last offboard setpoint (position or velocity); AUTO.MISSION flies the legs of the
 mission items in order (``mission_flight``).
 
-The commanded point is a ``SetpointShaper`` limited by ``MPC_XY_VEL_MAX``,
-``MPC_Z_VEL_MAX_UP``/``_DN`` and ``MPC_ACC_MAX`` and leashed to the vehicle. The navigator
+The commanded point is a jerk-limited ``SetpointShaper`` within ``MPC_XY_VEL_MAX``,
+``MPC_Z_VEL_MAX_UP``/``_DN``, ``MPC_ACC_HOR``, ``MPC_ACC_UP_MAX``/``_DOWN_MAX`` and
+``MPC_JERK_AUTO`` (``MPC_JERK_MAX`` for velocity commands), leashed to the vehicle; the
+reference carries its velocity and acceleration for the position loop to feed forward. The navigator
 runs only while armed (``fly`` once per control tick, plant time); its verbs assume the
 commander has checked that the vehicle is armed where that matters. Announcements
 (STATUSTEXT, mission events) go to the ``outbox`` it is given. ``move_point``,
@@ -31,9 +33,9 @@ from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.mission import MissionStore
 from autopilot.commander.mission_flight import MissionFlight
 from autopilot.commander.modes import HOLD_MODES, Mode, Phase
-from autopilot.commander.setpoint_shaper import SetpointShaper, planar_norm
+from autopilot.commander.setpoint_shaper import MotionLimits, SetpointShaper, planar_norm
 from autopilot.commander.settings import Settings
-from autopilot.control.layout import N_REF, R_EUL, R_POS, R_VEL
+from autopilot.control.layout import N_REF, R_ACC, R_EUL, R_POS, R_VEL
 from link.geo import Home
 
 LAND_LEAD_M = 1.0      # how far below the vehicle the descent target sits
@@ -67,10 +69,12 @@ class Navigator:
     # --- the commanded point ------------------------------------------------------------------
 
     def reference(self) -> np.ndarray:
-        """The controller's 18-value reference: the commanded point, its velocity, the heading."""
+        """The controller's 18-value reference: the commanded point, its velocity and
+        acceleration, the heading."""
         ref = np.zeros(N_REF)
         ref[R_POS:R_POS + 3] = self.shaper.p
         ref[R_VEL:R_VEL + 3] = self.shaper.v
+        ref[R_ACC:R_ACC + 3] = self.shaper.a
         ref[R_EUL + 2] = self.shaper.yaw
         return ref
 
@@ -218,17 +222,37 @@ class Navigator:
         """``radius_m`` when given (finite), else NAV_ACC_RAD."""
         return radius_m if math.isfinite(radius_m) else self.settings.value("NAV_ACC_RAD")
 
+    def limits(self, xy_max: float | None = None, down_max: float | None = None,
+               jerk: str = "MPC_JERK_AUTO") -> MotionLimits:
+        """The MPC_ limits of the commanded point (``xy_max``, ``down_max`` m/s: tighter
+        speeds; ``jerk``: the jerk parameter, MPC_JERK_MAX for velocity commands).
+
+        The speeds stay within the position controller's own setpoint limits (AP_XY_VEL_MAX,
+        AP_Z_VEL_UP, AP_Z_VEL_DN; 0 is none), so that the controller flies the jerk-limited
+        point as it is instead of reshaping it."""
+        v = self.settings.value
+
+        def speed(name: str, controller_name: str, tighter: float | None = None) -> float:
+            own = v(controller_name)
+            return min(v(name), tighter or math.inf, own if own > 0 else math.inf)
+
+        return MotionLimits(
+            xy_speed_m_s=speed("MPC_XY_VEL_MAX", "AP_XY_VEL_MAX", xy_max),
+            up_speed_m_s=speed("MPC_Z_VEL_MAX_UP", "AP_Z_VEL_UP"),
+            down_speed_m_s=speed("MPC_Z_VEL_MAX_DN", "AP_Z_VEL_DN", down_max),
+            xy_accel_m_s2=v("MPC_ACC_HOR"), up_accel_m_s2=v("MPC_ACC_UP_MAX"),
+            down_accel_m_s2=v("MPC_ACC_DOWN_MAX"), jerk_m_s3=v(jerk))
+
     def stopping_point(self) -> np.ndarray:
-        """Where the commanded point comes to rest braking at MPC_ACC_MAX."""
-        return self.shaper.stopping_point(self.settings.value("MPC_ACC_MAX"))
+        """Where the commanded point comes to rest braking within the MPC_ limits."""
+        return self.shaper.stopping_point(self.limits())
 
     def move_point(self, dt_s: float, target=None, velocity=None, yaw=math.nan, xy_max=None,
                    down_max=None) -> None:
         """Move the commanded point ``dt_s`` toward ``target`` (or at ``velocity``) within the
         MPC_ limits (``xy_max``, ``down_max`` m/s: tighter ones), leashed to the vehicle."""
-        v = self.settings.value
-        self.shaper.step(target, velocity, yaw, dt_s, xy_max or v("MPC_XY_VEL_MAX"),
-                         v("MPC_Z_VEL_MAX_UP"), down_max or v("MPC_Z_VEL_MAX_DN"), v("MPC_ACC_MAX"))
+        limits = self.limits(xy_max, down_max, "MPC_JERK_AUTO" if velocity is None else "MPC_JERK_MAX")
+        self.shaper.step(target, velocity, yaw, dt_s, limits)
         self.shaper.leash(self.odometry[:3], LEASH_XY_M, LEASH_Z_M)
 
     def start_landing(self, xy) -> None:

@@ -50,4 +50,5 @@ def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
 
 
 CONTROLLER = Controller(name="bsc", title="backstepping", loop=BscLoop, law=bsc_law,
-                        default_preset="bsc-ga")
+                        default_preset="bsc-ga",
+                        vehicle_preset="bsc-esc-pso")

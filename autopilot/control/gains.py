@@ -45,9 +45,16 @@ def controller_spec(name: str) -> Controller:
     return REGISTRY[KIND[name]]
 
 
-def default_preset(controller: str | None = None) -> str:
-    """The gain preset ``controller`` flies by default (the first registered one's for None)."""
-    return controller_spec(controller or CONTROLLERS[0]).default_preset
+ACTUATORS = ("esc", "ideal")  # the plant's actuators, named as ``python -m plant`` names them
+
+
+def default_preset(controller: str | None = None, actuator: str = "ideal") -> str:
+    """The gain preset ``controller`` flies by default (the first registered one's for None):
+    the paper's for the ``ideal`` actuator, the tuned physical-vehicle preset for ``esc``."""
+    spec = controller_spec(controller or CONTROLLERS[0])
+    if actuator not in ACTUATORS:
+        raise ValueError(f"actuator must be one of {', '.join(ACTUATORS)}, got {actuator!r}")
+    return spec.vehicle_preset if actuator == "esc" else spec.default_preset
 
 
 @dataclass(frozen=True, kw_only=True)

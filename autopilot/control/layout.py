@@ -30,7 +30,7 @@ from autopilot.model import VehicleModel
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
  M_TILT_STEP_MAX, M_CLIMB_STEP_MAX, M_DESCENT_STEP_MAX, M_INNER_DT, M_Z_ACCEL_MAX,
- M_XY_STEP_MAX, M_XY_ACCEL_MAX, M_COUNT) = range(27)
+ M_XY_STEP_MAX, M_XY_ACCEL_MAX, M_ACC_FF, M_COUNT) = range(28)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -96,4 +96,5 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     out[M_XY_STEP_MAX] = speed / options.outer_rate_hz if speed > 0 else math.inf
     accel = options.horizontal_accel_max_m_s2
     out[M_XY_ACCEL_MAX] = accel if accel > 0 else math.inf
+    out[M_ACC_FF] = options.acceleration_feedforward
     return out

@@ -39,6 +39,11 @@ class Options:
     position setpoint of the position loop (PX4's ``MPC_XY_VEL_MAX`` and ``MPC_ACC_HOR``): a
     reference that jumps (a position step, a new waypoint) is approached in a straight line at
     that speed and acceleration; one that moves within the speed limit is flown untouched.
+    ``acceleration_feedforward``: the weight (0..1) with which the reference's acceleration is
+    added to the commanded acceleration of the position loop and of PD's altitude loop (SMC
+    and BSC always carry it: their laws contain r_dd). 0 (the default) is the paper's eq.
+    (21) and (51)-(52); 1 is PX4's position control, which flies a jerk-limited setpoint with
+    its velocity and acceleration fed forward (the ground-station vehicle's default).
     """
 
     inner_rate_hz: float = field(default=500.0, metadata=limits(gt=0))
@@ -54,3 +59,4 @@ class Options:
     vertical_accel_max_m_s2: float = field(default=0.0, metadata=limits(ge=0))
     horizontal_speed_max_m_s: float = field(default=0.0, metadata=limits(ge=0))
     horizontal_accel_max_m_s2: float = field(default=0.0, metadata=limits(ge=0))
+    acceleration_feedforward: float = field(default=0.0, metadata=limits(ge=0, le=1))

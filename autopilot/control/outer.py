@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_CLIMB_STEP_MAX,
+from autopilot.control.layout import (G_X, G_X_KI, G_Y, G_Y_KI, M_ACC_FF, M_CLIMB_STEP_MAX,
                                       M_DESCENT_STEP_MAX, M_G, M_INNER_DT, M_OUTER_DT,
                                       M_TILT_MAX, M_TILT_STEP_MAX, M_XY_ACCEL_MAX,
                                       M_XY_STEP_MAX, M_Z_ACCEL_MAX, O_INT_X, O_INT_Y, O_PITCH_SP,
@@ -35,8 +35,9 @@ def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, model: np.nda
                  state: np.ndarray) -> None:
     """Roll and pitch references (rad) that produce the PID accelerations of eq. (51)-(52).
 
-    a_x = kp_x (x_d - x) + kd_x (dx_d - dx) + ki_x int (x_d - x) dt, likewise a_y (NED, m/s^2).
-    Eq. (51)-(52) print the PD part; ``ki`` 0 gives them exactly. The thrust direction of eq.
+    a_x = w ddx_d + kp_x (x_d - x) + kd_x (dx_d - dx) + ki_x int (x_d - x) dt, likewise a_y
+    (NED, m/s^2), w the ``acceleration_feedforward`` option (``model[M_ACC_FF]``). Eq. (51)-(52)
+    print the PD part; ``ki`` 0 and w 0 give them exactly. The thrust direction of eq.
     (53)-(54), with the altitude loop holding U1 cos(phi) cos(theta) = m g, gives in the
     heading frame of the current yaw psi
         a_fwd = -g tan(theta),   a_right = g tan(phi) / cos(theta),
@@ -57,8 +58,11 @@ def position_law(meas: np.ndarray, ref: np.ndarray, g: np.ndarray, model: np.nda
     delay that swing pumps the vehicle up by metres (docs/tuning.md).
     """
     ex, ey = ref[R_POS] - meas[0], ref[R_POS + 1] - meas[1]
-    ax = g[G_X] * ex + g[G_X + 1] * (ref[R_VEL] - meas[6]) + g[G_X_KI] * state[O_INT_X]
-    ay = g[G_Y] * ey + g[G_Y + 1] * (ref[R_VEL + 1] - meas[7]) + g[G_Y_KI] * state[O_INT_Y]
+    ff = model[M_ACC_FF]
+    ax = (ff * ref[R_ACC] + g[G_X] * ex + g[G_X + 1] * (ref[R_VEL] - meas[6])
+          + g[G_X_KI] * state[O_INT_X])
+    ay = (ff * ref[R_ACC + 1] + g[G_Y] * ey + g[G_Y + 1] * (ref[R_VEL + 1] - meas[7])
+          + g[G_Y_KI] * state[O_INT_Y])
     grav = model[M_G]
     cap = grav * math.tan(model[M_TILT_MAX])
     norm = math.hypot(ax, ay)

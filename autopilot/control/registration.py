@@ -134,7 +134,9 @@ class Controller:
     line and (upper-cased) as the parameter prefix (``SMC_ROLL_K1``). ``title``: a readable name.
     ``loop``: the loop-gains dataclass of its altitude, roll, pitch and yaw loops. ``law``: the
     compiled law ``(meas, e, de, acc_ref, g, model, out)``. ``default_preset``: the gain preset
-    it flies when none is given (and its parameter bank while another controller runs).
+    it flies when none is given (and its parameter bank while another controller runs): the
+    paper's, for the ideal actuator. ``vehicle_preset``: the same for the ESC-driven ST-450 as
+    built (the tuned physical-vehicle preset, docs/vehicle-report.md).
     """
 
     name: str
@@ -142,6 +144,7 @@ class Controller:
     loop: type
     law: Callable[..., None]
     default_preset: str
+    vehicle_preset: str
 
     def __post_init__(self) -> None:
         if not _NAME.match(self.name):

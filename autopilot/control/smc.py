@@ -63,4 +63,5 @@ def smc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
 
 
 CONTROLLER = Controller(name="smc", title="sliding mode", loop=SmcLoop, law=smc_law,
-                        default_preset="smc-ga")
+                        default_preset="smc-ga",
+                        vehicle_preset="smc-esc-pso")

@@ -38,7 +38,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.control.controllers import REGISTRY
 from autopilot.control.flight_controller import FlightController
 from autopilot.control.gains import (CONTROLLERS, INNER_LOOPS, KIND, POSITION_LOOPS, Gains,
-                                     load_gains, pack_gains)
+                                     default_preset, load_gains, pack_gains)
 from autopilot.control.layout import pack_model
 from autopilot.control.outer import PositionLoop
 from autopilot.control.registration import (GAIN_MAX, GAIN_MIN, TILT_LOOPS, gain_doc, gain_unit,
@@ -145,7 +145,16 @@ SETTINGS = (
     ParamSpec("MPC_XY_VEL_MAX", 2.0, 0.1, 10.0, "m/s", "horizontal speed of the commanded point"),
     ParamSpec("MPC_Z_VEL_MAX_UP", 1.0, 0.1, 5.0, "m/s", "climb speed of the commanded point"),
     ParamSpec("MPC_Z_VEL_MAX_DN", 1.0, 0.1, 5.0, "m/s", "descent speed of the commanded point"),
-    ParamSpec("MPC_ACC_MAX", 2.0, 0.2, 10.0, "m/s^2", "acceleration of the commanded point"),
+    ParamSpec("MPC_ACC_HOR", 1.0, 0.2, 10.0, "m/s^2",
+              "horizontal acceleration of the commanded point"),
+    ParamSpec("MPC_ACC_UP_MAX", 1.0, 0.2, 10.0, "m/s^2",
+              "upward acceleration of the commanded point"),
+    ParamSpec("MPC_ACC_DOWN_MAX", 1.0, 0.2, 10.0, "m/s^2",
+              "downward acceleration of the commanded point"),
+    ParamSpec("MPC_JERK_AUTO", 2.0, 0.5, 50.0, "m/s^3",
+              "jerk of the commanded point toward a position"),
+    ParamSpec("MPC_JERK_MAX", 4.0, 0.5, 50.0, "m/s^3",
+              "jerk of the commanded point toward a velocity"),
     ParamSpec("MPC_LAND_SPEED", 0.7, 0.1, 3.0, "m/s", "landing descent speed"),
     ParamSpec("NAV_ACC_RAD", 0.5, 0.05, 50.0, "m", "waypoint acceptance radius"),
     ParamSpec("COM_OF_LOSS_T", 0.5, 0.05, 60.0, "s", "offboard setpoint loss timeout (then hold)"),
@@ -221,7 +230,8 @@ OPTION_OF_PARAM = MappingProxyType({"AP_TILT_MAX_DEG": "tilt_limit_deg",
                                     "AP_Z_VEL_DN": "descent_rate_max_m_s",
                                     "AP_Z_ACC_MAX": "vertical_accel_max_m_s2",
                                     "AP_XY_VEL_MAX": "horizontal_speed_max_m_s",
-                                    "AP_XY_ACC_MAX": "horizontal_accel_max_m_s2"})
+                                    "AP_XY_ACC_MAX": "horizontal_accel_max_m_s2",
+                                    "AP_ACC_FF": "acceleration_feedforward"})
 
 
 def option_specs(gains: Gains) -> list[ParamSpec]:
@@ -247,6 +257,9 @@ def option_specs(gains: Gains) -> list[ParamSpec]:
                   "fastest horizontal move of the position setpoint (0: no limit)"),
         ParamSpec("AP_XY_ACC_MAX", o.horizontal_accel_max_m_s2, 0.0, 50.0, "m/s^2",
                   "horizontal acceleration of the speed-limited position setpoint (0: no limit)"),
+        ParamSpec("AP_ACC_FF", o.acceleration_feedforward, 0.0, 1.0, "1",
+                  "weight of the reference acceleration fed forward into the position loop "
+                  "(and the altitude loop of a law without one); 0 the paper's laws, 1 PX4's"),
         ParamSpec("AP_ATT_INPUT", ATTITUDE_INPUTS.index(o.attitude_input), 0,
                   len(ATTITUDE_INPUTS) - 1, "", "attitude input reading: 0 torque, "
                   "1 force times arm", integer=True, read_only=True),
@@ -285,9 +298,10 @@ class Parameters:
     """
 
     def __init__(self, gains: Gains, apply: Callable[[Gains], None] | None = None,
-                 settings: Iterable[ParamSpec] = SETTINGS) -> None:
+                 settings: Iterable[ParamSpec] = SETTINGS, actuator: str = "ideal") -> None:
         self.banks = {c.name: gains if c.name == gains.controller else
-                      dataclasses.replace(load_gains(c.default_preset), options=gains.options)
+                      dataclasses.replace(load_gains(default_preset(c.name, actuator)),
+                                          options=gains.options)
                       for c in REGISTRY}
         self.running = gains.controller
         self.apply = apply

@@ -15,11 +15,11 @@ from typing import Sequence
 
 from link.config import ConfigError
 from link.launch import LaunchError
-from tuning.cli import fly, latency_sweep, log, plot, replay, report, robustness, tune
+from tuning.cli import fly, latency_sweep, log, plot, replay, report, robustness, sitl, tune
 
 PROCESSES = {"plant": "run the plant process (quadsitl plant --help)",
              "autopilot": "run the autopilot process (quadsitl autopilot --help)"}
-COMMANDS = {"fly": fly, "report": report, "tune": tune, "latency-sweep": latency_sweep,
+COMMANDS = {"sitl": sitl, "fly": fly, "report": report, "tune": tune, "latency-sweep": latency_sweep,
             "robustness": robustness, "replay": replay, "log": log, "plot": plot}
 
 

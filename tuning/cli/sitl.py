@@ -1,0 +1,176 @@
+"""``quadsitl sitl``: one command that starts whole vehicles (a plant and an autopilot each) for
+ground stations and MAVSDK scripts, as PX4's ``make px4_sitl`` does.
+
+Vehicle ``i`` of ``--count N`` (instances ``--instance`` .. ``--instance + N - 1``) gets PX4's
+per-instance ports (plant 4560+i, ground station 14550+i, API/offboard 14540+i), system id 1+i
+and a home ``--spacing-m`` further east per instance (each vehicle's local frame starts at its
+own home, as each PX4 instance's does, so one script flies every vehicle the same way).
+By default the pair runs in lockstep paced to real time (``--speed`` for faster, ``--realtime``
+for the wall clock); Ctrl-C or SIGTERM stops everything and exits 0, and a process that dies
+stops the rest and exits 1 with its last lines (``link.supervisor``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from autopilot.control.gains import CONTROLLERS, preset_names
+from link.config import ConfigError
+from link.geo import Home, home_argument, ned_to_geodetic
+from link.supervisor import Child, Supervisor, SupervisorError
+from tuning.cli.fly import add_link_arguments, link_conditions
+from tuning.cli.options import add_vehicle_options
+
+PLANT_BASE_PORT, GCS_BASE_PORT, API_BASE_PORT = 4560, 14550, 14540
+MAX_INSTANCE = 250  # system ids 1..255 and the ports stay below 65536
+
+
+def add_parser(sub) -> None:
+    """Add ``sitl`` and its options to ``quadsitl``'s subparsers."""
+    p = sub.add_parser("sitl", help="start vehicles (plant + autopilot) for ground stations and "
+                       "MAVSDK", description=__doc__.split("\n\n")[0].replace("\n", " "))
+    p.add_argument("--controller", choices=CONTROLLERS,
+                   help="inner-loop controller (default: the one of --gains, else pd)")
+    p.add_argument("--gains", help=f"preset ({', '.join(preset_names())}) or gain file (default: "
+                                   "the tuned preset of the controller for --actuator)")
+    add_vehicle_options(p)
+    p.add_argument("--actuator", choices=("esc", "ideal"), default="esc",
+                   help="rotors driven through the ESCs (the ST-450 as built, default) or ideal")
+    p.add_argument("--wind", type=json.loads, metavar="JSON",
+                   help='wind parameters, e.g. \'{"mean_force_n": [0.3, 0.2, 0], '
+                        '"gust_force_std_n": 0.5}\' (default calm)')
+    p.add_argument("--seed", type=int, default=0, help="wind seed (default 0)")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--speed", type=float, default=1.0, metavar="FACTOR",
+                       help="lockstep at most FACTOR times real time (default 1, as PX4's "
+                            "PX4_SIM_SPEED_FACTOR)")
+    clock.add_argument("--realtime", action="store_true",
+                       help="plant and autopilot on the wall clock instead of lockstep")
+    p.add_argument("--instance", type=int, default=0, help="the first vehicle's instance number")
+    p.add_argument("--count", type=int, default=1, help="how many vehicles (default 1)")
+    p.add_argument("--home", type=home_argument, default=Home(), metavar="LAT,LON,ALT",
+                   help="home of instance 0: degrees, degrees, m AMSL (default PX4's Zurich)")
+    p.add_argument("--spacing-m", type=float, default=3.0,
+                   help="each instance's home this far east of the one before (default 3 m)")
+    p.add_argument("--gcs-host", default="127.0.0.1",
+                   help="host of the ground stations and API clients (default 127.0.0.1)")
+    p.add_argument("--tlog", type=Path, metavar="FILE",
+                   help="record the ground-station links to this .tlog (FILE-I.tlog per "
+                        "instance I when --count > 1)")
+    add_link_arguments(p)
+
+
+@dataclasses.dataclass(frozen=True)
+class Ports:
+    """The UDP ports of vehicle instance ``i`` (PX4's numbering)."""
+
+    instance: int
+
+    @property
+    def plant(self) -> int:
+        return PLANT_BASE_PORT + self.instance
+
+    @property
+    def gcs(self) -> int:
+        return GCS_BASE_PORT + self.instance
+
+    @property
+    def api(self) -> int:
+        return API_BASE_PORT + self.instance
+
+    @property
+    def system_id(self) -> int:
+        return 1 + self.instance
+
+
+def _check(args: argparse.Namespace) -> None:
+    if args.count < 1:
+        raise ConfigError(f"--count must be at least 1, got {args.count}")
+    if not 0 <= args.instance or args.instance + args.count - 1 > MAX_INSTANCE:
+        raise ConfigError(f"--instance .. --instance + --count - 1 must lie in 0..{MAX_INSTANCE}, "
+                          f"got {args.instance}..{args.instance + args.count - 1}")
+    if not args.speed > 0:
+        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
+
+
+def _number(value: float) -> str:
+    return f"{value:.17g}"
+
+
+def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[str]:
+    """``python -m plant`` for one vehicle."""
+    argv = [sys.executable, "-m", "plant", "--port", str(ports.plant), "--airframe", args.airframe,
+            "--actuator", args.actuator, "--seed", str(args.seed), "--home",
+            f"{_number(home.lat_deg)},{_number(home.lon_deg)},{_number(home.alt_m)}"]
+    argv += ["--realtime"] if args.realtime else ["--pace", _number(args.speed)]
+    if args.wind is not None:
+        argv += ["--wind", json.dumps(args.wind)]
+    conditions = link_conditions(args)
+    if conditions is not None:
+        for side, imp in zip(("sensor", "actuator"), conditions[:2]):
+            argv += [f"--{side}-delay-s", _number(imp.delay_s), f"--{side}-jitter-s",
+                     _number(imp.jitter_s), f"--{side}-loss", _number(imp.loss)]
+        argv += ["--link-seed", str(conditions[2])]
+    return argv
+
+
+def autopilot_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[str]:
+    """``python -m autopilot`` for one vehicle, in ground-station mode."""
+    argv = [sys.executable, "-m", "autopilot", "--plant", f"127.0.0.1:{ports.plant}",
+            "--actuator", args.actuator, "--model", args.model, "--instance", str(ports.instance),
+            "--system-id", str(ports.system_id), "--gcs-host", args.gcs_host, "--home",
+            f"{_number(home.lat_deg)},{_number(home.lon_deg)},{_number(home.alt_m)}"]
+    for flag, value in (("--controller", args.controller), ("--gains", args.gains)):
+        argv += [flag, value] if value else []
+    if args.tlog is not None:
+        tlog = args.tlog if args.count == 1 else args.tlog.with_name(
+            f"{args.tlog.stem}-{ports.instance}{args.tlog.suffix or '.tlog'}")
+        argv += ["--tlog", str(tlog)]
+    return argv
+
+
+def vehicles(args: argparse.Namespace) -> list[tuple[Ports, Home]]:
+    """(ports, home) of every vehicle the flags ask for."""
+    out = []
+    for instance in range(args.instance, args.instance + args.count):
+        lat, lon, alt = ned_to_geodetic(0.0, args.spacing_m * (instance - args.instance), 0.0,
+                                        args.home)
+        out.append((Ports(instance), Home(lat, lon, alt)))
+    return out
+
+
+def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
+    """What to connect to, in words (printed once every process is up)."""
+    clock = ("on the wall clock" if args.realtime else
+             f"in lockstep at up to {args.speed:g}x real time")
+    lines = [f"sitl: {len(fleet)} vehicle(s) {clock}; Ctrl-C stops"]
+    for ports, home in fleet:
+        lines.append(f"sitl: vehicle {ports.instance} (system id {ports.system_id}, home "
+                     f"{home.lat_deg:.6f} deg, {home.lon_deg:.6f} deg): ground station "
+                     f"udpin:{args.gcs_host}:{ports.gcs} (e.g. mavproxy.py --master "
+                     f"udpin:{args.gcs_host}:{ports.gcs}), MAVSDK udpin://0.0.0.0:{ports.api}, "
+                     f"plant udp:127.0.0.1:{ports.plant}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``quadsitl sitl``; returns the exit code."""
+    _check(args)
+    fleet = vehicles(args)
+    children = []
+    for ports, home in fleet:
+        suffix = f" {ports.instance}" if args.count > 1 else ""
+        children += [Child(f"plant{suffix}", tuple(plant_command(args, ports, home)),
+                           ready="listening on udp:"),
+                     Child(f"autopilot{suffix}", tuple(autopilot_command(args, ports, home)),
+                           ready="link to udp:")]
+    supervisor = Supervisor(children)
+    try:
+        return supervisor.run(on_started=lambda: print(describe(args, fleet), flush=True))
+    except SupervisorError as exc:
+        print(f"quadsitl sitl: error: {exc}", file=sys.stderr)
+        return 1
