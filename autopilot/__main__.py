@@ -9,7 +9,6 @@ and an API/offboard client on 127.0.0.1:14540+instance, each from its own epheme
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -17,7 +16,8 @@ from typing import Sequence
 
 from autopilot.commander.commander import DEFAULT_ORIGIN, VehicleCommander
 from autopilot.commander.mission import MissionStore
-from autopilot.control.gains import ACTUATORS, CONTROLLERS, Gains, default_preset, load_gains
+from autopilot.control.gains import (ACTUATORS, CONTROLLERS, default_preset, load_gains,
+                                     with_acceleration_feedforward)
 from autopilot.gcs.ground_station import API_RATES_HZ, GCS_RATES_HZ, GroundStations, LinkConfig
 from autopilot.gcs.param_metadata import FORMATS, render
 from autopilot.gcs.parameters import Parameters, RunningController
@@ -96,17 +96,11 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def vehicle_gains(gains: Gains) -> Gains:
-    """The gains a ground-station vehicle flies: ``gains`` with the navigator's acceleration
-    fed forward (``AP_ACC_FF`` 1, as PX4's position control), because its commanded point is a
-    jerk-limited trajectory whose acceleration is known; scenario flights keep the file's."""
-    return dataclasses.replace(gains, options=dataclasses.replace(gains.options,
-                                                                  acceleration_feedforward=1.0))
-
-
 def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None):
     """The autopilot process as a ground-station vehicle: commander, parameters, links."""
-    gains = vehicle_gains(gains)
+    # the navigator's commanded point is jerk-limited with a known acceleration: fed forward
+    # (AP_ACC_FF 1, as PX4); scenario flights keep their gain file's reading
+    gains = with_acceleration_feedforward(gains)
     params = Parameters(gains, actuator=args.actuator)
     commander = VehicleCommander(params, MissionStore(), origin=args.home)
     gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
@@ -144,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         model = load_model(args.model)
         if args.list_params:
             vehicle = f"controller {gains.controller}, gains {name}, model {model.name}"
-            params = Parameters(vehicle_gains(gains), actuator=args.actuator)
+            params = Parameters(with_acceleration_feedforward(gains), actuator=args.actuator)
             print(render(params, args.format, vehicle), end="")
             return 0
         stations = tap = None

@@ -1,21 +1,26 @@
-"""Fly the SITL vehicle from a MAVSDK-Python 4.x script: arm, take off, go to a point, land.
+"""Fly the SITL vehicle from a MAVSDK-Python 4.x script: arm, take off, an offboard move, a
+mission, land.
 
-    quadsitl plant --pace 1 &
-    quadsitl autopilot --plant 127.0.0.1:4560 --gains pd-esc &
-    python examples/mavsdk_flight.py            # MAVSDK listens on udp 14540, like for PX4 SITL
+    quadsitl sitl &                      # one vehicle; MAVSDK on udp 14540, like PX4 SITL
+    python examples/mavsdk_flight.py
 
-Prints what the vehicle reports at each stage.
+Prints what the vehicle reports at each stage: the offboard move's overshoot past the target
+and how closely it then holds it, the mission's progress, the landing.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
+
+EARTH_RADIUS_M = 6_371_000.0
 
 
 async def wait_for(probe, condition, timeout_s: float):
@@ -26,43 +31,89 @@ async def wait_for(probe, condition, timeout_s: float):
         value = await probe()
         if condition(value) or loop.time() > deadline:
             return value
-        await asyncio.sleep(0.1)
+        await asyncio.sleep(0.05)
+
+
+async def offboard_move(telemetry, offboard, north_m: float, east_m: float, down_m: float,
+                        hold_s: float, timeout_s: float) -> tuple[float, float, float]:
+    """Go to the local NED point in OFFBOARD; (overshoot past it along the line, m; largest
+    distance from it from 1 s after first coming within 0.1 m until ``hold_s`` after that, m;
+    the time to come within 0.1 m, s)."""
+    start = (await telemetry.position_velocity_ned()).position
+    line = (north_m - start.north_m, east_m - start.east_m)
+    length = math.hypot(*line)
+    await offboard.set_position_ned(PositionNedYaw(north_m, east_m, down_m, 0.0))
+    await offboard.start()
+    loop = asyncio.get_running_loop()
+    began = loop.time()
+    overshoot, arrived, held = -length, None, 0.0
+    while loop.time() - began < timeout_s and (arrived is None or loop.time() - arrived < hold_s):
+        p = (await telemetry.position_velocity_ned()).position
+        along = ((p.north_m - start.north_m) * line[0] + (p.east_m - start.east_m) * line[1]) / length
+        overshoot = max(overshoot, along - length)
+        error = math.dist((p.north_m, p.east_m, p.down_m), (north_m, east_m, down_m))
+        if arrived is None and error <= 0.1:
+            arrived = loop.time()
+        if arrived is not None and loop.time() - arrived >= 1.0:
+            held = max(held, error)
+        await asyncio.sleep(0.05)
+    await offboard.stop()
+    return overshoot, held, (math.nan if arrived is None else arrived - began)
+
+
+def waypoint(home, north_m: float, east_m: float, height_m: float) -> MissionItem:
+    """A mission item at ``north_m``, ``east_m`` of home, ``height_m`` above it."""
+    lat = home.latitude_deg + math.degrees(north_m / EARTH_RADIUS_M)
+    lon = home.longitude_deg + math.degrees(
+        east_m / (EARTH_RADIUS_M * math.cos(math.radians(home.latitude_deg))))
+    return MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=height_m,
+                       speed_m_s=2.0, is_fly_through=False, acceptance_radius_m=0.2,
+                       vehicle_action=MissionItem.VehicleAction.NONE)
 
 
 async def fly(port: int, altitude_m: float, north_m: float, east_m: float) -> None:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-    system = await sdk.first_autopilot(15.0)
-    telemetry, action, offboard = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
-    print("health all ok:", await wait_for(telemetry.health_all_ok, bool, 10.0))
+    await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
+    system = await sdk.first_autopilot(30.0)
+    telemetry, action = TelemetryAsync(system), ActionAsync(system)
+    offboard, mission = OffboardAsync(system), MissionAsync(system)
+    print("health all ok:", await wait_for(telemetry.health_all_ok, bool, 20.0))
+    home = await telemetry.home()
+    print(f"home: latitude {home.latitude_deg:.7f} deg, longitude {home.longitude_deg:.7f} deg")
 
     await action.set_takeoff_altitude(altitude_m)
     await action.arm()
     await action.takeoff()
     position = await wait_for(telemetry.position,
-                              lambda p: p.relative_altitude_m > altitude_m - 0.1, 30.0)
+                              lambda p: p.relative_altitude_m > altitude_m - 0.1, 60.0)
     print(f"took off: relative altitude {position.relative_altitude_m:.2f} m")
+    await wait_for(telemetry.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
 
-    await offboard.set_position_ned(PositionNedYaw(north_m, east_m, -altitude_m, 0.0))
-    await offboard.start()
-    ned = await wait_for(telemetry.position_velocity_ned,
-                         lambda pv: abs(pv.position.north_m - north_m) < 0.2
-                         and abs(pv.position.east_m - east_m) < 0.2, 30.0)
-    print(f"offboard: at north {ned.position.north_m:.2f} m, east {ned.position.east_m:.2f} m")
-    await offboard.stop()
+    overshoot, held, arrival = await offboard_move(telemetry, offboard, north_m, east_m,
+                                                   -altitude_m, hold_s=3.0, timeout_s=60.0)
+    print(f"offboard to north {north_m:g} m, east {east_m:g} m: within 0.1 m after "
+          f"{arrival:.1f} s, overshoot {overshoot:.3f} m, then held within {held:.3f} m")
+
+    await mission.upload_mission(MissionPlan([waypoint(home, 0.0, 0.0, altitude_m),
+                                              waypoint(home, -2.0, 2.0, altitude_m + 1.0)]))
+    await mission.start_mission()
+    finished = await wait_for(mission.is_mission_finished, bool, 60.0)
+    progress = await mission.mission_progress()
+    print(f"mission finished: {finished} ({progress.current} of {progress.total} items)")
 
     await action.land()
-    armed = await wait_for(telemetry.armed, lambda armed: not armed, 40.0)
-    state = await wait_for(telemetry.landed_state, lambda s: s == LandedState.ON_GROUND, 5.0)
+    armed = await wait_for(telemetry.armed, lambda armed: not armed, 60.0)
+    state = await wait_for(telemetry.landed_state, lambda s: s == LandedState.ON_GROUND, 10.0)
     print(f"landed and disarmed: {not armed} | landed state: {getattr(state, 'name', state)}")
+    sdk.destroy()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--port", type=int, default=14540, help="UDP port MAVSDK listens on")
     parser.add_argument("--altitude", type=float, default=2.0, help="take-off altitude, m")
-    parser.add_argument("--north", type=float, default=2.0, help="offboard target north, m")
-    parser.add_argument("--east", type=float, default=-1.0, help="offboard target east, m")
+    parser.add_argument("--north", type=float, default=5.0, help="offboard target north, m")
+    parser.add_argument("--east", type=float, default=3.0, help="offboard target east, m")
     args = parser.parse_args()
     asyncio.run(fly(args.port, args.altitude, args.north, args.east))
 

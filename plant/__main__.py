@@ -127,7 +127,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadsitl plant: error: {exc}", file=sys.stderr)
         return 2
     port = BASE_PORT + args.instance if args.port is None else args.port
-    endpoint = UdpEndpoint((args.bind, port))
+    try:
+        endpoint = UdpEndpoint((args.bind, port))
+    except OSError as exc:
+        print(f"quadsitl plant: error: cannot bind udp:{args.bind}:{port}: {exc.strerror}",
+              file=sys.stderr)
+        return 2
     process = PlantProcess(config, endpoint)
     install_stop_handlers(process)
     host, bound = endpoint.address

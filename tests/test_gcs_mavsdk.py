@@ -138,19 +138,3 @@ def test_mavsdk_flies_the_vehicle():
     assert out["disarmed"] is True
     assert out["landed_after"] == LandedState.ON_GROUND and out["in_air_after"] is False
     assert abs(out["final_alt"]) < 0.1
-
-
-def test_the_readme_mavsdk_example_flies(tmp_path):
-    """examples/mavsdk_flight.py, as the README shows it, against the ESC-driven vehicle."""
-    import subprocess
-    import sys
-    from pathlib import Path
-    script = Path(__file__).resolve().parents[1] / "examples" / "mavsdk_flight.py"
-    with Vehicle(pace=3.0, actuator="esc", autopilot_args=("--gains", "pd-esc")) as vehicle:
-        out = subprocess.run([sys.executable, str(script), "--port", str(vehicle.api_port)],
-                             capture_output=True, text=True, timeout=90)
-    assert out.returncode == 0, out.stderr
-    lines = out.stdout.splitlines()
-    assert lines[0] == "health all ok: True"
-    assert float(lines[1].split()[-2]) > 1.9
-    assert lines[3] == "landed and disarmed: True | landed state: ON_GROUND"

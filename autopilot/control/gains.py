@@ -45,6 +45,14 @@ def controller_spec(name: str) -> Controller:
     return REGISTRY[KIND[name]]
 
 
+def with_acceleration_feedforward(gains: Gains, weight: float = 1.0) -> Gains:
+    """``gains`` flying with the reference's acceleration fed forward (the
+    ``acceleration_feedforward`` option, ``AP_ACC_FF``): what a jerk-limited reference whose
+    acceleration is known (the ground-station vehicle's navigator) is flown with, as PX4 does."""
+    return dataclasses.replace(gains, options=dataclasses.replace(
+        gains.options, acceleration_feedforward=weight))
+
+
 ACTUATORS = ("esc", "ideal")  # the plant's actuators, named as ``python -m plant`` names them
 
 

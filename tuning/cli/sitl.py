@@ -18,7 +18,7 @@ import json
 import sys
 from pathlib import Path
 
-from autopilot.control.gains import CONTROLLERS, preset_names
+from autopilot.control.gains import CONTROLLERS, default_preset, preset_names
 from link.config import ConfigError
 from link.geo import Home, home_argument, ned_to_geodetic
 from link.supervisor import Child, Supervisor, SupervisorError
@@ -147,7 +147,15 @@ def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
     """What to connect to, in words (printed once every process is up)."""
     clock = ("on the wall clock" if args.realtime else
              f"in lockstep at up to {args.speed:g}x real time")
-    lines = [f"sitl: {len(fleet)} vehicle(s) {clock}; Ctrl-C stops"]
+    if args.gains:
+        flown = f"gains {args.gains}"
+    else:
+        controller = args.controller or CONTROLLERS[0]
+        banks = ", ".join(f"{i} {default_preset(c, args.actuator)}" for i, c in enumerate(CONTROLLERS))
+        flown = (f"gains {default_preset(controller, args.actuator)} (AP_CONTROLLER "
+                 f"{CONTROLLERS.index(controller)}; the banks {banks})")
+    lines = [f"sitl: {len(fleet)} vehicle(s) {clock}, {args.actuator} actuator, {flown}; "
+             "Ctrl-C stops"]
     for ports, home in fleet:
         lines.append(f"sitl: vehicle {ports.instance} (system id {ports.system_id}, home "
                      f"{home.lat_deg:.6f} deg, {home.lon_deg:.6f} deg): ground station "

@@ -1,0 +1,201 @@
+"""``quadsitl sitl`` as a user runs it: real processes, real UDP, MAVSDK-Python from PyPI.
+
+* With no vehicle flags, the README's MAVSDK script (examples/mavsdk_flight.py) flies it: arm,
+  take off, an offboard move that arrives within 0.15 m overshoot and then holds within 0.10 m,
+  a two-waypoint mission, a landing; Ctrl-C then stops both processes and exits 0.
+* ``--count 2 --speed 4``: two vehicles at four times real time, one MAVSDK script each, both
+  fly (the link timeouts count the lesser of wall and plant time, so 20 Hz wall-clock offboard
+  setpoints are as fresh at 4x as at 1x); their homes lie ``--spacing-m`` apart; SIGTERM ends.
+* A process that dies stops the other and the command exits 1 with its last lines; a port in
+  use and bad flags are refused with a message.
+
+Each test uses its own ``--instance`` (ports 4560+i, 14550+i, 14540+i) to keep clear of a
+vehicle a developer may be running on the default ports.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mavsdk", reason="MAVSDK-Python 4.x flies these tests (pip install mavsdk)")
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "mavsdk_flight.py"
+EARTH_RADIUS_M = 6_371_000.0
+pytestmark = pytest.mark.timeout(240)
+
+
+class Sitl:
+    """``quadsitl sitl ARGS`` in the background, its output collected line by line."""
+
+    def __init__(self, *args: str) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", "tuning.cli", "sitl", *args],
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+
+    @property
+    def output(self) -> str:
+        return "\n".join(self.lines)
+
+    def wait_for(self, text: str, timeout_s: float = 120.0) -> str:
+        """The first output line containing ``text`` (fails if the command ends without it)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            found = next((line for line in self.lines if text in line), None)
+            if found is not None:
+                return found
+            if self.proc.poll() is not None:
+                self._reader.join(5.0)
+                break
+            time.sleep(0.05)
+        raise AssertionError(f"no line with {text!r}:\n{self.output}")
+
+    def stop(self, sig: int = signal.SIGINT, timeout_s: float = 30.0) -> int:
+        """Send ``sig``, wait for the exit code."""
+        self.proc.send_signal(sig)
+        code = self.proc.wait(timeout=timeout_s)
+        self._reader.join(5.0)
+        return code
+
+    def __enter__(self) -> "Sitl":
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def processes_with(text: str) -> list[int]:
+    """Pids of the running processes whose command line contains ``text``."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and entry.name != str(os.getpid()):
+            try:
+                cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if text in cmdline:
+                pids.append(int(entry.name))
+    return pids
+
+
+def run_example(port: int, timeout_s: float = 150.0) -> dict[str, str]:
+    """Run examples/mavsdk_flight.py against API port ``port``; its output lines by stage."""
+    out = subprocess.run([sys.executable, str(EXAMPLE), "--port", str(port)],
+                         capture_output=True, text=True, timeout=timeout_s)
+    assert out.returncode == 0, out.stdout + out.stderr[-3000:]
+    return {line.split(":")[0].split()[0]: line for line in out.stdout.splitlines()}
+
+
+def number_after(line: str, words: str) -> float:
+    """The number that follows ``words`` in ``line``."""
+    return float(line.split(words, 1)[1].split()[0])
+
+
+def check_flight(stages: dict[str, str]) -> None:
+    """The example's report: healthy, took off, arrived and held, mission, landed."""
+    assert stages["health"] == "health all ok: True"
+    assert number_after(stages["took"], "relative altitude") > 1.9
+    offboard = stages["offboard"]
+    assert number_after(offboard, "overshoot") <= 0.15, offboard
+    assert number_after(offboard, "held within") <= 0.10, offboard
+    assert stages["mission"] == "mission finished: True (2 of 2 items)"
+    assert stages["landed"] == "landed and disarmed: True | landed state: ON_GROUND"
+
+
+def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags():
+    with Sitl("--instance", "31") as sitl:
+        sitl.wait_for("MAVSDK udpin://0.0.0.0:14571")
+        stages = run_example(14571)
+        assert sitl.stop(signal.SIGINT) == 0, sitl.output
+    check_flight(stages)
+    assert "in lockstep at up to 1x real time" in sitl.output
+    # the defaults: each controller bank holds its tuned preset for the ESC-driven vehicle
+    assert ("esc actuator, gains pd-esc-pso (AP_CONTROLLER 0; the banks 0 pd-esc-pso, "
+            "1 smc-esc-pso, 2 bsc-esc-pso)") in sitl.output
+    for name in ("plant", "autopilot"):
+        assert any(line.startswith(f"[{name}] {name}: stopped after") for line in sitl.lines), \
+            sitl.output
+    assert not processes_with("127.0.0.1:4591"), "a process of the vehicle outlived it"
+
+
+def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
+    with Sitl("--count", "2", "--instance", "33", "--speed", "4") as sitl:
+        sitl.wait_for("MAVSDK udpin://0.0.0.0:14574")
+        results: dict[int, dict] = {}
+        threads = [threading.Thread(target=lambda p=port: results.__setitem__(p, run_example(p)))
+                   for port in (14573, 14574)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join(200.0)
+        assert sitl.stop(signal.SIGTERM) == 0, sitl.output
+    assert sorted(results) == [14573, 14574], sitl.output
+    for stages in results.values():
+        check_flight(stages)
+    homes = [(number_after(r["home"], "latitude"), number_after(r["home"], "longitude"))
+             for r in (results[14573], results[14574])]
+    east_m = math.radians(homes[1][1] - homes[0][1]) * EARTH_RADIUS_M * math.cos(
+        math.radians(homes[0][0]))
+    assert homes[1][0] == pytest.approx(homes[0][0], abs=1e-7)
+    assert east_m == pytest.approx(3.0, abs=0.02)  # --spacing-m
+    assert "vehicle 33 (system id 34" in sitl.output and "vehicle 34 (system id 35" in sitl.output
+    assert not processes_with("127.0.0.1:4593") and not processes_with("127.0.0.1:4594")
+
+
+def test_a_process_that_dies_stops_the_vehicle_and_exits_1_with_its_last_lines():
+    with Sitl("--instance", "35") as sitl:
+        sitl.wait_for("MAVSDK udpin://0.0.0.0:14575")
+        autopilot = processes_with("--plant 127.0.0.1:4595")
+        assert len(autopilot) == 1
+        os.kill(autopilot[0], signal.SIGKILL)
+        assert sitl.proc.wait(timeout=30.0) == 1
+        sitl._reader.join(5.0)
+    assert "sitl: autopilot exited with code -9; its last lines:" in sitl.output
+    assert "  autopilot: gcs link to udp:127.0.0.1:14585" in sitl.output
+    assert any(line.startswith("[plant] plant: stopped after") for line in sitl.lines)
+    assert not processes_with("--port 4595")
+
+
+def test_a_port_in_use_is_reported_with_the_plants_words():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 4597))
+        out = subprocess.run([sys.executable, "-m", "tuning.cli", "sitl", "--instance", "37"],
+                             capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1
+    assert "quadsitl sitl: error: plant did not start" in out.stderr
+    assert "Address already in use" in out.stdout + out.stderr
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--count", "0"], "--count must be at least 1, got 0"),
+    (["--speed", "0"], "--speed must be > 0, got 0"),
+    (["--instance", "250", "--count", "2"], "must lie in 0..250, got 250..251"),
+    (["--home", "91,8,400"], "latitude must lie in -90..90 deg"),
+])
+def test_bad_flags_are_refused_with_what_is_accepted(capsys, flags, message):
+    from tuning.cli import main
+    try:
+        code = main(["sitl", *flags])
+    except SystemExit as exc:  # argparse's own refusals
+        code = exc.code
+    assert code == 2
+    assert message in capsys.readouterr().err
