@@ -34,30 +34,26 @@ async def wait_for(probe, condition, timeout_s: float):
         await asyncio.sleep(0.05)
 
 
-async def offboard_move(telemetry, offboard, north_m: float, east_m: float, down_m: float,
-                        hold_s: float, timeout_s: float) -> tuple[float, float, float]:
-    """Go to the local NED point in OFFBOARD; (overshoot past it along the line, m; largest
-    distance from it from 1 s after first coming within 0.1 m until ``hold_s`` after that, m;
-    the time to come within 0.1 m, s)."""
-    start = (await telemetry.position_velocity_ned()).position
-    line = (north_m - start.north_m, east_m - start.east_m)
+async def watch_arrival(telemetry, start, target, hold_s: float, timeout_s: float):
+    """Follow the vehicle toward ``target`` (north, east, down m) from ``start`` (north, east):
+    (overshoot past the target along the line from ``start``, m; the largest distance from it
+    from 1 s after first coming within 0.1 m until ``hold_s`` after that, m; the time to come
+    within 0.1 m, s; NaN if it never did)."""
+    line = (target[0] - start[0], target[1] - start[1])
     length = math.hypot(*line)
-    await offboard.set_position_ned(PositionNedYaw(north_m, east_m, down_m, 0.0))
-    await offboard.start()
     loop = asyncio.get_running_loop()
     began = loop.time()
     overshoot, arrived, held = -length, None, 0.0
     while loop.time() - began < timeout_s and (arrived is None or loop.time() - arrived < hold_s):
         p = (await telemetry.position_velocity_ned()).position
-        along = ((p.north_m - start.north_m) * line[0] + (p.east_m - start.east_m) * line[1]) / length
+        along = ((p.north_m - start[0]) * line[0] + (p.east_m - start[1]) * line[1]) / length
         overshoot = max(overshoot, along - length)
-        error = math.dist((p.north_m, p.east_m, p.down_m), (north_m, east_m, down_m))
+        error = math.dist((p.north_m, p.east_m, p.down_m), target)
         if arrived is None and error <= 0.1:
             arrived = loop.time()
         if arrived is not None and loop.time() - arrived >= 1.0:
             held = max(held, error)
         await asyncio.sleep(0.05)
-    await offboard.stop()
     return overshoot, held, (math.nan if arrived is None else arrived - began)
 
 
@@ -71,7 +67,7 @@ def waypoint(home, north_m: float, east_m: float, height_m: float) -> MissionIte
                        vehicle_action=MissionItem.VehicleAction.NONE)
 
 
-async def fly(port: int, altitude_m: float, north_m: float, east_m: float) -> None:
+async def fly(port: int, altitude_m: float, north_m: float, east_m: float, hold_s: float) -> None:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
     system = await sdk.first_autopilot(30.0)
@@ -89,17 +85,26 @@ async def fly(port: int, altitude_m: float, north_m: float, east_m: float) -> No
     print(f"took off: relative altitude {position.relative_altitude_m:.2f} m")
     await wait_for(telemetry.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
 
-    overshoot, held, arrival = await offboard_move(telemetry, offboard, north_m, east_m,
-                                                   -altitude_m, hold_s=3.0, timeout_s=60.0)
+    start = (await telemetry.position_velocity_ned()).position
+    await offboard.set_position_ned(PositionNedYaw(north_m, east_m, -altitude_m, 0.0))
+    await offboard.start()
+    overshoot, held, arrival = await watch_arrival(
+        telemetry, (start.north_m, start.east_m), (north_m, east_m, -altitude_m), hold_s, 60.0)
+    await offboard.stop()
     print(f"offboard to north {north_m:g} m, east {east_m:g} m: within 0.1 m after "
           f"{arrival:.1f} s, overshoot {overshoot:.3f} m, then held within {held:.3f} m")
 
+    # over home, then 2 m south and 2 m east of it, 1 m higher; the last leg is watched
     await mission.upload_mission(MissionPlan([waypoint(home, 0.0, 0.0, altitude_m),
                                               waypoint(home, -2.0, 2.0, altitude_m + 1.0)]))
     await mission.start_mission()
-    finished = await wait_for(mission.is_mission_finished, bool, 60.0)
+    await wait_for(mission.mission_progress, lambda p: p.current >= 1, 60.0)
+    overshoot, held, _ = await watch_arrival(telemetry, (0.0, 0.0), (-2.0, 2.0, -altitude_m - 1.0),
+                                             hold_s, 60.0)
+    finished = await wait_for(mission.is_mission_finished, bool, 10.0)
     progress = await mission.mission_progress()
-    print(f"mission finished: {finished} ({progress.current} of {progress.total} items)")
+    print(f"mission finished: {finished} ({progress.current} of {progress.total} items); last "
+          f"waypoint: overshoot {overshoot:.3f} m, then held within {held:.3f} m")
 
     await action.land()
     armed = await wait_for(telemetry.armed, lambda armed: not armed, 60.0)
@@ -114,8 +119,10 @@ def main() -> None:
     parser.add_argument("--altitude", type=float, default=2.0, help="take-off altitude, m")
     parser.add_argument("--north", type=float, default=5.0, help="offboard target north, m")
     parser.add_argument("--east", type=float, default=3.0, help="offboard target east, m")
+    parser.add_argument("--hold-s", type=float, default=3.0,
+                        help="how long to watch the hold after each arrival (wall clock, > 1 s)")
     args = parser.parse_args()
-    asyncio.run(fly(args.port, args.altitude, args.north, args.east))
+    asyncio.run(fly(args.port, args.altitude, args.north, args.east, args.hold_s))
 
 
 if __name__ == "__main__":

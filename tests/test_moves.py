@@ -31,7 +31,7 @@ def vehicle():
 def fly(vehicle, controller: str, kind: str, distance_m: float, **kw):
     model, airframe = vehicle
     return fly_move(load_gains(default_preset(controller, "esc")), model, airframe, kind,
-                    distance_m, **kw)
+                    distance_m, hold_s=5.0, **kw)
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)

@@ -97,9 +97,9 @@ def processes_with(text: str) -> list[int]:
     return pids
 
 
-def run_example(port: int, timeout_s: float = 150.0) -> dict[str, str]:
+def run_example(port: int, *args: str, timeout_s: float = 150.0) -> dict[str, str]:
     """Run examples/mavsdk_flight.py against API port ``port``; its output lines by stage."""
-    out = subprocess.run([sys.executable, str(EXAMPLE), "--port", str(port)],
+    out = subprocess.run([sys.executable, str(EXAMPLE), "--port", str(port), *args],
                          capture_output=True, text=True, timeout=timeout_s)
     assert out.returncode == 0, out.stdout + out.stderr[-3000:]
     return {line.split(":")[0].split()[0]: line for line in out.stdout.splitlines()}
@@ -114,10 +114,11 @@ def check_flight(stages: dict[str, str]) -> None:
     """The example's report: healthy, took off, arrived and held, mission, landed."""
     assert stages["health"] == "health all ok: True"
     assert number_after(stages["took"], "relative altitude") > 1.9
-    offboard = stages["offboard"]
-    assert number_after(offboard, "overshoot") <= 0.15, offboard
-    assert number_after(offboard, "held within") <= 0.10, offboard
-    assert stages["mission"] == "mission finished: True (2 of 2 items)"
+    for stage in ("offboard", "mission"):  # the offboard point, the mission's last waypoint
+        line = stages[stage]
+        assert number_after(line, "overshoot") <= 0.15, line
+        assert number_after(line, "held within") <= 0.10, line
+    assert stages["mission"].startswith("mission finished: True (2 of 2 items)")
     assert stages["landed"] == "landed and disarmed: True | landed state: ON_GROUND"
 
 
@@ -141,8 +142,9 @@ def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
     with Sitl("--count", "2", "--instance", "33", "--speed", "4") as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14574")
         results: dict[int, dict] = {}
-        threads = [threading.Thread(target=lambda p=port: results.__setitem__(p, run_example(p)))
-                   for port in (14573, 14574)]
+        # holds watched 1.5 s of wall clock: 6 s of flight at 4x
+        threads = [threading.Thread(target=lambda p=port: results.__setitem__(
+            p, run_example(p, "--hold-s", "1.5"))) for port in (14573, 14574)]
         for thread in threads:
             thread.start()
         for thread in threads:
