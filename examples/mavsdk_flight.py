@@ -18,6 +18,7 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
 from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw
+from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
 
 EARTH_RADIUS_M = 6_371_000.0
@@ -67,7 +68,8 @@ def waypoint(home, north_m: float, east_m: float, height_m: float) -> MissionIte
                        vehicle_action=MissionItem.VehicleAction.NONE)
 
 
-async def fly(port: int, altitude_m: float, north_m: float, east_m: float, hold_s: float) -> None:
+async def fly(port: int, altitude_m: float, north_m: float, east_m: float, hold_s: float,
+              controller: int | None) -> None:
     sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     await sdk.add_any_connection(f"udpin://0.0.0.0:{port}")
     system = await sdk.first_autopilot(30.0)
@@ -76,6 +78,10 @@ async def fly(port: int, altitude_m: float, north_m: float, east_m: float, hold_
     print("health all ok:", await wait_for(telemetry.health_all_ok, bool, 20.0))
     home = await telemetry.home()
     print(f"home: latitude {home.latitude_deg:.7f} deg, longitude {home.longitude_deg:.7f} deg")
+    param = ParamAsync(system)
+    if controller is not None:  # the parameter that swaps the inner loops (0 PD, 1 SMC, 2 BSC)
+        await param.set_param_int("AP_CONTROLLER", controller)
+    print(f"controller: AP_CONTROLLER {await param.get_param_int('AP_CONTROLLER')}")
 
     await action.set_takeoff_altitude(altitude_m)
     await action.arm()
@@ -121,8 +127,11 @@ def main() -> None:
     parser.add_argument("--east", type=float, default=3.0, help="offboard target east, m")
     parser.add_argument("--hold-s", type=float, default=3.0,
                         help="how long to watch the hold after each arrival (wall clock, > 1 s)")
+    parser.add_argument("--controller", type=int, choices=(0, 1, 2),
+                        help="set AP_CONTROLLER first: 0 PD, 1 SMC, 2 BSC (default: keep)")
     args = parser.parse_args()
-    asyncio.run(fly(args.port, args.altitude, args.north, args.east, args.hold_s))
+    asyncio.run(fly(args.port, args.altitude, args.north, args.east, args.hold_s,
+                    args.controller))
 
 
 if __name__ == "__main__":

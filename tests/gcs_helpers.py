@@ -28,8 +28,8 @@ def free_udp_port() -> int:
 class Vehicle:
     """A plant process (paced lockstep) and an autopilot in ground-station mode.
 
-    The paper's gain presets (the autopilot's default ``pd-ga``) fly the ``ideal`` actuator;
-    through the ESCs (``actuator="esc"``) use ``autopilot_args=("--gains", "pd-esc")``.
+    Both processes get ``actuator``: with ``ideal`` the autopilot's default gains are the
+    paper's (``pd-ga``), with ``esc`` the tuned ``pd-esc-pso``; ``autopilot_args`` may name others.
 
     ``gcs_port`` and ``api_port`` are the ports the vehicle sends to (the clients listen there).
     Output goes to temporary files (``output()`` returns it for failure messages). ``close``

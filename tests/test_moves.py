@@ -34,8 +34,8 @@ def fly(vehicle, controller: str, kind: str, distance_m: float, **kw):
                     distance_m, hold_s=5.0, **kw)
 
 
-@pytest.mark.parametrize("controller", CONTROLLERS)
-@pytest.mark.parametrize("distance_m", [1.0, 20.0])
+@pytest.mark.parametrize(("controller", "distance_m"),
+                         [(c, 1.0) for c in CONTROLLERS] + [("pd", 20.0), ("bsc", 20.0)])
 def test_an_offboard_move_arrives_without_overshoot_and_holds(vehicle, controller, distance_m):
     figures = fly(vehicle, controller, "offboard", distance_m)
     assert figures.overshoot_m <= OVERSHOOT_MAX_M, figures

@@ -5,7 +5,9 @@
   a two-waypoint mission, a landing; Ctrl-C then stops both processes and exits 0.
 * ``--count 2 --speed 4``: two vehicles at four times real time, one MAVSDK script each, both
   fly (the link timeouts count the lesser of wall and plant time, so 20 Hz wall-clock offboard
-  setpoints are as fresh at 4x as at 1x); their homes lie ``--spacing-m`` apart; SIGTERM ends.
+  setpoints are as fresh at 4x as at 1x), one with SMC and one with BSC (the scripts set
+  ``AP_CONTROLLER``: every bank holds gains that fly the ESC vehicle, to the same bounds);
+  their homes lie ``--spacing-m`` apart; SIGTERM ends.
 * A process that dies stops the other and the command exits 1 with its last lines; a port in
   use and bad flags are refused with a message.
 
@@ -128,6 +130,7 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags():
         stages = run_example(14571)
         assert sitl.stop(signal.SIGINT) == 0, sitl.output
     check_flight(stages)
+    assert stages["controller"] == "controller: AP_CONTROLLER 0"
     assert "in lockstep at up to 1x real time" in sitl.output
     # the defaults: each controller bank holds its tuned preset for the ESC-driven vehicle
     assert ("esc actuator, gains pd-esc-pso (AP_CONTROLLER 0; the banks 0 pd-esc-pso, "
@@ -143,8 +146,9 @@ def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14574")
         results: dict[int, dict] = {}
         # holds watched 1.5 s of wall clock: 6 s of flight at 4x
-        threads = [threading.Thread(target=lambda p=port: results.__setitem__(
-            p, run_example(p, "--hold-s", "1.5"))) for port in (14573, 14574)]
+        threads = [threading.Thread(target=lambda p=port, c=controller: results.__setitem__(
+            p, run_example(p, "--hold-s", "1.5", "--controller", c)))
+            for port, controller in ((14573, "1"), (14574, "2"))]
         for thread in threads:
             thread.start()
         for thread in threads:
@@ -153,6 +157,8 @@ def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
     assert sorted(results) == [14573, 14574], sitl.output
     for stages in results.values():
         check_flight(stages)
+    assert [results[p]["controller"] for p in (14573, 14574)] == [
+        "controller: AP_CONTROLLER 1", "controller: AP_CONTROLLER 2"]
     homes = [(number_after(r["home"], "latitude"), number_after(r["home"], "longitude"))
              for r in (results[14573], results[14574])]
     east_m = math.radians(homes[1][1] - homes[0][1]) * EARTH_RADIUS_M * math.cos(
