@@ -115,7 +115,8 @@ def number_after(line: str, words: str) -> float:
 def check_flight(stages: dict[str, str]) -> None:
     """The example's report: healthy, took off, arrived and held, mission, landed."""
     assert stages["health"] == "health all ok: True"
-    assert number_after(stages["took"], "relative altitude") > 1.9
+    # the script waits until above 1.9 m and prints two decimals
+    assert number_after(stages["took"], "relative altitude") >= 1.9
     for stage in ("offboard", "mission"):  # the offboard point, the mission's last waypoint
         line = stages[stage]
         assert number_after(line, "overshoot") <= 0.15, line
