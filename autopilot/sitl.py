@@ -11,7 +11,9 @@ What to fly comes from a commander, any object with
 
 * ``armed`` (bool) and ``setpoint(t_s, odometry) -> (reference (18,), position_control)``,
   asked once per control tick with the plant's time and the 13-value odometry;
-* ``handle(msg, now_s)``, given every non-ODOMETRY message from the plant;
+* ``handle(msg, now_s)``, given the plant's other messages: every one when its
+  ``wants_sensor_messages`` is true (default), else only those that do not travel with an
+  ODOMETRY (HIL_GPS), so the tick's datagram is read by the compiled path alone;
 * optionally ``sensors_lost(text)``, called once when the sensor stream has been silent for
   ``dead_after_s`` (0.5 s), so it can switch to its failsafe.
 
@@ -46,6 +48,8 @@ class ReferenceCommander:
 
     The reference is evaluated ``chunk`` ticks at a time (vectorized) and looked up per tick.
     """
+
+    wants_sensor_messages = False  # the odometry is all it flies by
 
     def __init__(self, reference: Reference, tick_s: float, chunk: int = 1000) -> None:
         self.reference = reference
@@ -83,9 +87,9 @@ class AutopilotProcess:
         self.exit_after_s = exit_after_s
         self.log_path = log_path
         self.ground_stations = list(ground_stations)
-        # a commander that reads HIL_SENSOR/HIL_GPS gets every message; the reference flight
-        # needs only the odometry, which the compiled path reads straight from the datagram
-        self.commander_wants_sensors = not isinstance(commander, ReferenceCommander)
+        # a commander that reads HIL_SENSOR gets every message decoded; the others need only
+        # the odometry, which the compiled path reads straight from the datagram
+        self.commander_wants_sensors = getattr(commander, "wants_sensor_messages", True)
         self.spin_s = 0.0 if self.ground_stations else spin_s  # ground stations need the CPU
         self.odometry: np.ndarray | None = None
         self.stopping = False

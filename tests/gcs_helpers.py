@@ -46,8 +46,9 @@ class Vehicle:
         self.files = {}
         try:
             if start_plant:
+                # no spinning for answers: the autopilot and the clients need the CPU
                 self._start("plant", ["-m", "plant", "--port", "0", "--pace", str(pace),
-                                      "--actuator", actuator, *plant_args])
+                                      "--actuator", actuator, "--spin-us", "0", *plant_args])
                 plant_address = self._wait_line("plant", "listening on udp:").rsplit("udp:", 1)[1]
             else:  # a port nobody answers on: the autopilot never gets odometry
                 plant_address = f"127.0.0.1:{free_udp_port()}"

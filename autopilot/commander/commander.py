@@ -52,6 +52,8 @@ EVENTS_KEPT = 256
 class VehicleCommander:
     """Arming, modes and failsafes; turns the mode into the controller's position reference."""
 
+    wants_sensor_messages = False  # the truth in ODOMETRY is enough (autopilot.sitl)
+
     def __init__(self, params: Settings, mission: MissionStore,
                  origin: Home = DEFAULT_ORIGIN) -> None:
         self._origin = origin
@@ -93,7 +95,7 @@ class VehicleCommander:
         return self._navigator.reference(), True
 
     def handle(self, msg, now_s: float) -> None:
-        """The plant's other messages (HIL_SENSOR, HIL_GPS): the truth in ODOMETRY is enough."""
+        """The plant's other messages (HIL_GPS): the truth in ODOMETRY is enough."""
 
     def sensors_lost(self, text: str) -> None:
         """The sensor stream fell silent (called by the autopilot loop): COM_SNS_LOSS_ACT."""

@@ -41,7 +41,10 @@ class FlightController:
     def update(self, tick: int, odometry: np.ndarray, reference: np.ndarray,
                position_control: bool) -> np.ndarray:
         """Motor commands (n_vehicles, 4) for odometry (n, 13) and reference (18,) or (n, 18)."""
-        ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
+        if reference.ndim == 1 and self.u.shape[0] == 1:  # one vehicle: a view, no copy
+            ref = np.ascontiguousarray(reference.reshape(1, -1))
+        else:
+            ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
         control_batch(self.kind, odometry, ref, self.gain_matrix, self.model,
                       tick % self.outer_every == 0, position_control, self.outer_state,
                       self.u, self.command)

@@ -103,8 +103,9 @@ def _number(value: float) -> str:
 
 def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[str]:
     """``python -m plant`` for one vehicle."""
+    # no spinning for the answer: the CPU is better left to the autopilots and the clients
     argv = [sys.executable, "-m", "plant", "--port", str(ports.plant), "--airframe", args.airframe,
-            "--actuator", args.actuator, "--seed", str(args.seed), "--home",
+            "--actuator", args.actuator, "--seed", str(args.seed), "--spin-us", "0", "--home",
             f"{_number(home.lat_deg)},{_number(home.lon_deg)},{_number(home.alt_m)}"]
     argv += ["--realtime"] if args.realtime else ["--pace", _number(args.speed)]
     if args.wind is not None:
