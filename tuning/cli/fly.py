@@ -200,8 +200,13 @@ def format_table(log: FlightLog, result: FlightScore, link: dict | None = None,
                  model: str | None = None, conditions: str | None = None) -> str:
     """Human-readable metrics table of a scored flight; ``model`` names an autopilot model
     other than the default one, ``conditions`` the link impairments (``describe_link``)."""
-    def cell(value, digits):
-        return "-" if value is None or not np.isfinite(value) else f"{value:.{digits}f}"
+    def cell(value, digits, width):
+        """``value`` in fixed point, or in scientific notation where that would not leave a
+        space in its column of ``width`` (a diverged flight's errors run to millions)."""
+        if value is None or not np.isfinite(value):
+            return "-"
+        text = f"{value:.{digits}f}"
+        return text if len(text) < width else f"{value:.3g}"
 
     s = log.scenario
     how = "in-process" if link is None else f"{link['mode']} over UDP"
@@ -213,9 +218,10 @@ def format_table(log: FlightLog, result: FlightScore, link: dict | None = None,
              f"{'axis':<6}{'rise_s':>9}{'overshoot_%':>13}{'settling_s':>12}{'ITAE':>11}"
              f"{'MSE':>11}{'NRMSE_%':>10}{'goodness_%':>12}"]
     for axis, m in result.metrics.items():
-        lines.append(f"{axis:<6}{cell(m.rise_time_s, 3):>9}{cell(m.overshoot_pct, 2):>13}"
-                     f"{cell(m.settling_time_s, 3):>12}{cell(m.itae, 4):>11}{cell(m.mse, 5):>11}"
-                     f"{cell(m.nrmse_pct, 2):>10}{cell(m.goodness_pct, 2):>12}")
+        lines.append(f"{axis:<6}{cell(m.rise_time_s, 3, 9):>9}{cell(m.overshoot_pct, 2, 13):>13}"
+                     f"{cell(m.settling_time_s, 3, 12):>12}{cell(m.itae, 4, 11):>11}"
+                     f"{cell(m.mse, 5, 11):>11}{cell(m.nrmse_pct, 2, 10):>10}"
+                     f"{cell(m.goodness_pct, 2, 12):>12}")
     loops = "  ".join(f"{k} {v:.3f}" for k, v in result.objective.per_loop.items())
     lines.append(f"J (eq. 56, U1 {result.u1_convention}): total {result.objective.total:.3f}  "
                  f"[{loops}]")
