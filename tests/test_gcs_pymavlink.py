@@ -120,6 +120,26 @@ def test_message_intervals(flight):
     assert command_long(conn, interval, 9999, 1e5).result == mavlink.MAV_RESULT_UNSUPPORTED
 
 
+@pytest.mark.parametrize(("message", "interval_us", "result"), [
+    ("VFR_HUD", -2.0, mavlink.MAV_RESULT_DENIED),       # only -1 means "stop"
+    ("VFR_HUD", -0.5, mavlink.MAV_RESULT_DENIED),
+    ("VFR_HUD", NAN, mavlink.MAV_RESULT_DENIED),
+    ("VFR_HUD", math.inf, mavlink.MAV_RESULT_DENIED),
+    ("HEARTBEAT", -1.0, mavlink.MAV_RESULT_DENIED),     # nobody may silence the heartbeat
+    ("HEARTBEAT", -7.0, mavlink.MAV_RESULT_DENIED),
+    ("HEARTBEAT", 5e6, mavlink.MAV_RESULT_DENIED),      # nor slow it down
+    ("HEARTBEAT", 0.0, mavlink.MAV_RESULT_ACCEPTED),    # its default, 1 Hz
+])
+def test_message_intervals_outside_the_spec_are_denied_and_the_heartbeat_stays(
+        flight, message, interval_us, result):
+    _, conn = flight
+    msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{message}")
+    ack = command_long(conn, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+    assert ack.result == result
+    drain(conn)
+    assert recv(conn, message, 2.0) is not None  # still streaming (HEARTBEAT at 1 Hz)
+
+
 def test_commands_get_honest_acks(flight):
     _, conn = flight
     assert command_long(conn, 31010).result == mavlink.MAV_RESULT_UNSUPPORTED  # MAV_CMD_USER_1

@@ -119,7 +119,7 @@ def execute(cmd: Command, commander: VehicleCommander, link, now_s: float) -> tu
         return ACCEPTED, [mavlink.MAVLINK_MSG_ID_HOME_POSITION]
     if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
         msg_id = int(cmd.p(1)) if math.isfinite(cmd.p(1)) else -1
-        return (ACCEPTED if link.set_interval(msg_id, cmd.p(2)) else UNSUPPORTED), []
+        return Verdict(link.set_interval(msg_id, cmd.p(2))), []
     return UNSUPPORTED, []
 
 

@@ -93,10 +93,18 @@ class GroundStationLink:
         """True when this link can build message ``msg_id`` on request."""
         return msg_id in telemetry.BUILDERS
 
-    def set_interval(self, msg_id: int, interval_us: float) -> bool:
-        """SET_MESSAGE_INTERVAL: -1 stops, 0 restores the default, else the interval in us."""
-        if msg_id not in telemetry.BUILDERS or math.isnan(interval_us):
-            return False
+    def set_interval(self, msg_id: int, interval_us: float) -> int:
+        """SET_MESSAGE_INTERVAL, as the MAVLink spec reads it: -1 stops the stream, 0 restores
+        its default, a positive finite value is the interval in us (at most 200 Hz); the
+        MAV_RESULT. A message this vehicle does not stream is UNSUPPORTED; any other interval
+        (NaN, infinite, below -1 or between -1 and 0) is DENIED, and so is stopping or
+        re-timing HEARTBEAT, which a ground station needs to know the vehicle is there (only
+        0, its default 1 Hz, is accepted)."""
+        if msg_id not in telemetry.BUILDERS:
+            return M.MAV_RESULT_UNSUPPORTED
+        valid = interval_us in (-1.0, 0.0) or (math.isfinite(interval_us) and interval_us > 0)
+        if not valid or (msg_id == M.MAVLINK_MSG_ID_HEARTBEAT and interval_us != 0.0):
+            return M.MAV_RESULT_DENIED
         if interval_us < 0:
             self.interval_s.pop(msg_id, None)
         elif interval_us == 0:
@@ -108,7 +116,7 @@ class GroundStationLink:
         else:
             self.interval_s[msg_id] = max(interval_us * 1e-6, 0.005)
         self.next_s.setdefault(msg_id, 0.0)
-        return True
+        return M.MAV_RESULT_ACCEPTED
 
     def due(self, now_s: float) -> list[int]:
         """Ids of the streams whose time has come (their next time is moved on)."""
