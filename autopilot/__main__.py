@@ -26,7 +26,7 @@ from autopilot.references import Reference
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.geo import home_argument
-from link.mavlink import UdpEndpoint, parse_address
+from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
 from link.process import install_stop_handlers
 from link.tlog import TlogWriter
 
@@ -145,12 +145,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.reference is None:
             if not 1 <= args.system_id <= 255:
                 raise ConfigError(f"--system-id must be 1..255, got {args.system_id}")
-            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
+            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant), accept=PEER_ONLY)
             tap = TlogWriter(args.tlog) if args.tlog else None
             process, stations = ground_station_vehicle(args, gains, model, plant, tap)
         else:
             reference = build_tagged(Reference, args.reference, source="--reference")
-            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant))
+            plant = UdpEndpoint((args.bind, 0), parse_address(args.plant), accept=PEER_ONLY)
             process = AutopilotProcess(gains, model, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
                                        physics_rate_hz=args.physics_rate_hz,
                                        exit_after_s=args.exit_after_s, log_path=args.log)

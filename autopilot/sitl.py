@@ -142,7 +142,7 @@ class AutopilotProcess:
                                                     mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
         last_heard = time.monotonic()
         last_heartbeat = -math.inf
-        reported = False
+        reported = foreign_reported = False
         while not self.stopping:
             if not self.stats["ticks"] and time.monotonic() - last_heartbeat > 0.2:
                 self.plant.send(heartbeat)  # lets the plant learn where we are
@@ -162,6 +162,11 @@ class AutopilotProcess:
                         self._control(msg.time_usec, odometry_array(msg), now)
                     else:
                         self.commander.handle(msg, now)
+            if self.plant.first_foreign is not None and not foreign_reported:
+                host, port = self.plant.first_foreign
+                print(f"autopilot: ignoring datagrams from udp:{host}:{port} on the plant link",
+                      file=sys.stderr, flush=True)
+                foreign_reported = True
             if messages:
                 last_heard = now
                 if reported:

@@ -2,8 +2,17 @@
 
 pymavlink's MAVLink 2 dialect encodes and parses (with ``link.fastcodec`` taking the hot
 lockstep messages); this module only owns the socket, the peer address and the select-based
-receive. An endpoint with no peer answers whoever spoke last
-(like pymavlink's ``udpin``); give each ground station its own endpoint.
+receive. Who an endpoint listens to is its ``accept`` policy:
+
+* ``ANY_SENDER``: it answers whoever spoke last (like pymavlink's ``udpin``); give each ground
+  station its own endpoint;
+* ``PEER_ONLY``: only datagrams from its configured peer count (the autopilot's link to its
+  plant);
+* ``FIRST_SENDER``: the first sender becomes its peer and is served alone until it has been
+  silent for ``release_after_s`` (the plant, which learns its autopilot from its first packet).
+
+Datagrams from anyone else are dropped unread and counted (``foreign``, with the first such
+sender in ``first_foreign``), so no other process on the host can take a link over.
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from link.fastcodec import FastCodec, HotPath, split_packets
 
 Address = tuple[str, int]
+ANY_SENDER, PEER_ONLY, FIRST_SENDER = "any", "peer", "first"
 
 
 def parse_address(text: str) -> Address:
@@ -34,12 +44,25 @@ class UdpEndpoint:
     """A MAVLink 2 endpoint on one UDP socket."""
 
     def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None,
-                 system_id: int = 1, component_id: int = 1, tap=None) -> None:
+                 system_id: int = 1, component_id: int = 1, tap=None, accept: str = ANY_SENDER,
+                 release_after_s: float = 1.0, clock=time.monotonic) -> None:
+        if accept not in (ANY_SENDER, PEER_ONLY, FIRST_SENDER):
+            raise ValueError(f"accept must be one of {ANY_SENDER!r}, {PEER_ONLY!r}, "
+                             f"{FIRST_SENDER!r}, got {accept!r}")
+        if accept == PEER_ONLY and peer is None:
+            raise ValueError("an endpoint that accepts only its peer needs a peer")
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(bind)
         self.sock.setblocking(False)
-        self.peer = peer
+        # senders are compared by IP address: a peer named "localhost" is 127.0.0.1
+        self.peer = None if peer is None else (socket.gethostbyname(peer[0]), peer[1])
+        self.accept = accept
+        self.release_after_s = release_after_s
+        self.clock = clock
+        self.peer_heard_s = -float("inf")
+        self.foreign = 0
+        self.first_foreign: Address | None = None
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.codec = FastCodec()
         self.hot = HotPath(self.mav)
@@ -103,13 +126,27 @@ class UdpEndpoint:
                     break
                 except OSError:
                     break
-            if self.peer is None or self.peer != sender:
-                self.peer = sender
+            if not self._accepts(sender):
+                continue
             if self.tap is not None:
                 for one in split_packets(data):
                     self.tap.write(one)
             out.append(data)
         return out
+
+    def _accepts(self, sender: Address) -> bool:
+        """Whether a datagram from ``sender`` counts (it may become the peer); counts the others."""
+        if self.accept == ANY_SENDER or sender == self.peer or self.peer is None:
+            self.peer = sender
+            self.peer_heard_s = self.clock()
+            return True
+        if self.accept == FIRST_SENDER and self.clock() - self.peer_heard_s > self.release_after_s:
+            self.peer, self.peer_heard_s = sender, self.clock()  # the old peer is gone
+            return True
+        self.foreign += 1
+        if self.first_foreign is None:
+            self.first_foreign = sender
+        return False
 
     def parse(self, data: bytes) -> list:
         """The messages of one datagram (the lean codec for hot messages, else pymavlink)."""

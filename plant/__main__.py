@@ -11,7 +11,7 @@ from typing import Sequence
 
 from link.config import ConfigError, build
 from link.geo import Home, home_argument
-from link.mavlink import UdpEndpoint
+from link.mavlink import FIRST_SENDER, UdpEndpoint
 from link.process import install_stop_handlers
 from link.shaping import Impairment
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
@@ -128,7 +128,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     port = BASE_PORT + args.instance if args.port is None else args.port
     try:
-        endpoint = UdpEndpoint((args.bind, port))
+        # the first autopilot that speaks is served alone until silent for the dead-partner time
+        endpoint = UdpEndpoint((args.bind, port), accept=FIRST_SENDER,
+                               release_after_s=config.dead_after_s)
     except OSError as exc:
         print(f"quadsitl plant: error: cannot bind udp:{args.bind}:{port}: {exc.strerror}",
               file=sys.stderr)

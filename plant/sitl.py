@@ -145,6 +145,19 @@ class PlantProcess:
         imu(self.plant.state[0], np.zeros(6), self.params, EARTH_FIELD_NED_GAUSS, self.imu)
         self.link.hot.warm_up()
 
+    def _report_senders(self) -> None:
+        """Say once that other senders are ignored, and when a new autopilot took over."""
+        link = self.link
+        if link.first_foreign is not None and not self.foreign_reported:
+            host, port = link.first_foreign
+            print(f"plant: ignoring datagrams from udp:{host}:{port} (serving the autopilot at "
+                  f"udp:{link.peer[0]}:{link.peer[1]})", file=sys.stderr, flush=True)
+            self.foreign_reported = True
+        if link.peer != self.served:
+            self.served = link.peer
+            print(f"plant: autopilot now at udp:{link.peer[0]}:{link.peer[1]}", file=sys.stderr,
+                  flush=True)
+
     # -- messages -------------------------------------------------------------------------
 
     def _send_sample(self, stamp_us: int, x: np.ndarray, sample_s: float) -> None:
@@ -266,6 +279,7 @@ class PlantProcess:
         self.warm_up()
         while not self.stopping and not self.link.receive_datagrams(0.1):
             pass  # the autopilot speaks first, so the plant learns where it is
+        self.served, self.foreign_reported = self.link.peer, False
         if self.link.peer is not None:
             print(f"plant: autopilot at udp:{self.link.peer[0]}:{self.link.peer[1]}, flying",
                   flush=True)
@@ -289,6 +303,7 @@ class PlantProcess:
             round_trips.append(time.monotonic() - began)
             if not ok:
                 break
+            self._report_senders()
             if self.config.log_path is not None:
                 self.log["command"].append(self.command.copy())
             self.tick += 1
@@ -300,6 +315,7 @@ class PlantProcess:
             if len(self.sample_of_stamp) > 1000:  # answers that never came
                 for stamp in sorted(self.sample_of_stamp)[:500]:
                     del self.sample_of_stamp[stamp]
+        self.stats.update(foreign_datagrams=self.link.foreign)
         self.stats.update(wall_s=time.monotonic() - start, round_trip_s=round_trips,
                           loop_latency_s=self.latencies, sensor_lost=self.sensor_line.lost,
                           actuator_lost=self.actuator_line.lost)
