@@ -106,7 +106,10 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
     gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
     api_port = API_BASE_PORT + args.instance if args.api_port is None else args.api_port
     links = [(LinkConfig(name, (args.gcs_host, port), rates),
-              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap))
+              # a ground station is known by its configured address, as PX4 SITL's
+              # ``mavlink start -o PORT -t HOST``: only it is heard and answered
+              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap,
+                          accept=PEER_ONLY))
              for name, port, rates in (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ))
              if port]
     stations = GroundStations(links, commander, params, args.system_id)

@@ -117,3 +117,36 @@ def test_another_process_cannot_take_the_plant_from_its_autopilot():
             assert "autopilot now at" not in vehicle.output()
         finally:
             conn.close()
+
+
+def test_a_ground_station_link_hears_only_its_configured_ground_station():
+    with Vehicle(pace=2.0) as vehicle:
+        conn = connect(vehicle.gcs_port)
+        rogue = None
+        try:
+            line = vehicle._wait_line("autopilot", "autopilot: gcs link to udp:")
+            gcs_link_port = int(line.rsplit(":", 1)[1])  # "... from udp:127.0.0.1:PORT"
+            rogue = mavutil_connection(gcs_link_port)
+            rogue.mav.command_long_send(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0,
+                                        1, 0, 0, 0, 0, 0, 0)
+            # the configured GCS asks next; the vehicle reads its socket in order, so by this
+            # answer the rogue's arm command has been dropped or obeyed
+            ack = command_long(conn, mavlink.MAV_CMD_REQUEST_MESSAGE,
+                               mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+            assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
+            beat = recv(conn, "HEARTBEAT", 3.0, lambda m: m.get_srcSystem() == 1)
+            assert beat is not None and not beat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            assert rogue.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.5) is None
+            named = vehicle._wait_line("autopilot", "autopilot: gcs link ignores udp:127.0.0.1:")
+            assert f"it serves udp:127.0.0.1:{vehicle.gcs_port} alone" in named
+        finally:
+            conn.close()
+            if rogue is not None:
+                rogue.close()
+
+
+def mavutil_connection(vehicle_port: int):
+    """A pymavlink client on its own port that sends to the vehicle's ``vehicle_port``."""
+    from gcs_helpers import mavutil
+    return mavutil.mavlink_connection(f"udpout:127.0.0.1:{vehicle_port}", source_system=254,
+                                      source_component=190)

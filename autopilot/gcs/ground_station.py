@@ -86,6 +86,7 @@ class GroundStationLink:
         self.endpoint = endpoint
         self.transfer = transfer
         self.interval_s = {mid: 1.0 / hz for mid, hz in config.rates_hz.items()}
+        self.foreign_reported = False
         # staggered first sends so the streams do not all fall due together
         self.next_s = {mid: now_s + 0.001 * i for i, mid in enumerate(self.interval_s)}
 
@@ -173,6 +174,13 @@ class GroundStations:
                 except Exception as exc:  # a malformed request must not take the vehicle down
                     print(f"autopilot: {link.config.name} link: {msg.get_type()} failed: {exc!r}",
                           file=sys.stderr, flush=True)
+            if link.endpoint.first_foreign is not None and not link.foreign_reported:
+                host, port = link.endpoint.first_foreign
+                peer_host, peer_port = link.config.peer
+                print(f"autopilot: {link.config.name} link ignores udp:{host}:{port}: it serves "
+                      f"udp:{peer_host}:{peer_port} alone (--gcs-host, --gcs-port, --api-port)",
+                      file=sys.stderr, flush=True)
+                link.foreign_reported = True
             for reply in link.transfer.poll(now_s):
                 link.send(reply)
         self.commander.supervise(now_s)
