@@ -17,7 +17,6 @@ vehicle a developer may be running on the default ports.
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import socket
@@ -29,11 +28,12 @@ from pathlib import Path
 
 import pytest
 
+from link.geo import Home, geodetic_to_ned
+
 pytest.importorskip("mavsdk", reason="MAVSDK-Python 4.x flies these tests (pip install mavsdk)")
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "mavsdk_flight.py"
-EARTH_RADIUS_M = 6_371_000.0
 pytestmark = pytest.mark.timeout(240)
 
 
@@ -162,9 +162,8 @@ def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
         "controller: AP_CONTROLLER 1", "controller: AP_CONTROLLER 2"]
     homes = [(number_after(r["home"], "latitude"), number_after(r["home"], "longitude"))
              for r in (results[14573], results[14574])]
-    east_m = math.radians(homes[1][1] - homes[0][1]) * EARTH_RADIUS_M * math.cos(
-        math.radians(homes[0][0]))
-    assert homes[1][0] == pytest.approx(homes[0][0], abs=1e-7)
+    north_m, east_m, _ = geodetic_to_ned(*homes[1], 0.0, Home(*homes[0], 0.0))
+    assert north_m == pytest.approx(0.0, abs=0.02)
     assert east_m == pytest.approx(3.0, abs=0.02)  # --spacing-m
     assert "vehicle 33 (system id 34" in sitl.output and "vehicle 34 (system id 35" in sitl.output
     assert not processes_with("127.0.0.1:4593") and not processes_with("127.0.0.1:4594")

@@ -18,14 +18,15 @@ import json
 import sys
 from pathlib import Path
 
+from autopilot.__main__ import API_BASE_PORT, GCS_BASE_PORT
 from autopilot.control.gains import CONTROLLERS, default_preset, preset_names
 from link.config import ConfigError
 from link.geo import Home, home_argument, ned_to_geodetic
 from link.supervisor import Child, Supervisor, SupervisorError
+from plant.__main__ import BASE_PORT as PLANT_BASE_PORT
 from tuning.cli.fly import add_link_arguments, link_conditions
 from tuning.cli.options import add_vehicle_options
 
-PLANT_BASE_PORT, GCS_BASE_PORT, API_BASE_PORT = 4560, 14550, 14540
 MAX_INSTANCE = 250  # system ids 1..255 and the ports stay below 65536
 
 
@@ -101,12 +102,17 @@ def _number(value: float) -> str:
     return f"{value:.17g}"
 
 
+def _home(home: Home) -> str:
+    """``home`` as the ``--home LAT,LON,ALT`` of both processes."""
+    return ",".join(_number(v) for v in (home.lat_deg, home.lon_deg, home.alt_m))
+
+
 def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[str]:
     """``python -m plant`` for one vehicle."""
     # no spinning for the answer: the CPU is better left to the autopilots and the clients
     argv = [sys.executable, "-m", "plant", "--port", str(ports.plant), "--airframe", args.airframe,
             "--actuator", args.actuator, "--seed", str(args.seed), "--spin-us", "0", "--home",
-            f"{_number(home.lat_deg)},{_number(home.lon_deg)},{_number(home.alt_m)}"]
+            _home(home)]
     argv += ["--realtime"] if args.realtime else ["--pace", _number(args.speed)]
     if args.wind is not None:
         argv += ["--wind", json.dumps(args.wind)]
@@ -124,7 +130,7 @@ def autopilot_command(args: argparse.Namespace, ports: Ports, home: Home) -> lis
     argv = [sys.executable, "-m", "autopilot", "--plant", f"127.0.0.1:{ports.plant}",
             "--actuator", args.actuator, "--model", args.model, "--instance", str(ports.instance),
             "--system-id", str(ports.system_id), "--gcs-host", args.gcs_host, "--home",
-            f"{_number(home.lat_deg)},{_number(home.lon_deg)},{_number(home.alt_m)}"]
+            _home(home)]
     for flag, value in (("--controller", args.controller), ("--gains", args.gains)):
         argv += [flag, value] if value else []
     if args.tlog is not None:
