@@ -19,6 +19,8 @@ ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 DENIED = mavlink.MAV_RESULT_DENIED
 TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
 POSITION_BITS, VELOCITY_BITS, YAW_BIT = 0x7, 0x38, 0x400  # SET_POSITION_TARGET type_mask
+OFFBOARD_LIMIT_M = 10_000.0  # the farthest offboard position setpoint taken, m (per axis)
+OFFBOARD_SPEED_LIMIT_M_S = 100.0
 
 
 @dataclass(frozen=True)
@@ -74,14 +76,22 @@ class OffboardSetpoint:
 
 
 def offboard_setpoint(msg, now_s: float) -> OffboardSetpoint | None:
-    """The setpoint of a SET_POSITION_TARGET_LOCAL_NED in LOCAL_NED, or None if unusable."""
+    """The setpoint of a SET_POSITION_TARGET_LOCAL_NED in LOCAL_NED, or None if unusable.
+
+    Unusable: another frame, neither position nor velocity, a non-finite value, a position
+    farther than ``OFFBOARD_LIMIT_M`` or a velocity above ``OFFBOARD_SPEED_LIMIT_M_S`` on an
+    axis (the setpoint is dropped, as a lost one: the offboard-loss failsafe counts on).
+    """
     if msg.coordinate_frame != mavlink.MAV_FRAME_LOCAL_NED:
         return None
     mask = msg.type_mask
     position = (msg.x, msg.y, msg.z) if not mask & POSITION_BITS else None
     velocity = (msg.vx, msg.vy, msg.vz) if not mask & VELOCITY_BITS else None
-    values = (position or ()) + (velocity or ())
-    if (position is None and velocity is None) or not all(map(math.isfinite, values)):
+    if position is None and velocity is None:
+        return None
+    if position is not None and not all(abs(v) <= OFFBOARD_LIMIT_M for v in position):
+        return None  # also NaN
+    if velocity is not None and not all(abs(v) <= OFFBOARD_SPEED_LIMIT_M_S for v in velocity):
         return None
     yaw = msg.yaw if not mask & YAW_BIT and math.isfinite(msg.yaw) else math.nan
     return OffboardSetpoint(position, velocity, yaw, now_s)

@@ -5,8 +5,9 @@ is the ground-station face's, ``autopilot.gcs.mission_protocol``).
 Items keep their coordinates as numbers (``x``, ``y``: latitude and longitude in degrees in the
 global frames, metres in LOCAL_NED; ``z`` altitude in m or NED down in m) and are turned into
 local NED legs when flown, with the vehicle's home at that moment. Latitude and longitude both
-0 (or NaN) mean "here" (where the vehicle is when the item starts), as PX4 reads takeoff and
-land items.
+0 mean "here" (where the vehicle is when the item starts), as PX4 reads takeoff and land items;
+takeoff and land items may also leave both NaN. ``MissionItem.check`` refuses what cannot be
+flown (non-finite or off-globe coordinates) with the mission protocol's result code.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ NAV_KINDS = MappingProxyType({mavlink.MAV_CMD_NAV_WAYPOINT: "goto", mavlink.MAV_
              mavlink.MAV_CMD_NAV_LOITER_TIME: "goto", mavlink.MAV_CMD_NAV_TAKEOFF: "takeoff",
              mavlink.MAV_CMD_NAV_LAND: "land", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "rtl"})
 LAST_NAV_COMMAND = 95  # MAV_CMD_NAV_LAST: ids below are navigation commands
+LOCAL_LIMIT_M = 10_000.0  # the farthest a local coordinate or an altitude may be, m
+MAX_SPEED_M_S = 100.0
+INVALID_PARAM = MappingProxyType({1: mavlink.MAV_MISSION_INVALID_PARAM1, 2: mavlink.MAV_MISSION_INVALID_PARAM2,
+                                  3: mavlink.MAV_MISSION_INVALID_PARAM3, 4: mavlink.MAV_MISSION_INVALID_PARAM4})
 
 
 @dataclass(frozen=True)
@@ -66,13 +71,37 @@ class MissionItem:
         return mavlink.MAVLink_mission_item_message(*args, self.x, self.y, self.z, 0)
 
     def check(self) -> int:
-        """MAV_MISSION_ACCEPTED, or why this vehicle cannot fly the item (a MAV_MISSION_RESULT)."""
+        """MAV_MISSION_ACCEPTED, or why this vehicle cannot fly the item (a MAV_MISSION_RESULT).
+
+        Params 1-4 may be NaN (unused) but not infinite (INVALID_PARAMn). A navigation item's
+        coordinates must be finite and on the globe (latitude within +-90 deg: INVALID_PARAM5_X,
+        longitude +-180 deg: INVALID_PARAM6_Y, in local frames within +-``LOCAL_LIMIT_M``), its
+        altitude finite within +-``LOCAL_LIMIT_M`` (INVALID_PARAM7); only takeoff and land may
+        leave latitude and longitude NaN together ("here"). DO_CHANGE_SPEED's speed (param2)
+        is -1 (no change) or 0..100 m/s.
+        """
+        for n, value in enumerate((self.param1, self.param2, self.param3, self.param4), start=1):
+            if math.isinf(value):
+                return INVALID_PARAM[n]
+        if self.command == mavlink.MAV_CMD_DO_CHANGE_SPEED and not (
+                self.param2 == -1 or 0 <= self.param2 <= MAX_SPEED_M_S):
+            return mavlink.MAV_MISSION_INVALID_PARAM2
         if self.command >= LAST_NAV_COMMAND:
             return mavlink.MAV_MISSION_ACCEPTED  # DO_/CONDITION_ items: speed is used, others skipped
         if self.command not in NAV_KINDS:
             return mavlink.MAV_MISSION_UNSUPPORTED
         if self.frame not in GLOBAL_FRAMES + RELATIVE_FRAMES + LOCAL_FRAMES:
             return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+        if NAV_KINDS[self.command] == "rtl":
+            return mavlink.MAV_MISSION_ACCEPTED
+        here = NAV_KINDS[self.command] in ("takeoff", "land") and math.isnan(self.x) and math.isnan(self.y)
+        x_limit, y_limit = (LOCAL_LIMIT_M, LOCAL_LIMIT_M) if self.frame in LOCAL_FRAMES else (90.0, 180.0)
+        if not here and not abs(self.x) <= x_limit:  # also NaN
+            return mavlink.MAV_MISSION_INVALID_PARAM5_X
+        if not here and not abs(self.y) <= y_limit:
+            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+        if not abs(self.z) <= LOCAL_LIMIT_M:
+            return mavlink.MAV_MISSION_INVALID_PARAM7
         return mavlink.MAV_MISSION_ACCEPTED
 
 

@@ -7,7 +7,8 @@ NaN and mean "current position / heading". Unknown commands are UNSUPPORTED.
 
 Altitudes: NAV_TAKEOFF's param7 is read as PX4 does, an altitude AMSL, except that a value
 below home's altitude is taken as a height above home (what MAVProxy's ``takeoff 2`` sends);
-COMMAND_INT in a relative-altitude frame is a height above home.
+COMMAND_INT in a relative-altitude frame is a height above home. Parameters are checked
+before a command runs (``autopilot.gcs.command_checks``): this module sees only accepted values.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from link.geo import geodetic_to_ned
 UNSUPPORTED = Verdict(mavlink.MAV_RESULT_UNSUPPORTED)
 ACCEPTED = Verdict(mavlink.MAV_RESULT_ACCEPTED)
 FORCE_MAGIC = 21196
+UNUSED_INT = 2**31 - 1  # COMMAND_INT's x, y: INT32_MAX means unused (as NaN does for floats)
 MANUAL_MAIN_MODES = (1, 5, 7, 8)  # MANUAL, ACRO, STABILIZED, RATTITUDE: need a pilot's sticks
 
 
@@ -43,8 +45,9 @@ class Command:
         if msg.get_type() == "COMMAND_INT":
             local = msg.frame in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_OFFSET_NED)
             scale = 1e4 if local else 1e7
-            return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4,
-                                     msg.x / scale, msg.y / scale, msg.z), msg.frame)
+            x, y = (math.nan if v == UNUSED_INT else v / scale for v in (msg.x, msg.y))
+            return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z),
+                       msg.frame)
         return cls(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
                                  msg.param6, msg.param7))
 

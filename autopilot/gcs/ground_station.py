@@ -26,6 +26,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.gcs import telemetry
 from autopilot.commander.commander import VehicleCommander
 from autopilot.commander.events import MissionEvent, StatusText, Verdict, offboard_setpoint
+from autopilot.gcs.command_checks import invalid_parameter
 from autopilot.gcs.commands import Command, execute
 from autopilot.gcs.mission_protocol import MissionTransfer
 from autopilot.gcs.parameters import Parameters, decode_value, encode_value
@@ -277,11 +278,17 @@ class GroundStations:
         self.view = None
 
     def _command(self, link: GroundStationLink, msg, now_s: float) -> None:
-        try:
-            verdict, followups = execute(Command.from_message(msg), self.commander, link, now_s)
-        except Exception as exc:  # answered FAILED rather than never
-            print(f"autopilot: command {msg.command} failed: {exc!r}", file=sys.stderr, flush=True)
-            verdict, followups = Verdict(M.MAV_RESULT_FAILED), []
+        cmd = Command.from_message(msg)
+        problem = invalid_parameter(cmd)
+        if problem:
+            verdict, followups = Verdict(M.MAV_RESULT_DENIED, f"Command {cmd.command}: {problem}"), []
+            self._broadcast_text(StatusText.refusal(verdict))
+        else:
+            try:
+                verdict, followups = execute(cmd, self.commander, link, now_s)
+            except Exception as exc:  # answered FAILED rather than never
+                print(f"autopilot: command {msg.command} failed: {exc!r}", file=sys.stderr, flush=True)
+                verdict, followups = Verdict(M.MAV_RESULT_FAILED), []
         link.send(M.MAVLink_command_ack_message(msg.command, verdict.result, 0, 0,
                                                 msg.get_srcSystem(), msg.get_srcComponent()))
         self._forward_events()
@@ -302,14 +309,17 @@ class GroundStations:
             for spec in self.params.specs:
                 link.send(self._param_value(spec.name))
         elif kind == "PARAM_REQUEST_READ":
+            # the spec: index -1 names the parameter by its id; any other index is the index
             if 0 <= msg.param_index < len(self.params):
                 link.send(self._param_value(self.params.specs[msg.param_index].name))
-            elif msg.param_index < 0 and self.params.spec(msg.param_id) is not None:
+            elif msg.param_index == -1 and self.params.spec(msg.param_id) is not None:
                 link.send(self._param_value(msg.param_id))
         elif kind == "PARAM_SET":
             spec = self.params.spec(msg.param_id)
-            if spec is None:
-                return  # unknown names get no answer, as PX4
+            if spec is None:  # no PARAM_VALUE: there is no such value; PX4 says why, so do we
+                link.send(M.MAVLink_statustext_message(  # ascii(): quoted, non-ASCII escaped
+                    PARAM_REFUSED_SEVERITY, f"unknown parameter {ascii(msg.param_id)}"[:50].encode(), 0, 0))
+                return
             value = decode_value(msg.param_value, msg.param_type)
             reason = self.params.refusal(spec.name, value)
             if reason:  # told before the unchanged PARAM_VALUE, so a client has it on its answer

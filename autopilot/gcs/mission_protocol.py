@@ -1,22 +1,49 @@
 """The mission protocol of one ground-station link: upload, download, clear and set current.
 
-Upload: MISSION_COUNT -> MISSION_REQUEST_INT for each item (resent after ``RETRY_S``) ->
-MISSION_ACK. Download: MISSION_REQUEST_LIST -> MISSION_COUNT, then each MISSION_REQUEST_INT
-(or MISSION_REQUEST) answered with MISSION_ITEM_INT (or MISSION_ITEM). Only the plain mission
-type is kept: fence and rally lists are empty, uploads of them are refused. The items go into
-the commander's ``MissionStore``; the current item is moved through the commander.
+Upload: MISSION_COUNT -> MISSION_REQUEST_INT for each item -> MISSION_ACK. As PX4's mission
+manager does: the request is sent again every ``RETRY_S`` (0.25 s) without the expected item,
+and the upload is given up after ``TIMEOUT_S`` (5 s) without progress (MISSION_ACK
+OPERATION_CANCELLED); an item out of sequence is ignored (the retry asks for the expected one
+again), the last item sent again after the upload is acknowledged again. The new items replace
+the vehicle's mission only when the last one has arrived and every one was accepted: an upload
+that is refused, cancelled or abandoned leaves the active mission as it was.
+
+Answers (MISSION_ACK types): a count above ``MAX_ITEMS`` is NO_SPACE; an item the vehicle
+cannot fly gets ``MissionItem.check``'s code (INVALID_PARAM5_X for a NaN latitude, ...) and
+ends the upload; an item of another mission type or outside any upload is ERROR; a second
+ground station starting an upload while one is under way is DENIED (the first goes on).
+A count of 0 clears the mission.
+
+Download: MISSION_REQUEST_LIST -> MISSION_COUNT, then each MISSION_REQUEST_INT (or
+MISSION_REQUEST) answered with MISSION_ITEM_INT (or MISSION_ITEM). Only the plain mission type
+is kept: fence and rally lists are empty, uploads of them are refused. The items go into the
+commander's ``MissionStore``; the current item is moved through the commander.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.mission import MissionItem, MissionStore
 
-RETRY_S = 0.5
-RETRIES = 6
+RETRY_S = 0.25      # PX4: MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT
+TIMEOUT_S = 5.0     # PX4: MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT
+MAX_ITEMS = 1000
+M = mavlink
+
+
+@dataclass
+class Upload:
+    """An upload under way: who sends it, how many items, those taken so far, the timers (s)."""
+
+    sender: tuple[int, int]
+    count: int
+    progress_s: float
+    requested_s: float
+    items: list[MissionItem] = field(default_factory=list)
 
 
 class MissionTransfer:
@@ -30,78 +57,97 @@ class MissionTransfer:
                  set_current: Callable[[int], bool] | None = None) -> None:
         self.store = store
         self.set_current = set_current or store.set_current
-        self.upload: dict | None = None
+        self.upload: Upload | None = None
+        self.finished: tuple[tuple[int, int], int] | None = None  # (sender, last seq) acknowledged
 
     def handle(self, msg, now_s: float) -> list:
         """Messages answering ``msg`` (a MISSION_* message addressed to this vehicle)."""
         kind = msg.get_type()
         sender = (msg.get_srcSystem(), msg.get_srcComponent())
-        mission_type = getattr(msg, "mission_type", 0)
+        mission_type = getattr(msg, "mission_type", M.MAV_MISSION_TYPE_MISSION)
         if kind == "MISSION_COUNT":
-            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-                return [self._ack(sender, mavlink.MAV_MISSION_UNSUPPORTED, mission_type)]
-            if msg.count == 0:
-                self.store.replace(())
-                return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
-            self.upload = {"sender": sender, "count": msg.count, "items": [], "sent_s": now_s,
-                           "retries": 0}
-            return [self._request(0)]
+            return self._start(msg.count, mission_type, sender, now_s)
         if kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-            return self._take_item(msg, sender, now_s)
+            return self._take_item(msg, sender, mission_type, now_s)
+        if kind == "MISSION_ACK":
+            if self.upload is not None and sender == self.upload.sender:
+                self.upload = None  # the ground station gave up its upload
+            return []
         if kind == "MISSION_REQUEST_LIST":
-            count = len(self.store) if mission_type == mavlink.MAV_MISSION_TYPE_MISSION else 0
-            return [mavlink.MAVLink_mission_count_message(*sender, count, mission_type)]
+            count = len(self.store) if mission_type == M.MAV_MISSION_TYPE_MISSION else 0
+            return [M.MAVLink_mission_count_message(*sender, count, mission_type)]
         if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             known = 0 <= msg.seq < len(self.store)
-            if mission_type != mavlink.MAV_MISSION_TYPE_MISSION or not known:
-                return [self._ack(sender, mavlink.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
+            if mission_type != M.MAV_MISSION_TYPE_MISSION or not known:
+                return [_ack(sender, M.MAV_MISSION_INVALID_SEQUENCE, mission_type)]
             item = self.store.items[msg.seq]
             as_int = kind == "MISSION_REQUEST_INT"
             return [item.message(*sender, as_int, msg.seq == self.store.current)]
         if kind == "MISSION_CLEAR_ALL":
-            if mission_type in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_ALL):
+            if mission_type in (M.MAV_MISSION_TYPE_MISSION, M.MAV_MISSION_TYPE_ALL):
                 self.store.replace(())
-            return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED, mission_type)]
+            return [_ack(sender, M.MAV_MISSION_ACCEPTED, mission_type)]
         if kind == "MISSION_SET_CURRENT":
             self.set_current(msg.seq)  # an unknown item changes nothing; the answer is the same
-            return [mavlink.MAVLink_mission_current_message(self.store.current, len(self.store))]
+            return [M.MAVLink_mission_current_message(self.store.current, len(self.store))]
         return []
 
     def poll(self, now_s: float) -> list:
-        """The item request again when an upload has waited ``RETRY_S``; gives up after retries."""
+        """The item request again after ``RETRY_S``; the upload cancelled after ``TIMEOUT_S``."""
         up = self.upload
-        if up is None or now_s - up["sent_s"] < RETRY_S:
+        if up is None:
             return []
-        if up["retries"] >= RETRIES:
+        if now_s - up.progress_s >= TIMEOUT_S:
             self.upload = None
-            return [self._ack(up["sender"], mavlink.MAV_MISSION_OPERATION_CANCELLED)]
-        up["retries"] += 1
-        up["sent_s"] = now_s
-        return [self._request(len(up["items"]))]
+            return [_ack(up.sender, M.MAV_MISSION_OPERATION_CANCELLED)]
+        if now_s - up.requested_s >= RETRY_S:
+            return [self._request(now_s)]
+        return []
 
-    def _take_item(self, msg, sender, now_s: float) -> list:
+    def _start(self, count: int, mission_type: int, sender, now_s: float) -> list:
+        if mission_type != M.MAV_MISSION_TYPE_MISSION:
+            return [_ack(sender, M.MAV_MISSION_UNSUPPORTED, mission_type)]
+        if self.upload is not None and sender != self.upload.sender:
+            return [_ack(sender, M.MAV_MISSION_DENIED)]  # busy with another ground station
+        self.upload = None
+        if count > MAX_ITEMS:
+            return [_ack(sender, M.MAV_MISSION_NO_SPACE)]
+        if count == 0:
+            self.store.replace(())
+            return [_ack(sender, M.MAV_MISSION_ACCEPTED)]
+        self.upload = Upload(sender, count, now_s, now_s)
+        return [self._request(now_s)]
+
+    def _take_item(self, msg, sender, mission_type: int, now_s: float) -> list:
         up = self.upload
-        if up is None or sender != up["sender"]:
-            return []
-        expected = len(up["items"])
-        if msg.seq != expected:
-            return [self._request(expected)]
+        if up is None or sender != up.sender:
+            if self.finished == (sender, msg.seq):  # our ACK was lost: the sender tries again
+                return [_ack(sender, M.MAV_MISSION_ACCEPTED)]
+            return [_ack(sender, M.MAV_MISSION_ERROR)]  # no upload of this sender under way
+        if mission_type != M.MAV_MISSION_TYPE_MISSION:
+            return [_ack(sender, M.MAV_MISSION_ERROR)]
+        if msg.seq != len(up.items):
+            return []  # out of sequence: ignored; the retry asks for the expected item
         item = MissionItem.from_message(msg)
         verdict = item.check()
-        if verdict != mavlink.MAV_MISSION_ACCEPTED:
+        if verdict != M.MAV_MISSION_ACCEPTED:
             self.upload = None
-            return [self._ack(sender, verdict)]
-        up["items"].append(item)
-        up["sent_s"], up["retries"] = now_s, 0
-        if len(up["items"]) < up["count"]:
-            return [self._request(len(up["items"]))]
+            return [_ack(sender, verdict)]
+        up.items.append(item)
+        up.progress_s = now_s
+        if len(up.items) < up.count:
+            return [self._request(now_s)]
         self.upload = None
-        self.store.replace(up["items"])
-        return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED)]
+        self.store.replace(up.items)
+        self.finished = (sender, up.count - 1)
+        return [_ack(sender, M.MAV_MISSION_ACCEPTED)]
 
-    def _request(self, seq: int):
-        return mavlink.MAVLink_mission_request_int_message(*self.upload["sender"], seq, 0)
+    def _request(self, now_s: float):
+        """MISSION_REQUEST_INT for the next item of the upload (its timer restarts)."""
+        up = self.upload
+        up.requested_s = now_s
+        return M.MAVLink_mission_request_int_message(*up.sender, len(up.items), 0)
 
-    @staticmethod
-    def _ack(target, result: int, mission_type: int = 0):
-        return mavlink.MAVLink_mission_ack_message(*target, result, mission_type)
+
+def _ack(target, result: int, mission_type: int = M.MAV_MISSION_TYPE_MISSION):
+    return M.MAVLink_mission_ack_message(*target, result, mission_type)
