@@ -130,43 +130,61 @@ def test_a_dask_local_cluster_gives_the_local_result(tmp_path):
     assert summary["stages"][0]["start_cost_s"]["pairs"] == 6 * 3
 
 
-def test_a_running_dask_cluster_is_used_through_its_scheduler_address(tmp_path):
-    """A scheduler and two worker processes started as a user would, then --scheduler."""
+def test_a_dask_worker_killed_in_the_middle_of_a_run_changes_nothing(tmp_path):
+    """A scheduler and two worker processes started as a user would, then --scheduler; one
+    worker is SIGKILLed while it evaluates a candidate: the scheduler gives that task to
+    another worker and the run ends with the result of an uninterrupted local run."""
     import re
-    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                                  "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
-                                 stderr=subprocess.PIPE, text=True)
-    workers = None
+    from distributed import Client
+    log = tmp_path / "scheduler.log"
+    with open(log, "w") as f:
+        scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                                      "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+                                     stderr=f)
+    workers = tune = None
+    args = ["--controller", "bsc", "--loop", "pitch", "--algo", "mpso", "--trials", "1",
+            "--population", "4", "--max-generations", "1"]
     try:
         address = None
-        for line in scheduler.stderr:
-            found = re.search(r"Scheduler at:\s+(tcp://[\d.]+:\d+)", line)
-            if found:
-                address = found.group(1)
-                break
-        assert address, "the scheduler did not print its address"
+        deadline = time.monotonic() + 60
+        while address is None and scheduler.poll() is None and time.monotonic() < deadline:
+            found = re.search(r"Scheduler at:\s+(tcp://[\d.]+:\d+)", log.read_text())
+            address = found.group(1) if found else None
+            time.sleep(0.05)
+        assert address, f"the scheduler did not print its address:\n{log.read_text()}"
         workers = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
                                     "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        from distributed import Client
         with Client(address, timeout="30s") as client:
             client.wait_for_workers(2, timeout=60)
-        result = _tune("--controller", "bsc", "--loop", "pitch", "--algo", "mpso", "--trials",
-                       "1", "--population", "4", "--max-generations", "1", "--scheduler",
-                       address, "--out", str(tmp_path / "cluster"))
-        assert f"dask ({address}), 2 worker threads" in result.stderr
+            tune = subprocess.Popen(QUADSITL + ["tune", "--no-progress", *args, "--scheduler",
+                                                address, "--out", str(tmp_path / "cluster")],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            victim = None
+            deadline = time.monotonic() + 120
+            while victim is None and tune.poll() is None and time.monotonic() < deadline:
+                busy = [w for w, keys in client.processing().items()
+                        if any("evaluate" in str(k) for k in keys)]
+                if busy:
+                    victim = client.run(os.getpid, workers=busy[:1])[busy[0]]
+                    os.kill(victim, signal.SIGKILL)
+                time.sleep(0.005)
+            assert victim is not None, "no worker was seen evaluating before the run ended"
+            out, err = tune.communicate(timeout=300)
+        assert tune.returncode == 0, err
+        assert f"dask ({address}), 2 worker threads" in err
+        assert "Remove worker" in log.read_text()  # the scheduler saw the worker die
     finally:
-        for proc in (workers, scheduler):
-            if proc is not None:
+        for proc in (tune, workers, scheduler):
+            if proc is not None and proc.poll() is None:
                 proc.terminate()
                 proc.wait(timeout=30)
     history = _rows(tmp_path / "cluster" / "history.csv")
     assert [r["evaluations"] for r in history] == ["4", "8"]
-    local = _tune("--controller", "bsc", "--loop", "pitch", "--algo", "mpso", "--trials", "1",
-                  "--population", "4", "--max-generations", "1", "--workers", "2",
-                  "--out", str(tmp_path / "local"))
+    local = _tune(*args, "--workers", "2", "--out", str(tmp_path / "local"))
     assert local.returncode == 0
     assert _rows(tmp_path / "local" / "history.csv") == history
+    assert _rows(tmp_path / "local" / "trials.csv") == _rows(tmp_path / "cluster" / "trials.csv")
 
 
 def test_loop_all_tunes_inner_loops_then_position_with_the_tuned_inner_gains(tmp_path):
