@@ -150,3 +150,27 @@ def test_a_pure_delay_schedules_whole_ticks_and_physics_steps():
     half = Impairment(delay_s=0.003)  # an answer's delay ends mid-tick: at the second step
     schedule = link_schedule(dataclasses.replace(setup, actuator_link=half).plant_config(), n)
     assert (np.flatnonzero(schedule.applied_tick >= 0) % 2 == 1).all()
+
+
+@pytest.mark.parametrize(("tick", "last", "runs"), [
+    (0, -1, True), (1, 0, False), (4, 0, False), (5, 0, True),   # every tick computed
+    (7, 0, True), (9, 7, False), (10, 7, True),                  # ticks 5, 6 lost
+    (3, -1, True), (12, 3, True), (0, 12, True),                 # a restart runs at once
+])
+def test_the_outer_loop_runs_once_per_period_at_its_first_computed_tick(tick, last, runs):
+    from autopilot.control.flight_controller import outer_runs
+    assert outer_runs(tick, last, 5) is runs
+
+
+@pytest.mark.parametrize("preset", ["pd-esc-pso", "smc-esc-pso", "bsc-esc-pso"])
+def test_jitter_beyond_a_tick_keeps_the_position_loop_on_time(preset):
+    """5 ms of jitter (order kept) with 20 % loss each way: samples come in bursts and many
+    ticks compute nothing. Running the outer loop only at ticks that are multiples of its
+    divisor lost whole outer periods, its fixed-step limiters fell behind the reference and
+    the ESC vehicles swung 10-15 m along the helix; once per period they track within 0.4 m
+    (0.26-0.32 m on a perfect link)."""
+    bad = Impairment(delay_s=0.0, jitter_s=0.005, loss=0.2)
+    setup = FlightSetup.of(short("helix-esc", 12.0), load_gains(preset), sensor_link=bad,
+                           actuator_link=bad, link_seed=1)
+    log = simulate(setup)
+    assert np.abs(log.odometry[:, 0, :3] - log.reference[:, :3]).max() < 0.4

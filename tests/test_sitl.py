@@ -285,3 +285,17 @@ def test_cli_fly_over_the_link_reports_the_link(tmp_path):
                                                "--exit-after-s", "0.3"]) as pair:
         results = pair.wait(60)
     assert results["plant"][0] == 0 and results["autopilot"][0] == 0
+
+
+def test_realtime_helix_through_a_bad_link_still_tracks():
+    """20 % loss with 5 ms jitter each way on the wall clock (the issue's fault case): the ESC
+    vehicle flies the helix's first 8 s on its tuned gains; each lost sample is held."""
+    scenario = dataclasses.replace(load_scenario("helix-esc"), duration_s=8.0)
+    bad = Impairment(delay_s=0.0, jitter_s=0.005, loss=0.2)
+    setup = FlightSetup.of(scenario, load_gains("pd-esc-pso"), gains_name="pd-esc-pso",
+                           sensor_link=bad, actuator_link=bad, link_seed=1)
+    log, link = fly_over_link(setup, realtime=True)
+    assert link["mode"] == "realtime"
+    assert 0.15 < link["sensor_lost"] / link["ticks"] < 0.25
+    assert not score(log).diverged
+    assert np.abs(log.odometry[:, 0, :3] - log.reference[:, :3]).max() < 0.3

@@ -1,8 +1,9 @@
 """The autopilot's fixed-rate nested loops for one vehicle or a batch, without I/O or clocks.
 
-The caller calls ``update`` once per inner-loop tick with the tick number; the outer loop runs
-on every ``outer_every``-th tick. The same object serves the in-process flight, the autopilot
-process and the batch evaluator.
+The caller calls ``update`` once per inner-loop tick it computes, with the tick number; the
+outer loop runs once per outer period of ``outer_every`` ticks, at the first tick computed in it
+(``outer_runs``). The same object serves the in-process flight, the autopilot process and the
+batch evaluator.
 """
 
 from __future__ import annotations
@@ -13,6 +14,19 @@ from autopilot.control.controllers import control_batch
 from autopilot.control.gains import KIND, Gains, pack_gains, rate_divisors
 from autopilot.control.layout import O_COUNT, pack_model
 from autopilot.model import VehicleModel
+from link.jit import kernel
+
+
+@kernel
+def outer_runs(tick: int, last_outer_tick: int, outer_every: int) -> bool:
+    """Whether the outer loop runs at inner tick ``tick``, the last one it ran at being
+    ``last_outer_tick`` (-1: never): at the first tick computed in each period of
+    ``outer_every`` ticks. With every tick computed that is every ``outer_every``-th tick; when
+    the link loses or delays samples (ticks at which nothing is computed) the position loop
+    still runs once per period, so its fixed-step setpoint limiters and integrators keep the
+    clock's pace instead of slowing down with the losses.
+    """
+    return tick // outer_every != last_outer_tick // outer_every
 
 
 class FlightController:
@@ -35,6 +49,7 @@ class FlightController:
             raise ValueError(f"gain_matrix must have shape ({n_vehicles}, {packed.size}), "
                              f"got {self.gain_matrix.shape}")
         self.outer_state = np.zeros((n_vehicles, O_COUNT))
+        self.last_outer_tick = -1
         self.u = np.zeros((n_vehicles, 4))
         self.command = np.zeros((n_vehicles, 4))
 
@@ -45,7 +60,9 @@ class FlightController:
             ref = np.ascontiguousarray(reference.reshape(1, -1))
         else:
             ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
-        control_batch(self.kind, odometry, ref, self.gain_matrix, self.model,
-                      tick % self.outer_every == 0, position_control, self.outer_state,
-                      self.u, self.command)
+        outer = outer_runs(tick, self.last_outer_tick, self.outer_every)
+        if outer:
+            self.last_outer_tick = tick
+        control_batch(self.kind, odometry, ref, self.gain_matrix, self.model, outer,
+                      position_control, self.outer_state, self.u, self.command)
         return self.command

@@ -8,7 +8,8 @@ the same kernels as the two processes (``autopilot.control.controllers.control_b
 The setup's link impairments are flown as the lockstep plant applies them, from a schedule
 computed before the flight (``tuning.flights.link_schedule``): at a tick without a sample the
 autopilot computes nothing (its inputs and attitude setpoint are held); a delayed sample is
-controlled with the reference and outer-loop tick of the tick it arrives at; an answer takes
+controlled with the reference of the tick it arrives at, and the outer loop runs at the first
+computed tick of each outer period (``flight_controller.outer_runs``); an answer takes
 effect at the physics step its delay ends in, and a lost one leaves the motors on their last
 command. ``wire_float32`` adds the wire's precision (ODOMETRY and HIL_ACTUATOR_CONTROLS carry
 float32), so that the flight equals the lockstep pair's.
@@ -21,7 +22,7 @@ import time
 import numpy as np
 
 from autopilot.control.controllers import control_batch
-from autopilot.control.flight_controller import FlightController
+from autopilot.control.flight_controller import FlightController, outer_runs
 from autopilot.control.layout import O_COUNT, O_PITCH_SP, O_ROLL_SP, R_EUL
 from link.jit import kernel
 from plant.airframe import pack
@@ -66,6 +67,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     odom = np.empty((n_vehicles, 13))
     ref = np.empty((n_vehicles, reference.shape[1]))
     held = np.zeros(3)  # the reference's attitude at the latest computation (roll, pitch, yaw)
+    last_outer = -1
     for k in range(reference.shape[0]):
         if check_every > 0 and k % check_every == 0:
             for v in range(n_vehicles):
@@ -84,7 +86,10 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
             for v in range(n_vehicles):
                 ref[v] = reference[k]  # the reference and outer tick of the stamp, not the sample
             slot = answers[k % n_ring]  # computed straight into the ring: no copy per tick
-            control_batch(kind, odom, ref, gains, model, k % outer_every == 0, position_control,
+            outer = outer_runs(k, last_outer, outer_every)
+            if outer:
+                last_outer = k
+            control_batch(kind, odom, ref, gains, model, outer, position_control,
                           outer_state, u, slot)
             if wire_float32:  # so are HIL_ACTUATOR_CONTROLS' controls
                 for v in range(n_vehicles):
