@@ -255,7 +255,9 @@ def test_sigint_stops_cleanly_keeps_the_checkpoint_and_leaves_no_process(tmp_pat
     assert proc.returncode == 130, err
     assert f"quadsitl tune --resume {out}" in err
     assert json.loads((out / "checkpoint.json").read_text())["current"]["history"]
-    time.sleep(0.5)
+    deadline = time.monotonic() + 10.0  # the workers' exits are not instant under load
+    while _processes_mentioning(str(out)) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert _processes_mentioning(str(out)) == []
 
 
