@@ -4,12 +4,17 @@ With ``--reference`` it flies that trajectory from t = 0 (the scenario flights).
 a PX4-flavoured vehicle for ground stations: it sends to a GCS on udp 127.0.0.1:14550+instance
 and an API/offboard client on 127.0.0.1:14540+instance, each from its own ephemeral port. With
 ``--list-params`` it prints the parameters of the vehicle the other flags describe and exits.
+With ``--signing-key FILE`` every ground-station link signs what it sends and takes only
+packets signed with that key (MAVLink 2 signing, ``link.signing``); ``--api-unsigned`` keeps the
+API link, bound to this host, unsigned for MAVSDK, which cannot sign.
 """
 
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
+import socket
 import sys
 from pathlib import Path
 from typing import Sequence
@@ -28,6 +33,7 @@ from link.config import ConfigError, build_tagged
 from link.geo import home_argument
 from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
 from link.process import install_stop_handlers
+from link.signing import Keyring, LinkSigning, read_key_file
 from link.tlog import TlogWriter
 
 GCS_BASE_PORT = 14550
@@ -86,6 +92,18 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--home", type=home_argument, default=DEFAULT_ORIGIN, metavar="LAT,LON,ALT",
                    help="geodetic origin of the local NED frame: degrees, degrees, m AMSL "
                         "(default PX4's Zurich)")
+    s = p.add_argument_group("MAVLink 2 signing (ground-station links; the plant link is never "
+                             "signed)")
+    s.add_argument("--signing-key", type=Path, metavar="FILE",
+                   help="sign every ground-station link with the key SHA-256(passphrase), as "
+                        "MAVProxy's 'signing key PASSPHRASE' derives it; FILE holds the "
+                        "passphrase: leading and trailing spaces, tabs, CR and LF (the trailing "
+                        "newline) are stripped, the rest must be one word of printable ASCII. "
+                        "Unsigned and badly signed packets are then dropped (HEARTBEAT and "
+                        "RADIO_STATUS excepted), and so are replays")
+    s.add_argument("--api-unsigned", action="store_true",
+                   help="with --signing-key, keep the API link unsigned for MAVSDK (which "
+                        "cannot sign); needs --gcs-host and --bind on this host (loopback)")
     m = p.add_argument_group("parameter metadata")
     m.add_argument("--list-params", action="store_true",
                    help="print every parameter (index, name, type, default, bounds, unit, "
@@ -96,8 +114,25 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None):
-    """The autopilot process as a ground-station vehicle: commander, parameters, links."""
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (a name or an address) is this machine's loopback address."""
+    try:
+        return ipaddress.ip_address(socket.gethostbyname(host)).is_loopback
+    except (OSError, ValueError):
+        return False
+
+
+def link_signing(args, keyring: Keyring | None, name: str, link_id: int) -> LinkSigning | None:
+    """The signing of ground-station link ``name`` (None: unsigned)."""
+    if keyring is None or (name == "api" and args.api_unsigned):
+        return None
+    return LinkSigning(keyring, link_id, f"autopilot: {name} link")
+
+
+def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None,
+                           keyring: Keyring | None = None):
+    """The autopilot process as a ground-station vehicle: commander, parameters, links (signed
+    with ``keyring``'s key when there is one)."""
     # the navigator's commanded point is jerk-limited with a known acceleration: fed forward
     # (AP_ACC_FF 1, as PX4); scenario flights keep their gain file's reading
     gains = with_acceleration_feedforward(gains)
@@ -109,8 +144,9 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
               # a ground station is known by its configured address, as PX4 SITL's
               # ``mavlink start -o PORT -t HOST``: only it is heard and answered
               UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap,
-                          accept=PEER_ONLY))
-             for name, port, rates in (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ))
+                          accept=PEER_ONLY, signing=link_signing(args, keyring, name, link_id)))
+             for link_id, (name, port, rates) in enumerate(
+                 (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ)))
              if port]
     stations = GroundStations(links, commander, params, args.system_id)
     process = AutopilotProcess(gains, model, plant, commander,
@@ -123,7 +159,27 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
         host, port = link.endpoint.address
         print(f"autopilot: {link.config.name} link to udp:{link.config.peer[0]}:{link.config.peer[1]} "
               f"from udp:{host}:{port}", flush=True)
+    if keyring is not None:
+        signed = [link.config.name for link in stations.links if link.endpoint.signing is not None]
+        unsigned = [link.config.name for link in stations.links if link.endpoint.signing is None]
+        print(f"autopilot: MAVLink 2 signing on the {' and '.join(signed) or 'no'} link(s)"
+              + (f"; {' and '.join(unsigned)} unsigned (--api-unsigned)" if unsigned else ""),
+              flush=True)
     return process, stations
+
+
+def signing_keyring(args) -> Keyring | None:
+    """The vehicle's keyring from ``--signing-key`` (None without); checks ``--api-unsigned``."""
+    if args.signing_key is None:
+        if args.api_unsigned:
+            raise ConfigError("--api-unsigned needs --signing-key (without a key every link is "
+                              "unsigned)")
+        return None
+    keyring = Keyring(read_key_file(args.signing_key))
+    if args.api_unsigned and not (is_loopback(args.gcs_host) and is_loopback(args.bind)):
+        raise ConfigError(f"--api-unsigned keeps the API link on this host: --gcs-host "
+                          f"{args.gcs_host} and --bind {args.bind} must be loopback addresses")
+    return keyring
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -145,12 +201,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(render(params, args.format, vehicle), end="")
             return 0
         stations = tap = None
+        keyring = signing_keyring(args)
         if args.reference is None:
             if not 1 <= args.system_id <= 255:
                 raise ConfigError(f"--system-id must be 1..255, got {args.system_id}")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant), accept=PEER_ONLY)
             tap = TlogWriter(args.tlog) if args.tlog else None
-            process, stations = ground_station_vehicle(args, gains, model, plant, tap)
+            process, stations = ground_station_vehicle(args, gains, model, plant, tap, keyring)
         else:
             reference = build_tagged(Reference, args.reference, source="--reference")
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant), accept=PEER_ONLY)
@@ -164,6 +221,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     stats = process.run()
     plant.close()
     if stations is not None:
+        for link in stations.links:
+            if link.endpoint.signing is not None:
+                print(link.endpoint.signing.summary(), file=sys.stderr, flush=True)
         stations.close()
         if tap is not None:
             tap.close()

@@ -13,6 +13,12 @@ receive. Who an endpoint listens to is its ``accept`` policy:
 
 Datagrams from anyone else are dropped unread and counted (``foreign``, with the first such
 sender in ``first_foreign``), so no other process on the host can take a link over.
+
+An endpoint given a ``link.signing.LinkSigning`` signs every packet it sends (MAVLink 2
+signing) and hands on only what verifies (plus unsigned HEARTBEAT and RADIO_STATUS): its
+datagrams bypass the lean codec, whose fast path checks no signature. The plant link stays
+unsigned (the local lockstep pair). No endpoint writes a SETUP_SIGNING packet, whose payload is
+a key, to its tlog.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import time
 from pymavlink.dialects.v20 import common as mavlink
 
 from link.fastcodec import FastCodec, HotPath, split_packets
+from link.signing import LinkSigning, carries_key
 
 Address = tuple[str, int]
 ANY_SENDER, PEER_ONLY, FIRST_SENDER = "any", "peer", "first"
@@ -45,7 +52,8 @@ class UdpEndpoint:
 
     def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None,
                  system_id: int = 1, component_id: int = 1, tap=None, accept: str = ANY_SENDER,
-                 release_after_s: float = 1.0, clock=time.monotonic) -> None:
+                 release_after_s: float = 1.0, clock=time.monotonic,
+                 signing: LinkSigning | None = None) -> None:
         if accept not in (ANY_SENDER, PEER_ONLY, FIRST_SENDER):
             raise ValueError(f"accept must be one of {ANY_SENDER!r}, {PEER_ONLY!r}, "
                              f"{FIRST_SENDER!r}, got {accept!r}")
@@ -66,8 +74,13 @@ class UdpEndpoint:
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.codec = FastCodec()
         self.hot = HotPath(self.mav)
-        self.parser = mavlink.MAVLink(None)
-        self.parser.robust_parsing = True
+        self.signing = signing
+        if signing is None:
+            self.parser = mavlink.MAVLink(None)
+            self.parser.robust_parsing = True
+        else:  # signs what is sent; the parser verifies (pymavlink, robust)
+            signing.attach(self.mav)
+            self.parser = signing.parser
         self.sent = 0
         self.received = 0
         self.tap = tap  # a link.tlog.TlogWriter that records every packet sent and received
@@ -78,20 +91,28 @@ class UdpEndpoint:
 
     def send(self, msg) -> bytes:
         """Encode and send ``msg`` to the peer; returns the packet (nothing sent without a peer)."""
+        if self.signing is not None:
+            self.signing.stamp()
         packet = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256
         self.send_bytes(packet)
         return packet
 
     def send_bytes(self, packet: bytes) -> None:
+        """Send already encoded packet(s) to the peer (nothing without a peer)."""
         if self.peer is not None:
             try:
                 self.sock.sendto(packet, self.peer)
                 self.sent += 1
             except OSError:  # peer gone (ICMP port unreachable): the caller's timeouts notice
                 pass
-            if self.tap is not None:
-                for one in split_packets(packet):
+            self._record(packet)
+
+    def _record(self, data: bytes) -> None:
+        """Write the packets of ``data`` to the tap, except any that carries a signing key."""
+        if self.tap is not None:
+            for one in split_packets(data):
+                if not carries_key(one):
                     self.tap.write(one)
 
     def receive_datagrams(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list[bytes]:
@@ -128,9 +149,7 @@ class UdpEndpoint:
                     break
             if not self._accepts(sender):
                 continue
-            if self.tap is not None:
-                for one in split_packets(data):
-                    self.tap.write(one)
+            self._record(data)
             out.append(data)
         return out
 
@@ -149,16 +168,21 @@ class UdpEndpoint:
         return False
 
     def parse(self, data: bytes) -> list:
-        """The messages of one datagram (the lean codec for hot messages, else pymavlink)."""
-        fast = self.codec.decode_all(data)
-        if fast is not None:
-            self.received += len(fast)
-            return fast
+        """The messages of one datagram (the lean codec for hot messages, else pymavlink; on a
+        signed endpoint pymavlink alone, and only what ``LinkSigning.admits``)."""
+        if self.signing is None:
+            fast = self.codec.decode_all(data)
+            if fast is not None:
+                self.received += len(fast)
+                return fast
         out = []
         for msg in self.parser.parse_buffer(data) or ():
-            if msg.get_type() != "BAD_DATA":
-                self.received += 1
-                out.append(msg)
+            if msg.get_type() == "BAD_DATA":
+                continue
+            if self.signing is not None and not self.signing.admits(msg):
+                continue
+            self.received += 1
+            out.append(msg)
         return out
 
     def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list:

@@ -32,6 +32,7 @@ from autopilot.gcs.mission_protocol import MissionTransfer
 from autopilot.gcs.parameters import Parameters, decode_value, encode_value
 from autopilot.gcs.telemetry import VehicleView
 from link.mavlink import UdpEndpoint
+from link.signing import setup_signing_reply
 
 M = mavlink
 GCS_RATES_HZ = MappingProxyType({M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_ID_SYS_STATUS: 2.0,
@@ -272,6 +273,8 @@ class GroundStations:
             self._parameter(link, msg)
         elif kind == "FILE_TRANSFER_PROTOCOL":
             link.send(ftp_refusal(msg))
+        elif kind == "SETUP_SIGNING":  # link.signing decides (and never tells the key)
+            link.send(setup_signing_reply(link.endpoint.signing, msg, self.commander.armed))
         elif kind.startswith("MISSION_"):
             for reply in link.transfer.handle(msg, now_s):
                 link.send(reply)

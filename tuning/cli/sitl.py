@@ -7,7 +7,10 @@ and a home ``--spacing-m`` further east per instance (each vehicle's local frame
 own home, as each PX4 instance's does, so one script flies every vehicle the same way).
 By default the pair runs in lockstep paced to real time (``--speed`` for faster, ``--realtime``
 for the wall clock); Ctrl-C or SIGTERM stops everything and exits 0, and a process that dies
-stops the rest and exits 1 with its last lines (``link.supervisor``).
+stops the rest and exits 1 with its last lines (``link.supervisor``). ``--signing-key FILE``
+(checked here, then handed to every autopilot as a file name, never as a passphrase on a
+command line) signs every vehicle's ground-station links; ``--api-unsigned`` keeps their API
+links unsigned for MAVSDK.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ import json
 import sys
 from pathlib import Path
 
-from autopilot.__main__ import API_BASE_PORT, GCS_BASE_PORT
+from autopilot.__main__ import API_BASE_PORT, GCS_BASE_PORT, is_loopback
 from autopilot.control.gains import CONTROLLERS, default_preset, preset_names
 from link.config import ConfigError
 from link.geo import Home, home_argument, ned_to_geodetic
+from link.signing import read_key_file
 from link.supervisor import Child, Supervisor, SupervisorError
 from plant.__main__ import BASE_PORT as PLANT_BASE_PORT
 from tuning.cli.fly import add_link_arguments, link_conditions
@@ -62,6 +66,14 @@ def add_parser(sub) -> None:
     p.add_argument("--tlog", type=Path, metavar="FILE",
                    help="record the ground-station links to this .tlog (FILE-I.tlog per "
                         "instance I when --count > 1)")
+    p.add_argument("--signing-key", type=Path, metavar="FILE",
+                   help="MAVLink 2 signing of every vehicle's ground-station links with the key "
+                        "SHA-256(passphrase) (MAVProxy: 'signing key PASSPHRASE'); FILE holds the "
+                        "passphrase: leading and trailing spaces, tabs, CR and LF are stripped, "
+                        "the rest must be one word of printable ASCII (quadsitl autopilot --help)")
+    p.add_argument("--api-unsigned", action="store_true",
+                   help="with --signing-key, keep the API links (MAVSDK, which cannot sign) "
+                        "unsigned; they stay on this host (--gcs-host must be loopback)")
     add_link_arguments(p)
 
 
@@ -96,6 +108,14 @@ def _check(args: argparse.Namespace) -> None:
                           f"got {args.instance}..{args.instance + args.count - 1}")
     if not args.speed > 0:
         raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
+    if args.signing_key is not None:
+        read_key_file(args.signing_key)  # a bad file stops here, before any process starts
+    elif args.api_unsigned:
+        raise ConfigError("--api-unsigned needs --signing-key (without a key every link is "
+                          "unsigned)")
+    if args.api_unsigned and not is_loopback(args.gcs_host):
+        raise ConfigError(f"--api-unsigned keeps the API links on this host: --gcs-host "
+                          f"{args.gcs_host} must be a loopback address")
 
 
 def _number(value: float) -> str:
@@ -133,6 +153,9 @@ def autopilot_command(args: argparse.Namespace, ports: Ports, home: Home) -> lis
             _home(home)]
     for flag, value in (("--controller", args.controller), ("--gains", args.gains)):
         argv += [flag, value] if value else []
+    if args.signing_key is not None:  # the file's name: no passphrase on a command line
+        argv += ["--signing-key", str(args.signing_key.resolve())]
+        argv += ["--api-unsigned"] if args.api_unsigned else []
     if args.tlog is not None:
         tlog = args.tlog if args.count == 1 else args.tlog.with_name(
             f"{args.tlog.stem}-{ports.instance}{args.tlog.suffix or '.tlog'}")
@@ -163,6 +186,11 @@ def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
                  f"{CONTROLLERS.index(controller)}; the banks {banks})")
     lines = [f"sitl: {len(fleet)} vehicle(s) {clock}, {args.actuator} actuator, {flown}; "
              "Ctrl-C stops"]
+    if args.signing_key is not None:
+        lines.append("sitl: MAVLink 2 signing on the ground-station links (in MAVProxy: "
+                     "'signing key PASSPHRASE' with the passphrase of --signing-key); MAVSDK "
+                     + ("links unsigned (--api-unsigned)" if args.api_unsigned else
+                        "links signed too (MAVSDK cannot sign: --api-unsigned)"))
     for ports, home in fleet:
         lines.append(f"sitl: vehicle {ports.instance} (system id {ports.system_id}, home "
                      f"{home.lat_deg:.6f} deg, {home.lon_deg:.6f} deg): ground station "
