@@ -22,6 +22,14 @@ Ground stations are objects with ``poll(now_s, odometry)``, called on every pass
 (at least every 10 ms) with the wall-clock time and the latest odometry (None before the
 first), and optionally ``notify(text)`` on failsafe events; they own their sockets and talk
 to the commander themselves.
+
+Input checks: an ODOMETRY, HIL_SENSOR or HIL_GPS whose values are outside ``link.hil``'s ranges
+(non-finite or out-of-range values, a quaternion not of unit norm, wrong frames, undefined
+bits, a stamp beyond 2^52 us) is treated as a lost packet: not flown, not given to the
+commander, counted in ``stats`` (``invalid_odometry``, ``invalid_sensor``, ``invalid_gps``) and
+named once on stderr. Only valid plant data counts as hearing the plant (the sensor-loss
+report). The answers stay within the range the plant accepts
+(``link.fastcodec.HotPath.actuator_packet`` bounds them).
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
-from link.hil import odometry_array
+from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.mavlink import UdpEndpoint, mavlink
 
 
@@ -95,7 +103,9 @@ class AutopilotProcess:
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
-        self.stats = {"ticks": 0, "repeats": 0, "periods_s": []}
+        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "invalid_odometry": 0,
+                      "invalid_sensor": 0, "invalid_gps": 0}
+        self.invalid_reported = False
         self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
                                      "attitude_ref": [], "u": [], "command": []}
 
@@ -127,6 +137,15 @@ class AutopilotProcess:
                                ("command", command.copy())):
                 self.log[key].append(value)
 
+    def _refuse(self, kind: str, code: int) -> None:
+        """Count a plant message with invalid values (a lost packet); say so the first time."""
+        key = {"ODOMETRY": "invalid_odometry", "HIL_SENSOR": "invalid_sensor"}.get(kind, "invalid_gps")
+        self.stats[key] += 1
+        if not self.invalid_reported:
+            print(f"autopilot: dropping {kind} with invalid values ({PROBLEMS[code]}); they are "
+                  f"counted, never used", file=sys.stderr, flush=True)
+            self.invalid_reported = True
+
     def warm_up(self) -> None:
         """Load the compiled kernels (numba cache) before the first tick, on a scratch copy."""
         scratch = FlightController(self.controller.gains, self.vehicle_model, self.physics_rate_hz)
@@ -152,22 +171,29 @@ class AutopilotProcess:
             now = time.monotonic()
             for station in self.ground_stations:
                 station.poll(now, self.odometry)
+            heard = False  # valid plant data among the datagrams
             for data in messages:
-                fast = self.plant.hot.odometry(data)
+                fast = self.plant.hot.odometry(data)  # None too if its values are invalid
                 if fast is not None and not self.commander_wants_sensors:
                     self._control(*fast, now)
+                    heard = True
                     continue
                 for msg in self.plant.parse(data):
-                    if msg.get_type() == "ODOMETRY":
+                    code = problem(msg)
+                    if code != VALID:
+                        self._refuse(msg.get_type(), code)
+                    elif msg.get_type() == "ODOMETRY":
                         self._control(msg.time_usec, odometry_array(msg), now)
+                        heard = True
                     else:
                         self.commander.handle(msg, now)
+                        heard = True
             if self.plant.first_foreign is not None and not foreign_reported:
                 host, port = self.plant.first_foreign
                 print(f"autopilot: ignoring datagrams from udp:{host}:{port} on the plant link",
                       file=sys.stderr, flush=True)
                 foreign_reported = True
-            if messages:
+            if heard:
                 last_heard = now
                 if reported:
                     print("autopilot: sensor stream back", file=sys.stderr, flush=True)
@@ -182,6 +208,11 @@ class AutopilotProcess:
                 reported = True
             if self.exit_after_s is not None and self.stats["ticks"] and now - last_heard > self.exit_after_s:
                 break
+        invalid = {k: self.stats[f"invalid_{k}"] for k in ("odometry", "sensor", "gps")}
+        if any(invalid.values()) or self.plant.foreign:
+            print(f"autopilot: dropped {invalid['odometry']} ODOMETRY, {invalid['sensor']} "
+                  f"HIL_SENSOR and {invalid['gps']} HIL_GPS messages with invalid values and "
+                  f"{self.plant.foreign} datagrams from other senders on the plant link", flush=True)
         if self.log_path is not None:
             np.savez(self.log_path, **{k: np.array(v) for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})

@@ -15,6 +15,8 @@ import struct
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from link.hil import (STAMP_CLAMP, VALID, actuators_problem, bound_motor_commands,
+                      odometry_problem, problem, saturate_sensor, sendable_state)
 from link.jit import kernel
 
 HOT_MESSAGES = (mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_odometry_message,
@@ -100,7 +102,8 @@ class FastCodec:
                           layout.cls.crc_extra)
             if crc != (data[end - 2] | data[end - 1] << 8):
                 return None
-            payload = data[start + 10:end - 2].ljust(layout.size, b"\x00")
+            # zero-extended if trimmed; a longer payload than the message's is cut, as pymavlink does
+            payload = data[start + 10:end - 2][:layout.size].ljust(layout.size, b"\x00")
             out.append(FastMessage(layout, layout.struct.unpack(payload)))
             start = end
         return out
@@ -180,26 +183,67 @@ def encode_into(buf: np.ndarray, start: int, seq: int, system_id: int, component
 
 
 @kernel
-def read_floats(buf: np.ndarray, start: int, end: int, payload_size: int, crc_extra: int,
-                offset: int, count: int, out: np.ndarray) -> int:
-    """Check the packet ``buf[start:end]`` and read ``count`` float32 fields at payload ``offset``.
-
-    Returns the packet's first uint64 field (its ``time_usec``), or -1 if the checksum fails.
-    Trimmed trailing bytes read as zero, as MAVLink 2 requires.
-    """
+def read_payload(buf: np.ndarray, start: int, crc_extra: int, payload: np.ndarray) -> bool:
+    """Check the checksum of the packet at ``buf[start:]`` and copy its payload into ``payload``
+    (the message's size): trimmed trailing bytes read as zero, as MAVLink 2 requires, and a
+    payload longer than the message's is cut (as pymavlink reads it). False on a bad checksum."""
     length = buf[start + 1]
     if x25_crc(buf[start + 1:start + 10 + length], crc_extra) != (
             buf[start + 10 + length] | (buf[start + 11 + length] << 8)):
-        return -1
-    payload = np.zeros(payload_size, np.uint8)
-    payload[:length] = buf[start + 10:start + 10 + length]
-    stamp = 0
+        return False
+    n = min(length, payload.shape[0])
+    payload[:] = 0
+    payload[:n] = buf[start + 10:start + 10 + n]
+    return True
+
+
+@kernel
+def wire_uint64(payload: np.ndarray, offset: int) -> int:
+    """The little-endian uint64 at ``payload[offset:]``; values from 2^62 on read as
+    ``link.hil.STAMP_CLAMP`` (invalid as a stamp or flags, and within an int64)."""
+    if payload[offset + 7] >= 0x40:
+        return STAMP_CLAMP
+    value = 0
     for b in range(8):
-        stamp |= np.int64(payload[b]) << (8 * b)
-    values = payload[offset:offset + 4 * count].view(np.float32)
-    for i in range(count):
+        value |= np.int64(payload[offset + b]) << (8 * b)
+    return value
+
+
+@kernel
+def decode_odometry(buf: np.ndarray, start: int, crc_extra: int, payload_size: int,
+                    out: np.ndarray) -> tuple[int, int]:
+    """(problem code, time_usec) of the ODOMETRY packet at ``buf[start:]``, its 13 values
+    ``[pos, vel, quat wxyz, rates]`` written to ``out``; the code is -1 for a bad checksum and
+    ``link.hil.VALID`` when the values may be used (``link.hil.odometry_problem``)."""
+    payload = np.empty(payload_size, np.uint8)
+    if not read_payload(buf, start, crc_extra, payload):
+        return -1, 0
+    stamp = wire_uint64(payload, 0)
+    f = payload[8:60].view(np.float32)  # x y z, q wxyz, vx vy vz, rates (wire order)
+    for j in range(3):
+        out[j], out[3 + j], out[10 + j] = f[j], f[7 + j], f[10 + j]
+    for j in range(4):
+        out[6 + j] = f[3 + j]
+    quality = np.int64(payload[232]) - 256 if payload[232] > 127 else np.int64(payload[232])
+    code = odometry_problem(stamp, out, np.int64(payload[228]), np.int64(payload[229]),
+                            np.int64(payload[231]), quality)
+    return code, stamp
+
+
+@kernel
+def decode_actuators(buf: np.ndarray, start: int, crc_extra: int, payload_size: int,
+                     out: np.ndarray) -> tuple[int, int, int]:
+    """(problem code, time_usec, mode) of the HIL_ACTUATOR_CONTROLS packet at ``buf[start:]``,
+    its 16 controls written to ``out``; the code is -1 for a bad checksum and ``link.hil.VALID``
+    when it may be flown (``link.hil.actuators_problem``)."""
+    payload = np.empty(payload_size, np.uint8)
+    if not read_payload(buf, start, crc_extra, payload):
+        return -1, 0, 0
+    stamp = wire_uint64(payload, 0)
+    values = payload[16:80].view(np.float32)
+    for i in range(16):
         out[i] = values[i]
-    return stamp
+    return actuators_problem(stamp, wire_uint64(payload, 8), out), stamp, np.int64(payload[80])
 
 
 class HotPath:
@@ -222,12 +266,18 @@ class HotPath:
         self.out = np.zeros(16)
 
     def warm_up(self) -> None:
-        """Run every kernel once (loads them from numba's cache), leaving the sequence as it was."""
+        """Run every kernel once (loads them from numba's cache), the checks of ``link.hil``
+        too, leaving the sequence as it was."""
         seq = self.mav.seq
         odometry = np.zeros(13)
         odometry[6] = 1.0
-        self.odometry(self.sensor_datagram(0, np.zeros(13), odometry, 0x1BFF))
-        self.actuators(self.actuator_packet(0, np.zeros(4), True, True))
+        sample = self.sensor_datagram(0, np.zeros(13), odometry, 0x1BFF)
+        self.odometry(sample)
+        answer = self.actuator_packet(0, np.zeros(4), True, True)
+        self.actuators(answer)
+        for msg in FastCodec().decode_all(sample + answer):  # the checks of the slow path
+            problem(msg)
+        sendable_state(np.r_[odometry, np.zeros(8)])
         self.mav.seq = seq
 
     def _seq(self) -> int:
@@ -238,10 +288,11 @@ class HotPath:
     def sensor_datagram(self, time_usec: int, sensor13: np.ndarray, odometry: np.ndarray,
                         fields_updated: int) -> np.ndarray:
         """HIL_SENSOR (13 floats: accel, gyro, mag, abs and diff pressure, pressure altitude,
-        temperature) then ODOMETRY of ``[pos, vel, quat, rates]``, as one datagram (a view)."""
+        temperature, each saturated at ``link.hil``'s full scale) then ODOMETRY of ``[pos, vel,
+        quat, rates]``, as one datagram (a view)."""
         mav = self.mav
         self.head[0] = time_usec
-        self.sensor_floats[:] = sensor13
+        saturate_sensor(sensor13, self.sensor_floats)  # a sensor reports its full scale at most
         tail = self.SENSOR_TAIL
         if fields_updated != 0x1BFF:
             tail = np.frombuffer(struct.pack("<IB", fields_updated, 0), np.uint8).copy()
@@ -255,10 +306,12 @@ class HotPath:
 
     def actuator_packet(self, time_usec: int, command: np.ndarray, armed: bool,
                         lockstep: bool) -> np.ndarray:
-        """HIL_ACTUATOR_CONTROLS."""
+        """HIL_ACTUATOR_CONTROLS; the motor commands bounded to ``link.hil.MOTOR_COMMAND_LIMIT``
+        (NaN sent as 0), so the plant never has to drop the answer."""
         mav = self.mav
         self.head[0], self.head[1] = time_usec, 1 if lockstep else 0
         self.controls[:4] = command[:4] if armed else 0.0
+        bound_motor_commands(self.controls[:4])
         self.mode[0] = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
         end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent,
                           _ACTUATORS.id, _ACTUATORS.crc_extra, self.head, self.controls, self.mode)
@@ -278,28 +331,27 @@ class HotPath:
         return -1, -1
 
     def odometry(self, datagram: bytes) -> tuple[int, np.ndarray] | None:
-        """(time_usec, 13-value odometry) of the ODOMETRY in a datagram, or None."""
+        """(time_usec, 13-value odometry) of the first ODOMETRY in a datagram, or None: none
+        there, a bad checksum, or values outside ``link.hil``'s ranges (left to the caller's
+        slow path, which counts them)."""
         start, end = self.find(datagram, _ODOMETRY.id)
-        data = np.frombuffer(datagram, np.uint8)
         if start < 0:
             return None
         raw = np.empty(13)
-        stamp = read_floats(data, start, end, _ODOMETRY.unpacker.size, _ODOMETRY.crc_extra, 8, 13, raw)
-        if stamp < 0:
-            return None
-        return stamp, np.concatenate([raw[0:3], raw[7:10], raw[3:7], raw[10:13]])
+        code, stamp = decode_odometry(np.frombuffer(datagram, np.uint8), start, _ODOMETRY.crc_extra,
+                                      _ODOMETRY.unpacker.size, raw)
+        return (stamp, raw) if code == VALID else None
 
     def actuators(self, datagram: bytes) -> tuple[int, np.ndarray, bool] | None:
-        """(time_usec, four motor commands, armed) of a HIL_ACTUATOR_CONTROLS datagram, or None."""
+        """(time_usec, four motor commands, armed) of a one-packet HIL_ACTUATOR_CONTROLS
+        datagram, or None (as ``odometry``: also for values outside ``link.hil``'s ranges)."""
         start, end = self.find(datagram, _ACTUATORS.id)
-        data = np.frombuffer(datagram, np.uint8)
-        if start < 0 or end != data.shape[0]:
+        if start != 0 or end != len(datagram):
             return None
-        stamp = read_floats(data, start, end, _ACTUATORS.unpacker.size, _ACTUATORS.crc_extra, 16,
-                            16, self.out)
-        if stamp < 0:
+        code, stamp, mode = decode_actuators(np.frombuffer(datagram, np.uint8), 0,
+                                             _ACTUATORS.crc_extra, _ACTUATORS.unpacker.size,
+                                             self.out)
+        if code != VALID:
             return None
-        length = datagram[start + 1]
-        mode = datagram[start + 10 + 80] if length > 80 else 0
         armed = bool(mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         return stamp, (self.out[:4].copy() if armed else np.zeros(4)), armed

@@ -146,6 +146,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"plant: stopped after {stats['ticks']} ticks ({stats['resends']} resends); round trip "
           f"p50 {np.percentile(rt, 50):.0f} us, p99 {np.percentile(rt, 99):.0f} us, max {rt.max():.0f} us",
           flush=True)
+    if stats["invalid_actuator_messages"] or stats["foreign_datagrams"]:
+        print(f"plant: dropped {stats['invalid_actuator_messages']} actuator messages with invalid "
+              f"values, {stats['stale_actuator_messages']} stale ones and "
+              f"{stats['foreign_datagrams']} datagrams from other senders", flush=True)
     return 0
 
 

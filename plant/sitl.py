@@ -24,6 +24,14 @@ latency of every applied command (simulated time from the sensor sample it was c
 to the moment it takes effect) is recorded.
 
 The process starts when the autopilot first speaks (any message), from the configured state.
+
+Input checks: an actuator message whose values are outside ``link.hil``'s ranges (non-finite
+or out-of-range controls, undefined flags, a stamp beyond 2^52 us) is treated as a lost packet:
+never flown, counted in ``stats["invalid_actuator_messages"]`` and named once on stderr. A
+valid one for another tick than the current one is stale (counted, not flown). The plant never
+sends what the autopilot would drop: a state whose ODOMETRY falls outside those ranges (not
+finite in float32, or ten times past the divergence bound) ends the flight as diverged at
+once, so a lockstep pair cannot wait forever for an answer the autopilot will not give.
 """
 
 from __future__ import annotations
@@ -36,7 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from link.geo import Home
-from link.hil import SENSOR_FIELDS, actuator_command, gps_message
+from link.hil import (PROBLEMS, SENSOR_FIELDS, SENSOR_HIGH, SENSOR_LOW, VALID, actuator_command,
+                      gps_message, problem, sendable_state)
 from link.mavlink import UdpEndpoint
 from link.shaping import DelayLine, Impairment
 from plant.airframe import Airframe, pack
@@ -125,8 +134,9 @@ class PlantProcess:
         self.stopping = False
         self.sample_of_stamp: dict[int, float] = {}
         self.stats = {"ticks": 0, "resends": 0, "sensor_messages": 0, "actuator_messages": 0,
-                      "stale_actuator_messages": 0, "sensor_lost": 0, "actuator_lost": 0,
-                      "diverged": False}
+                      "stale_actuator_messages": 0, "invalid_actuator_messages": 0,
+                      "sensor_lost": 0, "actuator_lost": 0, "diverged": False}
+        self.invalid_reported = False
         self.latencies: list[float] = []
         self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
 
@@ -163,7 +173,8 @@ class PlantProcess:
     def _send_sample(self, stamp_us: int, x: np.ndarray, sample_s: float) -> None:
         """Send HIL_SENSOR + ODOMETRY of state ``x`` (sampled at ``sample_s``) stamped ``stamp_us``."""
         altitude = self.config.home.alt_m - x[2]
-        pressure, temperature = barometer(altitude)
+        # the barometer's range (the ISA formula has no pressure above 44 km)
+        pressure, temperature = barometer(min(max(altitude, SENSOR_LOW[11]), SENSOR_HIGH[11]))
         imu(x, self.plant.last_wind, self.params, EARTH_FIELD_NED_GAUSS, self.imu)
         s = self.sensor_values
         s[0:3], s[3:6], s[6:9] = self.imu[0:3], x[10:13], self.imu[3:6]
@@ -176,17 +187,32 @@ class PlantProcess:
         self.stats["sensor_messages"] += 1
 
     def _answers(self, datagrams: list[bytes]) -> list[tuple[int, np.ndarray]]:
-        """(stamp, motor commands) of the actuator messages among ``datagrams``."""
+        """(stamp, motor commands) of the valid actuator messages among ``datagrams``; the
+        invalid ones are counted and dropped (``link.hil.problem``)."""
         out = []
         for data in datagrams:
-            fast = self.link.hot.actuators(data)
+            fast = self.link.hot.actuators(data)  # the common case: one valid answer
             if fast is not None:
                 out.append(fast[:2])
-            else:
-                out += [(m.time_usec, actuator_command(m)[0]) for m in self.link.parse(data)
-                        if m.get_type() == "HIL_ACTUATOR_CONTROLS"]
+                continue
+            for m in self.link.parse(data):
+                if m.get_type() != "HIL_ACTUATOR_CONTROLS":
+                    continue
+                code = problem(m)
+                if code == VALID:
+                    out.append((m.time_usec, actuator_command(m)[0]))
+                else:
+                    self._refuse(code)
         self.stats["actuator_messages"] += len(out)
         return out
+
+    def _refuse(self, code: int) -> None:
+        """Count an actuator message with invalid values; say so the first time."""
+        self.stats["invalid_actuator_messages"] += 1
+        if not self.invalid_reported:
+            print(f"plant: dropping HIL_ACTUATOR_CONTROLS with invalid values ({PROBLEMS[code]}); "
+                  f"they are counted, never flown", file=sys.stderr, flush=True)
+            self.invalid_reported = True
 
     def _apply(self, stamp_us: int, command: np.ndarray, now_s: float) -> None:
         self.command = command
@@ -290,8 +316,11 @@ class PlantProcess:
         round_trips = []
         while not self.stopping and (end_tick is None or self.tick < end_tick):
             x = self.plant.state[0]
-            if self.tick % 50 == 0 and not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED):
-                print(f"plant: the vehicle diverged at t = {self.time_s:.3f} s; flight ended",
+            unsendable = sendable_state(x)  # every tick: the autopilot drops such a state
+            if unsendable or (self.tick % 50 == 0
+                              and not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED)):
+                why = f" (its ODOMETRY would carry {PROBLEMS[unsendable]})" if unsendable else ""
+                print(f"plant: the vehicle diverged at t = {self.time_s:.3f} s{why}; flight ended",
                       file=sys.stderr, flush=True)
                 self.stats["diverged"] = True
                 break
