@@ -34,7 +34,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs_helpers import Vehicle, _collect, command_long, drain, mavlink, mavutil, recv
+from gcs_helpers import Vehicle, _collect, command_long, connect, drain, mavlink, mavutil, recv
 from link.mavlink import UdpEndpoint
 from link.signing import (Keyring, LinkSigning, key_from_passphrase, read_key_file,
                           signing_timestamp)
@@ -342,6 +342,38 @@ def test_mavproxy_with_the_passphrase_flies_and_without_it_cannot_arm(tmp_path):
         assert autopilot.wait(timeout=15.0) == 0
         summary = vehicle._wait_line("autopilot", "gcs link signing:")
         assert "unsigned COMMAND_LONG" in summary, summary
+
+
+# --- MAVSDK cannot sign: an unsigned API link, on request, on this host ---------------------
+
+
+def test_api_unsigned_keeps_the_api_link_unsigned_and_the_gcs_link_signed(tmp_path):
+    keyfile = key_file(tmp_path, PASSPHRASE + "\n")
+    with Vehicle(pace=2.0, actuator="esc",
+                 autopilot_args=("--signing-key", str(keyfile), "--api-unsigned")) as vehicle:
+        line = vehicle._wait_line("autopilot", "MAVLink 2 signing on")
+        assert "on the gcs link(s); api unsigned (--api-unsigned)" in line
+        api = connect(vehicle.api_port)  # an unsigned client, as MAVSDK is
+        api.acks = []
+        api.message_hooks.append(_keep_acks)
+        gcs = signed_connect(vehicle.gcs_port, KEY)
+        try:
+            assert not vehicle_heartbeat(api).get_signed()
+            assert vehicle_heartbeat(gcs).get_signed()
+            before = len(gcs.acks)
+            gcs.write(arm_packet(packer(None)))  # unsigned on the GCS link: dropped
+            handled(gcs)
+            assert [a for a in gcs.acks[before:] if a[0] == ARM] == []
+            assert command_long(api, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+            assert armed(gcs)
+            api.mav.setup_signing_send(1, 1, list(NEW_KEY), signing_timestamp(time.time()))
+            assert text_arrives(api, "SETUP_SIGNING refused: link not signed")
+            assert command_long(api, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+            assert command_long(gcs, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED  # key kept
+            assert command_long(gcs, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+        finally:
+            api.close()
+            gcs.close()
 
 
 # --- quadsitl sitl passes the key on ---------------------------------------------------------
