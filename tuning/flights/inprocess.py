@@ -24,6 +24,7 @@ import numpy as np
 from autopilot.control.controllers import control_batch
 from autopilot.control.flight_controller import FlightController, outer_runs
 from autopilot.control.layout import O_COUNT, O_PITCH_SP, O_ROLL_SP, R_EUL
+from link.hil import VALID, sendable_state
 from link.jit import kernel
 from plant.airframe import pack
 from plant.integrator import step_batch
@@ -56,8 +57,9 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
 
     ``answers`` (L, N, 4) is a ring of the latest computed commands, indexed by stamp % L (L
     above the longest wait of an answer, so none is overwritten before it takes effect).
-    With ``check_every`` > 0, ``ended_at[v]`` (initially -1) is set to the first tick, among
-    every ``check_every``-th, at which vehicle v has diverged as the plant process sees it.
+    With ``check_every`` > 0, ``ended_at[v]`` (initially -1) is set to the first tick at which
+    the plant process would end vehicle v's flight: a state its ODOMETRY cannot carry (checked
+    every tick), or diverged (checked every ``check_every``-th).
     """
     n_vehicles = x.shape[0]
     n_ring = answers.shape[0]
@@ -69,9 +71,10 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     held = np.zeros(3)  # the reference's attitude at the latest computation (roll, pitch, yaw)
     last_outer = -1
     for k in range(reference.shape[0]):
-        if check_every > 0 and k % check_every == 0:
+        if check_every > 0:
             for v in range(n_vehicles):
-                if ended_at[v] < 0 and _diverged(x[v]):
+                if ended_at[v] < 0 and (sendable_state(x[v]) != VALID
+                                        or (k % check_every == 0 and _diverged(x[v]))):
                     ended_at[v] = k
         odometry[k] = x[:, :13]  # the truth at the tick, as the plant logs it
         rotor_log[k] = x[:, 13:17]
