@@ -32,7 +32,7 @@ from autopilot.sitl import AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.geo import home_argument
 from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
-from link.process import install_stop_handlers
+from link.process import install_stop_handlers, positive_seconds
 from link.signing import Keyring, LinkSigning, read_key_file
 from link.tlog import TlogWriter
 
@@ -74,6 +74,9 @@ def parser() -> argparse.ArgumentParser:
                    help='fly this reference from t = 0, e.g. \'{"kind": "helix"}\'')
     p.add_argument("--exit-after-s", type=float,
                    help="exit when the plant has been silent this long (after it started)")
+    p.add_argument("--plant-timeout-s", type=positive_seconds, default=10.0, metavar="S",
+                   help="a plant silent this long is lost: failsafe, exit 1 (default 10; a "
+                        "shorter silence is a paused plant, in lockstep no time passes)")
     p.add_argument("--log", type=Path, help="write what the autopilot saw and did to this .npz")
     p.add_argument("--tlog", type=Path, metavar="FILE",
                    help="record every packet of the ground-station links to this .tlog")
@@ -152,7 +155,7 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
     process = AutopilotProcess(gains, model, plant, commander,
                                physics_rate_hz=args.physics_rate_hz,
                                exit_after_s=args.exit_after_s, log_path=args.log,
-                               ground_stations=[stations])
+                               ground_stations=[stations], partner_timeout_s=args.plant_timeout_s)
     params.apply = RunningController(process, model, args.physics_rate_hz)
     stations.host = process
     for link in stations.links:
@@ -213,7 +216,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             plant = UdpEndpoint((args.bind, 0), parse_address(args.plant), accept=PEER_ONLY)
             process = AutopilotProcess(gains, model, plant, ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz),
                                        physics_rate_hz=args.physics_rate_hz,
-                                       exit_after_s=args.exit_after_s, log_path=args.log)
+                                       exit_after_s=args.exit_after_s, log_path=args.log,
+                                       partner_timeout_s=args.plant_timeout_s)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"quadsitl autopilot: error: {exc}", file=sys.stderr)
         return 2
@@ -229,7 +233,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             tap.close()
     print(f"autopilot: stopped after {stats['ticks']} ticks ({stats['repeats']} repeated)",
           flush=True)
-    return 0
+    return 1 if stats["plant_lost"] else 0
 
 
 if __name__ == "__main__":

@@ -14,8 +14,17 @@ What to fly comes from a commander, any object with
 * ``handle(msg, now_s)``, given the plant's other messages: every one when its
   ``wants_sensor_messages`` is true (default), else only those that do not travel with an
   ODOMETRY (HIL_GPS), so the tick's datagram is read by the compiled path alone;
-* optionally ``sensors_lost(text)``, called once when the sensor stream has been silent for
-  ``dead_after_s`` (0.5 s), so it can switch to its failsafe.
+* optionally ``sensors_lost(text)``, called once when the sensor stream is lost, so it can
+  switch to its failsafe.
+
+A silent plant is not yet a lost one: in lockstep a paused plant (SIGSTOP, a debugger, an
+overloaded host) passes no simulated time, so nothing happens to the vehicle meanwhile. While
+silent the autopilot probes the plant's port with a HEARTBEAT every 0.1 s. After
+``dead_after_s`` (0.5 s) of silence it says so on stderr; the stream is *lost* (the failsafe
+hooks run) when the plant's port is closed (its process is gone: ICMP port unreachable, see
+``link.mavlink``), or after ``partner_timeout_s`` (10 s) of silence, when the loop also ends
+(``stats["plant_lost"]``; the process exits 1 with its logs written). ``exit_after_s`` ends
+the loop earlier without counting it as a failure (a scenario flight ends when its plant does).
 
 ``ReferenceCommander`` flies a reference trajectory from t = 0, armed (the scenario flights).
 Ground stations are objects with ``poll(now_s, odometry)``, called on every pass of the loop
@@ -85,7 +94,8 @@ class AutopilotProcess:
     def __init__(self, gains: Gains, model: VehicleModel, plant: UdpEndpoint, commander,
                  physics_rate_hz: float = 1000.0, dead_after_s: float = 0.5,
                  exit_after_s: float | None = None, log_path: Path | None = None,
-                 ground_stations: Sequence = (), spin_s: float = 0.0005) -> None:
+                 ground_stations: Sequence = (), spin_s: float = 0.0005,
+                 partner_timeout_s: float = 10.0) -> None:
         self.controller = FlightController(gains, model, physics_rate_hz)
         self.vehicle_model, self.physics_rate_hz = model, physics_rate_hz
         self.tick_us = int(round(1e6 / gains.options.inner_rate_hz))
@@ -93,6 +103,7 @@ class AutopilotProcess:
         self.commander = commander
         self.dead_after_s = dead_after_s
         self.exit_after_s = exit_after_s
+        self.partner_timeout_s = partner_timeout_s
         self.log_path = log_path
         self.ground_stations = list(ground_stations)
         # a commander that reads HIL_SENSOR gets every message decoded; the others need only
@@ -103,7 +114,7 @@ class AutopilotProcess:
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
-        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "invalid_odometry": 0,
+        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "plant_lost": False, "invalid_odometry": 0,
                       "invalid_sensor": 0, "invalid_gps": 0}
         self.invalid_reported = False
         self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
@@ -137,6 +148,14 @@ class AutopilotProcess:
                                ("command", command.copy())):
                 self.log[key].append(value)
 
+    def _sensors_lost(self, text: str, why: str) -> None:
+        """Say the sensor stream is lost (stderr, the commander's failsafe, the ground stations)."""
+        print(f"autopilot: {text} ({why})", file=sys.stderr, flush=True)
+        for hook in [getattr(self.commander, "sensors_lost", None)] + [
+                getattr(s, "notify", None) for s in self.ground_stations]:
+            if hook is not None:
+                hook(text)
+
     def _refuse(self, kind: str, code: int) -> None:
         """Count a plant message with invalid values (a lost packet); say so the first time."""
         key = {"ODOMETRY": "invalid_odometry", "HIL_SENSOR": "invalid_sensor"}.get(kind, "invalid_gps")
@@ -161,10 +180,14 @@ class AutopilotProcess:
                                                     mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
         last_heard = time.monotonic()
         last_heartbeat = -math.inf
-        reported = foreign_reported = False
+        reported = foreign_reported = lost = False
         while not self.stopping:
-            if not self.stats["ticks"] and time.monotonic() - last_heartbeat > 0.2:
-                self.plant.send(heartbeat)  # lets the plant learn where we are
+            silent_s = time.monotonic() - last_heard
+            if time.monotonic() - last_heartbeat > (0.1 if self.stats["ticks"] else 0.2) and (
+                    not self.stats["ticks"] or silent_s > 0.1):
+                # before the first tick: lets the plant learn where we are; in a silence: a
+                # probe, so that a closed plant port (its process gone) answers ICMP
+                self.plant.send(heartbeat)
                 last_heartbeat = time.monotonic()
             # short waits: a stop signal is seen within 5 ms (select resumes after a handler)
             messages = self.plant.receive_datagrams(0.005, self.spin_s)
@@ -197,17 +220,25 @@ class AutopilotProcess:
                 last_heard = now
                 if reported:
                     print("autopilot: sensor stream back", file=sys.stderr, flush=True)
-                    reported = False
-            elif self.stats["ticks"] and now - last_heard >= self.dead_after_s and not reported:
-                text = f"sensor stream lost for {now - last_heard:.1f} s"
-                print(f"autopilot: {text}", file=sys.stderr, flush=True)
-                for hook in [getattr(self.commander, "sensors_lost", None)] + [
-                        getattr(s, "notify", None) for s in self.ground_stations]:
-                    if hook is not None:
-                        hook(text)
-                reported = True
-            if self.exit_after_s is not None and self.stats["ticks"] and now - last_heard > self.exit_after_s:
-                break
+                    reported = lost = False
+            elif self.stats["ticks"]:
+                silent_s = now - last_heard
+                if self.exit_after_s is not None and silent_s > self.exit_after_s:
+                    break
+                if silent_s >= self.dead_after_s and not reported:
+                    reported = True
+                    if not self.plant.peer_gone:
+                        print(f"autopilot: no sensor data for {silent_s:.1f} s: the plant is "
+                              f"paused or busy (no simulated time passes); given up after "
+                              f"{self.partner_timeout_s:g} s", file=sys.stderr, flush=True)
+                gone = self.plant.peer_gone and silent_s >= self.dead_after_s
+                if not lost and (gone or silent_s >= self.partner_timeout_s):
+                    why = "the plant's port is closed" if gone else "giving up"
+                    self._sensors_lost(f"sensor stream lost for {silent_s:.1f} s", why)
+                    lost = True
+                if silent_s >= self.partner_timeout_s:
+                    self.stats["plant_lost"] = True
+                    break
         invalid = {k: self.stats[f"invalid_{k}"] for k in ("odometry", "sensor", "gps")}
         if any(invalid.values()) or self.plant.foreign:
             print(f"autopilot: dropped {invalid['odometry']} ODOMETRY, {invalid['sensor']} "

@@ -14,6 +14,11 @@ receive. Who an endpoint listens to is its ``accept`` policy:
 Datagrams from anyone else are dropped unread and counted (``foreign``, with the first such
 sender in ``first_foreign``), so no other process on the host can take a link over.
 
+A peer whose port is closed (its process is gone) is told apart from a silent one (a paused
+process): the socket asks for ICMP errors (Linux ``IP_RECVERR``), and a "port unreachable"
+from the peer sets ``peer_refused_s``; ``peer_gone`` is true while nothing was heard from the
+peer since.
+
 An endpoint given a ``link.signing.LinkSigning`` signs every packet it sends (MAVLink 2
 signing) and hands on only what verifies (plus unsigned HEARTBEAT and RADIO_STATUS): its
 datagrams bypass the lean codec, whose fast path checks no signature. The plant link stays
@@ -35,6 +40,7 @@ from link.signing import LinkSigning, carries_key
 
 Address = tuple[str, int]
 ANY_SENDER, PEER_ONLY, FIRST_SENDER = "any", "peer", "first"
+IP_RECVERR = getattr(socket, "IP_RECVERR", 11)  # Linux; Python does not name it
 
 
 def parse_address(text: str) -> Address:
@@ -63,6 +69,11 @@ class UdpEndpoint:
         self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind(bind)
         self.sock.setblocking(False)
+        try:
+            self.sock.setsockopt(socket.IPPROTO_IP, IP_RECVERR, 1)
+        except OSError:  # not Linux: a closed peer port then looks like a silent peer
+            pass
+        self.peer_refused_s = -float("inf")
         # senders are compared by IP address: a peer named "localhost" is 127.0.0.1
         self.peer = None if peer is None else (socket.gethostbyname(peer[0]), peer[1])
         self.accept = accept
@@ -104,7 +115,9 @@ class UdpEndpoint:
             try:
                 self.sock.sendto(packet, self.peer)
                 self.sent += 1
-            except OSError:  # peer gone (ICMP port unreachable): the caller's timeouts notice
+            except ConnectionRefusedError:  # an earlier datagram found a closed port
+                self._read_errors()
+            except OSError:  # the caller's timeouts notice a peer that cannot be reached
                 pass
             self._record(packet)
 
@@ -130,6 +143,8 @@ class UdpEndpoint:
                     first = self.sock.recvfrom(65535)
                 except (BlockingIOError, InterruptedError):
                     os.sched_yield()
+                except ConnectionRefusedError:
+                    self._read_errors()
                 except OSError:
                     break
         if first is None:
@@ -145,6 +160,9 @@ class UdpEndpoint:
                     data, sender = self.sock.recvfrom(65535)
                 except (BlockingIOError, InterruptedError):
                     break
+                except ConnectionRefusedError:
+                    self._read_errors()
+                    continue
                 except OSError:
                     break
             if not self._accepts(sender):
@@ -152,6 +170,21 @@ class UdpEndpoint:
             self._record(data)
             out.append(data)
         return out
+
+    @property
+    def peer_gone(self) -> bool:
+        """True when the peer's port refused a datagram and nothing was heard from it since."""
+        return self.peer_refused_s > self.peer_heard_s
+
+    def _read_errors(self) -> None:
+        """Empty the socket's error queue; a refusal by the peer's address sets ``peer_refused_s``."""
+        while True:
+            try:
+                _, _, _, address = self.sock.recvmsg(1, 512, socket.MSG_ERRQUEUE)
+            except OSError:  # empty (BlockingIOError) or no error queue on this system
+                return
+            if address == self.peer:
+                self.peer_refused_s = self.clock()
 
     def _accepts(self, sender: Address) -> bool:
         """Whether a datagram from ``sender`` counts (it may become the peer); counts the others."""

@@ -1,7 +1,9 @@
-"""What every long-running process of the project shares: clean stops on SIGINT and SIGTERM."""
+"""What every long-running process of the project shares: clean stops on SIGINT and SIGTERM,
+its parent's death, timeout flags."""
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import signal
 
@@ -24,3 +26,11 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
         _LIBC.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
     except AttributeError:
         pass
+
+
+def positive_seconds(text: str) -> float:
+    """The argparse type of a timeout flag: seconds > 0 (``inf``: never)."""
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds > 0, got {text!r}")
+    return value

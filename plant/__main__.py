@@ -12,7 +12,7 @@ from typing import Sequence
 from link.config import ConfigError, build
 from link.geo import Home, home_argument
 from link.mavlink import FIRST_SENDER, UdpEndpoint
-from link.process import install_stop_handlers
+from link.process import install_stop_handlers, positive_seconds
 from link.shaping import Impairment
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
 from plant.sitl import PlantConfig, PlantProcess
@@ -65,6 +65,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--spin-us", type=float, default=500.0,
                    help="in lockstep, poll for the answer this long before sleeping (0: never)")
     p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
+    p.add_argument("--autopilot-timeout-s", type=positive_seconds, default=10.0, metavar="S",
+                   help="end the flight (exit 1, log written) when no autopilot has answered "
+                        "for this long (default 10)")
     return p
 
 
@@ -83,7 +86,8 @@ def config_from_args(args: argparse.Namespace) -> PlantConfig:
         start_ned_m=args.start_ned, start_hovering=args.hover, ground=not args.no_ground,
         duration_s=args.duration_s, realtime=args.realtime, pace=args.pace,
         sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
-        link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log, home=args.home)
+        link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log, home=args.home,
+        partner_timeout_s=args.autopilot_timeout_s)
     config.substeps, config.tick_us  # validate the rates before binding
     return config
 
@@ -106,7 +110,8 @@ def arguments(config: PlantConfig, airframe_path: str | Path) -> list[str]:
             "--start-ned=" + ",".join(number(v) for v in config.start_ned_m),
             "--wind", json.dumps(dataclasses.asdict(config.wind)), "--seed", str(config.seed),
             "--link-seed", str(config.link_seed), "--spin-us", number(config.spin_s * 1e6),
-            "--home", ",".join(number(v) for v in dataclasses.astuple(config.home))]
+            "--home", ",".join(number(v) for v in dataclasses.astuple(config.home)),
+            "--autopilot-timeout-s", number(config.partner_timeout_s)]
     for side, imp in (("sensor", config.sensor_link), ("actuator", config.actuator_link)):
         args += [f"--{side}-delay-s", number(imp.delay_s), f"--{side}-jitter-s",
                  number(imp.jitter_s), f"--{side}-loss", number(imp.loss)]
@@ -150,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"plant: dropped {stats['invalid_actuator_messages']} actuator messages with invalid "
               f"values, {stats['stale_actuator_messages']} stale ones and "
               f"{stats['foreign_datagrams']} datagrams from other senders", flush=True)
-    return 0
+    return 1 if stats["autopilot_lost"] else 0
 
 
 if __name__ == "__main__":

@@ -78,6 +78,7 @@ class PlantConfig:
     home: Home = Home()
     resend_s: float = 0.02
     dead_after_s: float = 1.0
+    partner_timeout_s: float = 10.0
     motor_timeout_s: float = 0.5
     spin_s: float = 0.0005
     sensor_link: Impairment = Impairment()
@@ -132,10 +133,12 @@ class PlantProcess:
         self.sensor_values = np.zeros(13)  # HIL_SENSOR's floats in wire order
         self.tick = 0
         self.stopping = False
+        self.motors_off_reported = False
         self.sample_of_stamp: dict[int, float] = {}
         self.stats = {"ticks": 0, "resends": 0, "sensor_messages": 0, "actuator_messages": 0,
                       "stale_actuator_messages": 0, "invalid_actuator_messages": 0,
-                      "sensor_lost": 0, "actuator_lost": 0, "diverged": False}
+                      "sensor_lost": 0, "actuator_lost": 0, "diverged": False,
+                      "autopilot_lost": False}
         self.invalid_reported = False
         self.latencies: list[float] = []
         self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
@@ -241,10 +244,20 @@ class PlantProcess:
                 self._send_sample(stamp_us, x, sample_s)
                 last_send = now
             if not reported and now - began >= self.config.dead_after_s:
+                gone = "; its port is closed" if self.link.peer_gone else ""
                 print(f"plant: no answer from the autopilot for {now - began:.1f} s "
-                      f"(tick {self.tick}, t = {self.time_s:.3f} s)", file=sys.stderr, flush=True)
+                      f"(tick {self.tick}, t = {self.time_s:.3f} s{gone})", file=sys.stderr, flush=True)
                 reported = True
+            if now - began >= self.config.partner_timeout_s:
+                self._give_up(now - began)
+                return None
         return None
+
+    def _give_up(self, silent_s: float) -> None:
+        """End the flight: no autopilot answered for ``partner_timeout_s``."""
+        print(f"plant: no autopilot for {silent_s:.1f} s: flight ended", file=sys.stderr, flush=True)
+        self.stats["autopilot_lost"] = True
+        self.stopping = True
 
     def _lockstep_tick(self) -> bool:
         """One control tick in lockstep; False if stopped."""
@@ -282,6 +295,15 @@ class PlantProcess:
             self._apply(answer_stamp, command, self.time_s)
         if now - self.last_actuator_wall > self.config.motor_timeout_s:
             self.command = np.zeros(4)  # actuator stream lost: spin the motors down
+            if not self.motors_off_reported:
+                print(f"plant: actuator stream lost for {now - self.last_actuator_wall:.1f} s: "
+                      f"motors off", file=sys.stderr, flush=True)
+                self.motors_off_reported = True
+        else:
+            self.motors_off_reported = False
+        if now - self.last_actuator_wall >= self.config.partner_timeout_s:
+            self._give_up(now - self.last_actuator_wall)
+            return False
         self.sensor_line.push(now, (stamp, self.plant.state[0].copy(), self.time_s))
         self.plant.step(self.command, self.substeps)
         deadline = start + (self.tick + 1) * self.tick_us / 1e6

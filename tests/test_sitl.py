@@ -173,22 +173,23 @@ def test_a_dead_autopilot_is_reported_within_one_second(tmp_path):
                 p.kill()
 
 
-def test_a_dead_plant_is_reported_and_sigterm_stops_cleanly(tmp_path):
-    plant, port = start_plant(*reference_args(30.0, tmp_path / "p.npz"))
+def test_a_plant_that_is_gone_is_reported_and_sigterm_stops_cleanly(tmp_path):
+    # the plant flies exactly 1000 ticks and exits (its port closes), however fast the machine
+    plant, port = start_plant(*reference_args(2.0, tmp_path / "p.npz"))
     ap_log = tmp_path / "a.npz"
     autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
                       '{"kind": "helix"}', "--log", str(ap_log))
     try:
-        time.sleep(3.0)
-        plant.kill()
-        time.sleep(1.0)
+        errors = Lines(autopilot.stderr)
+        assert plant.wait(60) == 0
+        ended = time.monotonic()
+        said = errors.first("sensor stream lost", 5.0)
+        assert said is not None and said - ended < 1.5
         autopilot.send_signal(signal.SIGTERM)
-        out, err = autopilot.communicate(timeout=10)
-        assert autopilot.returncode == 0
-        assert "sensor stream lost for 0.5 s" in err
-        assert "stopped after" in out
+        assert autopilot.wait(10) == 0  # stopped by the signal before the plant timeout
+        assert any("the plant's port is closed" in line for _, line in errors.lines)
         ticks = np.load(ap_log)["t_us"]
-        assert ticks.size > 100 and np.all(np.diff(ticks) == 2000)  # nothing recorded was lost
+        assert ticks.size == 1000 and np.all(np.diff(ticks) == 2000)  # nothing recorded was lost
     finally:
         for p in (plant, autopilot):
             if p.poll() is None:
@@ -201,12 +202,11 @@ def test_plant_stops_cleanly_on_sigint_and_keeps_its_log(tmp_path):
     autopilot = spawn("autopilot", "--plant", f"127.0.0.1:{port}", "--reference",
                       '{"kind": "helix"}', "--exit-after-s", "0.5")
     try:
-        time.sleep(3.0)
+        assert Lines(plant.stdout).first("flying", 60.0) is not None
         plant.send_signal(signal.SIGINT)
-        out, _ = plant.communicate(timeout=10)
-        assert plant.returncode == 0 and "stopped after" in out
+        assert plant.wait(10) == 0
         data = np.load(log)
-        assert data["state"].shape[0] == data["t_us"].size == data["command"].shape[0] > 100
+        assert data["state"].shape[0] == data["t_us"].size == data["command"].shape[0] >= 1
         assert autopilot.wait(10) == 0
     finally:
         for p in (plant, autopilot):
