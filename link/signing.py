@@ -28,8 +28,8 @@ first, as the C library does, and only a verified packet moves a stream on.
 when the vehicle is disarmed and the message itself arrived signed with the current key on a
 signed link. It is refused while armed, on an unsigned link, on a vehicle started without a
 key (the key comes from ``--signing-key``: over an unsigned link any process on the host could
-lock the real ground station out), and for the all-zero key (signing cannot be switched off
-over the link). Packets carrying SETUP_SIGNING are never written to a tlog (``carries_key``).
+lock the real ground station out), for the all-zero key (signing cannot be switched off over
+the link) and for an initial timestamp the 48-bit wire field could not carry on from. Packets carrying SETUP_SIGNING are never written to a tlog (``carries_key``).
 """
 
 from __future__ import annotations
@@ -53,6 +53,8 @@ KEY_BYTES = 32
 EPOCH_2015_S = 1420070400          # the signing timestamp's epoch, 2015-01-01 00:00:00 UTC
 TICKS_PER_S = 100_000              # timestamps count 10 us
 NEW_STREAM_AGE = 60 * TICKS_PER_S  # how much older than our clock a new stream may start
+# the wire carries 48 bits: the vehicle's clock is never moved past this (2^32 packets short)
+TIMESTAMP_LIMIT = 2 ** 48 - 2 ** 32
 UNSIGNED, BAD_SIGNATURE, REPLAYED, UNKNOWN = "unsigned", "badly signed", "replayed", "unknown"
 _TIMESTAMP = struct.Struct("<IH")  # the 48-bit timestamp as pymavlink reads it
 _STX = 0xFD
@@ -179,7 +181,7 @@ class VerifyingParser(mavlink.MAVLink):
             self.failure = REPLAYED
             return False
         signing.stream_timestamps[stream] = timestamp
-        signing.timestamp = max(now, timestamp)
+        signing.timestamp = max(now, min(timestamp, TIMESTAMP_LIMIT))
         self.failure = None
         return True
 
@@ -306,6 +308,8 @@ def setup_signing_verdict(signing: LinkSigning | None, msg, armed: bool) -> tupl
     key = bytes(msg.secret_key)
     if len(key) != KEY_BYTES or not any(key):
         return False, "SETUP_SIGNING refused: signing cannot be disabled"
+    if not 0 <= msg.initial_timestamp < TIMESTAMP_LIMIT:
+        return False, "SETUP_SIGNING refused: timestamp out of range"
     signing.keyring.install(key, int(msg.initial_timestamp))
     return True, "Signing key changed on all signed links"
 

@@ -87,13 +87,18 @@ def signed_connect(port: int, key: bytes, timeout_s: float = 20.0):
     return conn
 
 
+def ask(conn, command: int, *params: float):
+    """COMMAND_LONG ``command`` and its COMMAND_ACK (None within 5 s). What queued up is read
+    first: on a client that was idle the socket buffer is full, and the answer would be lost."""
+    drain(conn)
+    return command_long(conn, command, *params, timeout_s=5.0)
+
+
 def handled(conn) -> None:
     """Return once the vehicle has handled everything ``conn`` sent before: a signed request
     on the same socket is answered (the vehicle reads each socket in order). What queued up is
     read first (the hooks keep its ACKs and texts): a full socket buffer would drop the answer."""
-    drain(conn)
-    ack = command_long(conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
-                       timeout_s=5.0)
+    ack = ask(conn, mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
 
 
@@ -166,9 +171,9 @@ def test_a_client_with_the_key_arms_and_gets_its_acks(signed):
     assert "gcs and api" in line
     beat = vehicle_heartbeat(conn)
     assert beat.get_signed()  # verified by the client with the key
-    assert command_long(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+    assert ask(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
     assert armed(conn)
-    assert command_long(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+    assert ask(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
     assert not armed(conn)
 
 
@@ -187,6 +192,7 @@ def test_unsigned_and_wrongly_signed_commands_are_dropped_heartbeats_are_not(sig
     assert "COMMAND_LONG" in line and "only HEARTBEAT and RADIO_STATUS may come unsigned" in line
     assert "COMMAND_LONG" in vehicle._wait_line("autopilot", "gcs link drops a badly signed")
     # an unsigned GCS HEARTBEAT is taken: the ground-station-loss failsafe sees it come and go
+    drain(conn)
     conn.mav.param_set_send(1, 1, b"COM_DL_LOSS_T", 1.0, mavlink.MAV_PARAM_TYPE_REAL32)
     value = recv(conn, "PARAM_VALUE", 3.0, lambda m: m.param_id == "COM_DL_LOSS_T")
     assert value is not None and value.param_value == 1.0
@@ -196,6 +202,7 @@ def test_unsigned_and_wrongly_signed_commands_are_dropped_heartbeats_are_not(sig
     assert text_arrives(conn, "Connection to ground station lost", 10.0)
     conn.write(beat.pack(wrong))  # a badly signed HEARTBEAT is taken too
     assert text_arrives(conn, "Ground station connection regained", 5.0)
+    drain(conn)
     conn.mav.param_set_send(1, 1, b"COM_DL_LOSS_T", 5.0, mavlink.MAV_PARAM_TYPE_REAL32)
     assert recv(conn, "PARAM_VALUE", 3.0, lambda m: m.param_id == "COM_DL_LOSS_T") is not None
 
@@ -203,10 +210,11 @@ def test_unsigned_and_wrongly_signed_commands_are_dropped_heartbeats_are_not(sig
 def test_a_replayed_signed_command_is_dropped_on_either_link(signed):
     conn, vehicle = signed.conn, signed.vehicle
     captured = arm_packet(conn.mav)  # signed with the key, the client's own stream
+    drain(conn)
     conn.write(captured)
     ack = recv(conn, "COMMAND_ACK", 3.0, lambda m: m.command == ARM)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
-    assert command_long(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+    assert ask(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
     assert not armed(conn)
     before = len(conn.acks)
     conn.write(captured)  # the same bytes again
@@ -225,16 +233,18 @@ def test_a_replayed_signed_command_is_dropped_on_either_link(signed):
 
 def test_setup_signing_is_refused_while_armed_and_rotates_the_key_when_disarmed(signed):
     conn = signed.conn
-    assert command_long(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+    assert ask(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+    drain(conn)
     conn.mav.setup_signing_send(1, 1, list(NEW_KEY), signing_timestamp(time.time()))
     assert text_arrives(conn, "SETUP_SIGNING refused: vehicle is armed")
-    assert command_long(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED  # the key stayed
+    assert ask(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED  # the key stayed
     assert not armed(conn)
     # unsigned, SETUP_SIGNING is dropped before anyone reads it
     conn.write(mavlink.MAVLink_setup_signing_message(1, 1, list(NEW_KEY), 0).pack(packer(None)))
     handled(conn)
     assert not any("Signing key changed" in t for t in conn.texts)
     # disarmed and signed with the current key: every signed link takes the new key
+    drain(conn)
     conn.mav.setup_signing_send(1, 1, list(NEW_KEY), signing_timestamp(time.time()))
     conn.setup_signing(NEW_KEY, sign_outgoing=True)  # as MAVProxy's "signing setup" does
     assert text_arrives(conn, "Signing key changed on all signed links")
@@ -249,6 +259,7 @@ def test_setup_signing_is_refused_while_armed_and_rotates_the_key_when_disarmed(
 
 def test_nothing_tells_a_key_and_every_drop_is_counted(signed):
     conn, vehicle = signed.conn, signed.vehicle
+    drain(conn)
     conn.mav.param_request_list_send(1, 1)
     first = recv(conn, "PARAM_VALUE", 5.0)
     assert first is not None
@@ -364,13 +375,14 @@ def test_api_unsigned_keeps_the_api_link_unsigned_and_the_gcs_link_signed(tmp_pa
             gcs.write(arm_packet(packer(None)))  # unsigned on the GCS link: dropped
             handled(gcs)
             assert [a for a in gcs.acks[before:] if a[0] == ARM] == []
-            assert command_long(api, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+            assert ask(api, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
             assert armed(gcs)
+            drain(api)
             api.mav.setup_signing_send(1, 1, list(NEW_KEY), signing_timestamp(time.time()))
             assert text_arrives(api, "SETUP_SIGNING refused: link not signed")
-            assert command_long(api, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
-            assert command_long(gcs, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED  # key kept
-            assert command_long(gcs, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+            assert ask(api, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+            assert ask(gcs, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED  # key kept
+            assert ask(gcs, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
         finally:
             api.close()
             gcs.close()
@@ -393,8 +405,8 @@ def test_quadsitl_sitl_signs_every_ground_station_link(tmp_path):
         conn.write(arm_packet(packer(None)))
         handled(conn)
         assert [a for a in conn.acks[before:] if a[0] == ARM] == []
-        assert command_long(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
-        assert command_long(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
+        assert ask(conn, ARM, 1).result == mavlink.MAV_RESULT_ACCEPTED
+        assert ask(conn, ARM, 0).result == mavlink.MAV_RESULT_ACCEPTED
     finally:
         if conn is not None:
             conn.close()
@@ -493,5 +505,26 @@ def test_a_signed_endpoint_takes_no_unverified_hot_or_unknown_message():
         assert endpoint.parse(arm_packet(stale)) == [] and counts.replayed == 1
         assert "Keyring(<32-byte key>" in repr(endpoint.signing.keyring)
         assert KEY.hex() not in repr(endpoint.signing) + repr(endpoint.signing.keyring)
+    finally:
+        endpoint.close()
+
+
+def test_setup_signing_takes_only_a_key_and_a_timestamp_it_can_carry_on_from():
+    from link.signing import TIMESTAMP_LIMIT, setup_signing_verdict
+    endpoint, _ = signed_endpoint()
+    try:
+        client = packer(KEY)
+
+        def setup(key: bytes, timestamp: int):
+            packet = mavlink.MAVLink_setup_signing_message(1, 1, list(key), timestamp).pack(client)
+            (msg,) = endpoint.parse(packet)
+            return setup_signing_verdict(endpoint.signing, msg, armed=False)
+
+        assert setup(bytes(32), 0) == (False, "SETUP_SIGNING refused: signing cannot be disabled")
+        assert setup(NEW_KEY, TIMESTAMP_LIMIT)[0] is False
+        assert endpoint.signing.keyring.holds(KEY)
+        assert setup(NEW_KEY, signing_timestamp(time.time()))[0] is True
+        assert endpoint.signing.keyring.holds(NEW_KEY) and endpoint.signing.state.secret_key == NEW_KEY
+        assert setup_signing_verdict(None, None, armed=False)[0] is False
     finally:
         endpoint.close()
