@@ -80,15 +80,63 @@ class _Layout:
             i += max(1, length)
 
 
+def crc_extras() -> np.ndarray:
+    """CRC_EXTRA of every message id of the dialect (-1 for ids it does not know)."""
+    table = np.full(max(mavlink.mavlink_map) + 1, -1, np.int64)
+    for msg_id, cls in mavlink.mavlink_map.items():
+        table[msg_id] = cls.crc_extra
+    return table
+
+
+@kernel
+def acceptable_frames(buf: np.ndarray, extras: np.ndarray) -> int:
+    """How many packets a robust MAVLink parser could accept anywhere in ``buf``: at any offset,
+    a MAVLink 2 start (incompatibility flags 0 or signed) or MAVLink 1 start, a message id the
+    dialect knows, the whole packet inside ``buf`` and its checksum right. Stops counting at 1:
+    the question is whether there is any."""
+    n = buf.shape[0]
+    for i in range(n):
+        if buf[i] == 0xFD and i + 12 <= n:
+            length, flags = buf[i + 1], buf[i + 2]
+            msg_id = np.int64(buf[i + 7]) | np.int64(buf[i + 8]) << 8 | np.int64(buf[i + 9]) << 16
+            end = i + 12 + length + (13 if flags == 1 else 0)
+            crc_at = i + 10 + length
+            header = 9
+        elif buf[i] == 0xFE and i + 8 <= n:
+            length, flags = buf[i + 1], 0
+            msg_id = np.int64(buf[i + 5])
+            end = i + 8 + length
+            crc_at = i + 6 + length
+            header = 5
+        else:
+            continue
+        if flags > 1 or msg_id >= extras.shape[0] or extras[msg_id] < 0 or end > n:
+            continue
+        crc = x25_crc(buf[i + 1:i + 1 + header + length], extras[msg_id])
+        if crc == (buf[crc_at] | (buf[crc_at + 1] << 8)):
+            return 1
+    return 0
+
+
 class FastCodec:
     """Decoder of HIL_SENSOR, ODOMETRY and HIL_ACTUATOR_CONTROLS into ``FastMessage`` objects."""
 
     def __init__(self) -> None:
         self.layouts = {cls.id: _Layout(cls) for cls in HOT_MESSAGES}
+        self.extras = crc_extras()
 
     def decode_all(self, data: bytes) -> list[FastMessage] | None:
         """All messages of a datagram if every packet in it is an unsigned hot message with a
-        valid CRC; otherwise None (leave the datagram to pymavlink)."""
+        valid CRC; [] if no packet in it could be accepted at all (junk, truncated or corrupt
+        packets: ``acceptable_frames``, compiled, instead of pymavlink's byte-by-byte search,
+        which also makes UNKNOWN_<id> messages of unknown ids whose checksum it cannot check,
+        of no use to anyone); otherwise None (leave the datagram to pymavlink)."""
+        fast = self._hot(data)
+        if fast is None and not acceptable_frames(np.frombuffer(data, np.uint8), self.extras):
+            return []
+        return fast
+
+    def _hot(self, data: bytes) -> list[FastMessage] | None:
         out, start = [], 0
         while start < len(data):
             if len(data) - start < 12 or data[start] != _STX or data[start + 2] != 0:
