@@ -145,8 +145,7 @@ class Rig:
         self.files = {}
         self.plant = self._start("plant", ["-m", "plant", "--port", "0", "--spin-us", "0"])
         self.plant_address = ("127.0.0.1", int(self._wait_line("plant", "listening on udp:").rsplit(":", 1)[1]))
-        profile = ["-m", "cProfile", "-o", os.environ["FUZZ_PROFILE"]] if "FUZZ_PROFILE" in os.environ else []
-        self._start("autopilot", [*profile, "-m", "autopilot", "--plant",
+        self._start("autopilot", ["-m", "autopilot", "--plant",
                                   f"127.0.0.1:{self.sockets['proxy'].getsockname()[1]}",
                                   "--gcs-port", str(self.sockets["gcs"].getsockname()[1]),
                                   "--api-port", str(self.sockets["api"].getsockname()[1])])

@@ -23,7 +23,7 @@ import itertools
 import math
 import re
 import struct
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -42,6 +42,8 @@ INT_RANGES = MappingProxyType({
 BLOCK = 4096  # numbers drawn from the generator at a time
 POOL = 512  # recent fresh packets a fuzzer sends again
 NEAR_US = 10_000_000  # a packet stamped this close to the current tick is restamped when reused
+KINDS = ("hostile", "several", "bit_flip", "truncated", "bad_crc", "mavlink1", "signed",
+         "random_bytes", "oversized")  # of datagram, as ``Mix`` weighs them
 
 
 class Draws:
@@ -136,9 +138,8 @@ class Mix:
 
     def kinds(self) -> tuple[tuple[str, ...], np.ndarray]:
         """(kind names, their probabilities)."""
-        names = tuple(f.name for f in fields(self))[:9]
-        weights = np.array([getattr(self, n) for n in names], dtype=float)
-        return names, weights / weights.sum()
+        weights = np.array([getattr(self, n) for n in KINDS], dtype=float)
+        return KINDS, weights / weights.sum()
 
 
 def hostile_float(rng: Draws, scale: float = 10.0) -> float:
