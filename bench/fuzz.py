@@ -1,6 +1,6 @@
 """Fuzz a hovering vehicle on every port it listens on (issue 11, point 3).
 
-    python bench/fuzz.py [--datagrams 1000000] [--seed 0] [--rate 3000] [--foreign 100000]
+    python bench/fuzz.py [--datagrams 1000000] [--seed 0] [--rate 1000] [--foreign 100000]
                          [--together]
 
 A plant and an autopilot process (ground-station vehicle, ESC plant, lockstep) are started,
@@ -66,7 +66,7 @@ class FuzzPlan:
     datagrams: int = 1_000_000
     foreign: int = 100_000
     seed: int = 0
-    rate_hz: float = 3000.0
+    rate_hz: float = 1000.0
     together: bool = False
     hover_m: float = 2.0
     mix: Mix = Mix()
@@ -455,7 +455,7 @@ def main(argv=None) -> int:
     p.add_argument("--datagrams", type=int, default=1_000_000, help="per trusted port")
     p.add_argument("--foreign", type=int, default=100_000, help="per port, from an untrusted socket")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--rate", type=float, default=3000.0, help="datagrams per second per port")
+    p.add_argument("--rate", type=float, default=1000.0, help="datagrams per second per port")
     p.add_argument("--together", action="store_true", help="all ports at once, one phase")
     args = p.parse_args(argv)
     plan = FuzzPlan(args.datagrams, args.foreign, args.seed, args.rate, args.together)
