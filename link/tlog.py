@@ -12,16 +12,17 @@ Records are collected in a user-space buffer and handed to the operating system 
 ``os.write`` per flush. A flush happens
 
 * on :meth:`TlogWriter.write`, when the oldest record still in the buffer is ``flush_interval_s``
-  (default 0.05 s) old or more, or the buffer holds ``max_buffer_bytes`` (default 64 KiB);
+  (default 0.025 s) old or more, or the buffer holds ``max_buffer_bytes`` (default 64 KiB);
 * on :meth:`TlogWriter.flush_if_due` under the same rule (call it from an idle loop), and
 * unconditionally on :meth:`TlogWriter.flush` and :meth:`TlogWriter.close`.
 
 Data handed to the OS survives the death of the process (SIGKILL included; not a power cut,
 which would need ``fsync``). So a SIGKILL loses only records younger than
 ``flush_interval_s`` plus the longest gap between two calls of ``write``/``flush_if_due``:
-with the default 0.05 s interval and a caller that writes or polls at least every 50 ms
+with the default 0.025 s interval and a caller that writes or polls at least every 50 ms
 (the ground-station logger polls every 20 ms; a control loop writes every tick), at most the
-last 100 ms are lost. Whole records are written, so a killed writer leaves at most one
+last 75 ms are lost (``bench/faults.py`` measures it on autopilots killed at random moments;
+with the former 0.05 s one of 50 kills on a loaded host lost 101 ms). Whole records are written, so a killed writer leaves at most one
 partial record at the very end (only if the OS itself cut a write short), which readers skip.
 
 The writer is not thread-safe: give each thread its own, or serialise the calls.
@@ -56,7 +57,7 @@ class TlogWriter:
     flush policy; ``flush_interval_s`` and ``max_buffer_bytes`` tune it.
     """
 
-    def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 0.05,
+    def __init__(self, path: str | os.PathLike, *, flush_interval_s: float = 0.025,
                  max_buffer_bytes: int = 64 * 1024) -> None:
         if flush_interval_s < 0:
             raise ValueError(f"flush_interval_s must be >= 0, got {flush_interval_s}")
