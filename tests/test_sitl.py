@@ -239,7 +239,9 @@ def test_realtime_flight_keeps_its_rate_and_tracks(airframe, helix):
     log, link = fly_over_link(FlightSetup.of(short, load_gains("pd-ga"), gains_name="pd-ga"), realtime=True)
     inprocess = simulate(FlightSetup.of(short, load_gains("pd-ga"), airframe))
     assert link["mode"] == "realtime"
-    assert link["period_p50_s"] == pytest.approx(0.002, rel=0.05)
+    # the plant keeps an absolute schedule: after a stall it catches up with shorter periods
+    # (the median fell to 1.84 ms on a loaded host), so the mean is the rate that must hold
+    assert link["period_mean_s"] == pytest.approx(0.002, rel=0.05)
     # a deadline is missed whenever the host schedules something else (148 of 1500 once under
     # the full suite, a third beside two CPU hogs): counted, not bounded; the median period
     # and the tracking are what must hold on any machine

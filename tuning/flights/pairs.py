@@ -164,7 +164,8 @@ def link_statistics(plant: dict, ap: dict, realtime: bool, ticks: int) -> dict:
         if periods.size:
             nominal = float(np.median(periods))
             jitter = np.abs(periods - nominal)
-            out.update({"period_p50_s": nominal, "jitter_p50_s": float(np.percentile(jitter, 50)),
+            out.update({"period_p50_s": nominal, "period_mean_s": float(periods.mean()),
+                        "jitter_p50_s": float(np.percentile(jitter, 50)),
                         "jitter_p99_s": float(np.percentile(jitter, 99)),
                         "jitter_max_s": float(jitter.max()),
                         "missed_deadlines": int((periods > 1.5 * nominal).sum())})
