@@ -1,7 +1,7 @@
 """Fuzz a hovering vehicle on every port it listens on (issue 11, point 3).
 
     python bench/fuzz.py [--datagrams 1000000] [--seed 0] [--rate 1000] [--foreign 100000]
-                         [--together]
+                         [--together] [--max-queued BYTES]
 
 A plant and an autopilot process (ground-station vehicle, ESC plant, lockstep) are started,
 armed and taken off to 2 m through a ground-station socket; then ``link.fuzz`` datagrams go to:
@@ -23,7 +23,9 @@ autopilot as the proxy saw them and the ticks the plant flew without its autopil
 (lost), the largest gap between HEARTBEATs on the ground-station sockets, the largest distance
 from the hover point (the true position, read from the ODOMETRY the proxy forwards), datagrams
 the kernel dropped at the receiving socket (it was not read fast enough) and the rate. The
-totals row holds the processes' own tick counts from their last lines.
+totals row holds the processes' own tick counts from their last lines. With ``--max-queued``
+the fuzzer waits while a receiving socket holds more than that many bytes: it then measures
+robustness at the rate the vehicle reads, not how it sheds an overload.
 """
 
 from __future__ import annotations
@@ -60,8 +62,10 @@ INTRUDER_MIX = Mix(hostile=0.5, several=0.1)
 @dataclass(frozen=True)
 class FuzzPlan:
     """What to send: datagrams per trusted port, per port from the foreign socket, the seed, the
-    rate per fuzzed port (datagrams/s), one phase per port or all at once, the hover height (m)
-    and the kinds of datagram (``link.fuzz.Mix``)."""
+    rate per fuzzed port (datagrams/s), one phase per port or all at once, the hover height (m),
+    the kinds of datagram (``link.fuzz.Mix``) and, for flow control, the most bytes a receiving
+    socket may hold before the fuzzer waits for the process to read them (None: the rate
+    alone, overloading a vehicle that cannot keep up: the kernel drops what overflows)."""
 
     datagrams: int = 1_000_000
     foreign: int = 100_000
@@ -70,6 +74,7 @@ class FuzzPlan:
     together: bool = False
     hover_m: float = 2.0
     mix: Mix = Mix()
+    max_queued: int | None = None
 
 
 @dataclass
@@ -108,14 +113,15 @@ class Result:
     stderr: dict
 
 
-def udp_drops(port: int) -> int:
-    """Datagrams the kernel dropped at the local UDP socket on ``port`` (/proc/net/udp)."""
-    total = 0
+def udp_sockets() -> dict[int, tuple[int, int]]:
+    """{local port: (bytes queued, datagrams dropped)} of the host's UDP sockets (/proc/net/udp)."""
+    out: dict[int, tuple[int, int]] = {}
     for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
         parts = line.split()
-        if int(parts[1].split(":")[1], 16) == port:
-            total += int(parts[-1])
-    return total
+        port = int(parts[1].split(":")[1], 16)
+        queued, drops = out.get(port, (0, 0))
+        out[port] = (queued + int(parts[4].split(":")[1], 16), drops + int(parts[-1]))
+    return out
 
 
 def cpu_seconds(pid: int) -> float:
@@ -299,7 +305,8 @@ class Rig:
     def fuzz(self, ports: tuple[str, ...], plan: FuzzPlan, names: tuple[str, ...]) -> Phase:
         """One phase: ``plan.datagrams`` to each of ``ports`` (``plan.foreign`` to each of the
         four from the untrusted socket for 'foreign'), at ``plan.rate_hz`` for the largest
-        count, the others spread over the same time."""
+        count, the others spread over the same time (with ``plan.max_queued``: never more
+        queued at the receiving socket)."""
         phase = self.phase = Phase(ports)
         targets = []
         for i, port in enumerate(ports):
@@ -315,7 +322,8 @@ class Rig:
             targets.append((port, Fuzzer(grammar, plan.seed * 100 + PORTS.index(port), plan.mix),
                             plan.datagrams))
         receivers = self._receiving_ports()
-        drops0 = {port: udp_drops(p) for port, p in receivers.items()}
+        sockets0 = udp_sockets()
+        drops0 = {port: sockets0.get(p, (0, 0))[1] for port, p in receivers.items()}
         errors0 = {name: len(self.text(name, "err")) for name in self.procs}
         cpu0 = {name: cpu_seconds(p.pid) for name, p in self.procs.items()}
         cpu0["rig"] = time.process_time()
@@ -324,11 +332,20 @@ class Rig:
         interval = {name: duration_s / total for name, _, total in targets}
         start = time.monotonic()
         due = {name: start for name, _, _ in targets}
+        full: set[str] = set()  # receivers holding more than plan.max_queued
+        checked = 0.0
         while any(sent[name] < total for name, _, total in targets):
             if any(p.poll() is not None for p in self.procs.values()):
                 break
             now = time.monotonic()
+            if plan.max_queued is not None and now - checked > 0.01:
+                checked, queues = now, udp_sockets()
+                full = {port for port, p in receivers.items()
+                        if queues.get(p, (0, 0))[0] > plan.max_queued}
             for name, fuzzer, total in targets:
+                if name.split(":")[-1] in full:
+                    due[name] = max(due[name], now + interval[name])  # wait for the reader
+                    continue
                 burst = 0
                 while sent[name] < total and due[name] <= now and burst < 20:
                     _, data = fuzzer.datagram(max(self.now_us, 0))
@@ -347,7 +364,9 @@ class Rig:
             phase.cpu_s = {name: cpu_seconds(p.pid) - cpu0[name] for name, p in self.procs.items()}
         phase.cpu_s["rig"] = time.process_time() - cpu0["rig"]
         phase.tracebacks = sum(bad_lines(self.text(name, "err")[errors0[name]:]) for name in self.procs)
-        phase.drops_by_port = {port: udp_drops(p) - drops0[port] for port, p in receivers.items()}
+        sockets1 = udp_sockets()
+        phase.drops_by_port = {port: sockets1.get(p, (0, 0))[1] - drops0[port]
+                               for port, p in receivers.items()}
         phase.kernel_drops = sum(phase.drops_by_port.values())
         for name, fuzzer, _ in targets:
             for kind, n in fuzzer.counts.items():
@@ -457,8 +476,11 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--rate", type=float, default=1000.0, help="datagrams per second per port")
     p.add_argument("--together", action="store_true", help="all ports at once, one phase")
+    p.add_argument("--max-queued", type=int, metavar="BYTES",
+                   help="flow control: wait while a receiving socket holds more than this")
     args = p.parse_args(argv)
-    plan = FuzzPlan(args.datagrams, args.foreign, args.seed, args.rate, args.together)
+    plan = FuzzPlan(args.datagrams, args.foreign, args.seed, args.rate, args.together,
+                    max_queued=args.max_queued)
     with tempfile.TemporaryDirectory(prefix="fuzz-") as workdir:
         t0 = time.monotonic()
         result = run(plan, Path(workdir))

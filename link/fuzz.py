@@ -1,13 +1,13 @@
 """A seeded MAVLink fuzzer: hostile datagrams for the ports of the plant and the autopilot.
 
-``Fuzzer(grammar, seed).datagram(now_us)`` draws one datagram from ``numpy.random.default_rng(seed)``
-(through ``Draws``, which takes its numbers in blocks: a numpy call costs microseconds here, a
-datagram should cost tens): the same seed and the same sequence of ``now_us`` give the same
-datagrams. What a datagram is
-(``Mix``): one valid MAVLink 2 packet with hostile fields and a correct checksum, several of them
-back to back, such a packet with bit flips, truncated, with a bad checksum, as a MAVLink 1 frame,
-signed with a random signature, random bytes, or an oversized datagram (up to 65507 bytes, the
-largest UDP datagram) of packets or junk.
+``Fuzzer(grammar, seed).datagram(now_us)`` draws one datagram from
+``numpy.random.default_rng(seed)`` (through ``Draws``, which takes its numbers in blocks: a
+numpy call costs microseconds, a datagram should cost tens): the same seed and the same
+sequence of ``now_us`` give the same datagrams. What a datagram is (``Mix``): one valid MAVLink 2
+packet with hostile fields and a correct checksum, several of them back to back, such a packet
+with bit flips, truncated, with a bad checksum, as a MAVLink 1 frame, signed with a random
+signature, random bytes, or an oversized datagram (up to 65507 bytes, the largest UDP
+datagram) of junk, of packets padded with junk or of packets tiled over it.
 
 The grammars (``link.fuzz_grammars``) say which packets a port handles and make them hostile by
 construction: everything a trusted sender can put in them must be refused, ignored or be

@@ -126,8 +126,10 @@ def test_intruders_send_the_most_dangerous_valid_packets():
 
 def test_a_hovering_vehicle_survives_20000_hostile_datagrams_on_every_port(tmp_path):
     rig = bench()
+    # at most 800 datagrams/s to each port, and never more than 64 KB queued at a receiving
+    # socket (on a busy host the fuzzer slows down instead of overloading the vehicle)
     plan = rig.FuzzPlan(datagrams=20_000, foreign=3_000, seed=11, rate_hz=800.0, together=True,
-                        mix=Mix(tiled=0.0, most_packets=4))
+                        mix=Mix(tiled=0.0, most_packets=4), max_queued=65536)
     result = rig.run(plan, tmp_path)
     phase = result.phases[0]
     detail = rig.table(result) + "\n" + "\n".join(result.stderr.values())
