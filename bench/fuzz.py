@@ -48,11 +48,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import HotPath  # noqa: E402
-from link.fuzz import Fuzzer, Mix  # noqa: E402
-from link.fuzz_grammars import AutopilotPlantPort, GroundStationPort, Intruder, PlantPort  # noqa: E402
+from link.fastcodec import HotPath
+from link.fuzz import Fuzzer, Mix
+from link.fuzz_grammars import AutopilotPlantPort, GroundStationPort, Intruder, PlantPort
 
 PORTS = ("plant", "autopilot", "gcs", "api", "foreign")
 TICK_US = 2000  # 500 Hz control

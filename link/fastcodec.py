@@ -46,7 +46,7 @@ class FastMessage:
 
     __slots__ = ("_layout", "_values")
 
-    def __init__(self, layout: "_Layout", values: tuple) -> None:
+    def __init__(self, layout: _Layout, values: tuple) -> None:
         self._layout = layout
         self._values = values
 

@@ -184,7 +184,7 @@ class Layout:
     tokens: tuple[tuple[str, int, str], ...]
 
     @classmethod
-    def of(cls, msg_cls: type) -> "Layout":
+    def of(cls, msg_cls: type) -> Layout:
         found = re.findall(r"(\d*)([a-zA-Z?])", msg_cls.unpacker.format[1:])
         return cls(msg_cls, tuple((name, int(count or 1), code) for name, (count, code)
                                   in zip(msg_cls.ordered_fieldnames, found)))
@@ -311,12 +311,12 @@ class Fuzzer:
         if kind == "signed":
             return kind, self.packet(now_us, signed=True)
         if kind == "random_bytes":
-            return kind, self._junk((rng.integers(1, 300)))
+            return kind, self._junk(rng.integers(1, 300))
         if kind == "oversized":
             return kind, self._oversized(now_us)
         data = bytearray(self.packet(now_us))
         if kind == "bit_flip":
-            for _ in range((rng.integers(1, 4))):
+            for _ in range(rng.integers(1, 4)):
                 bit = (rng.integers(len(data) * 8))
                 data[bit // 8] ^= 1 << (bit % 8)
         elif kind == "truncated":

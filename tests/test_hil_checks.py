@@ -75,7 +75,7 @@ def test_any_mode_is_valid_and_only_the_armed_bit_is_read():
     for mode in (0, ARMED, 255, 1):
         packet = actuators(mode=mode)
         assert both_paths(packet) == (VALID, VALID)
-        stamp, command, armed = HotPath(mavlink.MAVLink(None)).actuators(packet)
+        _, command, armed = HotPath(mavlink.MAVLink(None)).actuators(packet)
         assert armed == bool(mode & ARMED) and command.sum() == (2.0 if mode & ARMED else 0.0)
 
 
@@ -200,7 +200,7 @@ def test_the_writers_stay_inside_the_ranges():
             sensor_msg.pressure_alt, sensor_msg.temperature] == [160.0, -160.0, 35.0, 16.0, 10.0, 32000.0, -60.0]
     packet = hot.actuator_packet(4000, np.array([2000.0, -INF, NAN, 3.0]), True, True)
     stamp, command, armed = hot.actuators(packet)  # bounded, so the plant flies it
-    assert command.tolist() == [1000.0, -1000.0, 0.0, 3.0]
+    assert (stamp, armed) == (4000, True) and command.tolist() == [1000.0, -1000.0, 0.0, 3.0]
     assert hil.sendable_state(np.r_[np.zeros(6), 1.0, np.zeros(14)]) == VALID
     assert hil.sendable_state(np.r_[1e39, np.zeros(5), 1.0, np.zeros(14)]) == NOT_FINITE  # inf in float32
     assert hil.sendable_state(np.r_[np.zeros(6), 1.0, np.zeros(4), 2e6, np.zeros(9)]) == OUT_OF_RANGE
@@ -243,7 +243,7 @@ class InjectingRelay:
         while self.running:
             try:
                 data, sender = self.sock.recvfrom(65535)
-            except socket.timeout:
+            except TimeoutError:
                 continue
             except OSError:
                 return
