@@ -138,9 +138,8 @@ def bad_lines(text: str) -> int:
 class Rig:
     """The two processes, the proxy and the ground-station sockets, in one event loop."""
 
-    def __init__(self, workdir: Path, seed: int) -> None:
+    def __init__(self, workdir: Path) -> None:
         self.dir = Path(workdir)
-        self.seed = seed
         self.sockets = {}
         for name in ("proxy", "gcs", "api", "foreign"):
             s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -189,8 +188,6 @@ class Rig:
                 break
             time.sleep(0.02)
         raise RuntimeError(f"{name} did not print {marker!r}: {self.text(name, 'err')}")
-
-    # -- the event loop -----------------------------------------------------------------------
 
     def pump(self, timeout_s: float) -> None:
         """Serve every socket once (waiting up to ``timeout_s``), and the keep-alive."""
@@ -273,8 +270,6 @@ class Rig:
             if self.phase is not None and last is not None:
                 self.phase.max_gap_s = max(self.phase.max_gap_s, now - last)
             self.beats[link] = now
-
-    # -- the flight ---------------------------------------------------------------------------
 
     def until(self, condition, timeout_s: float, what: str) -> None:
         """Pump until ``condition()`` holds; RuntimeError with the processes' output after
@@ -427,7 +422,7 @@ def parameter_names() -> tuple[str, ...]:
 
 def run(plan: FuzzPlan, workdir: Path) -> Result:
     """Fly the vehicle, fuzz it as ``plan`` says, stop it; the measurements."""
-    rig = Rig(workdir, plan.seed)
+    rig = Rig(workdir)
     try:
         rig.take_off(plan.hover_m)
         names = parameter_names()
