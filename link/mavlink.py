@@ -128,8 +128,11 @@ class UdpEndpoint:
                 if not carries_key(one):
                     self.tap.write(one)
 
-    def receive_datagrams(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list[bytes]:
-        """Raw datagrams that arrive within ``timeout_s`` (at least one, or none).
+    def receive_datagrams(self, timeout_s: float = 0.0, spin_s: float = 0.0,
+                          max_datagrams: int | None = None) -> list[bytes]:
+        """Raw datagrams that arrive within ``timeout_s`` (at least one, or none); at most
+        ``max_datagrams`` are read per call (the rest wait in the socket), so a flood cannot
+        hold the caller's loop.
 
         ``spin_s`` > 0 first polls the socket for that long (yielding the CPU between polls)
         before sleeping in ``select``: a lockstep partner usually answers within a few hundred
@@ -152,7 +155,9 @@ class UdpEndpoint:
             if not ready:
                 return []
         out = []
-        while True:
+        budget = -1 if max_datagrams is None else max_datagrams
+        while budget != 0:
+            budget -= 1
             if first is not None:
                 (data, sender), first = first, None
             else:
@@ -218,9 +223,11 @@ class UdpEndpoint:
             out.append(msg)
         return out
 
-    def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0) -> list:
+    def receive(self, timeout_s: float = 0.0, spin_s: float = 0.0,
+                max_datagrams: int | None = None) -> list:
         """Messages that arrive within ``timeout_s`` (see ``receive_datagrams``)."""
-        return [msg for data in self.receive_datagrams(timeout_s, spin_s) for msg in self.parse(data)]
+        return [msg for data in self.receive_datagrams(timeout_s, spin_s, max_datagrams)
+                for msg in self.parse(data)]
 
     def close(self) -> None:
         self.sock.close()

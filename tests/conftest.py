@@ -26,3 +26,15 @@ def short_helix_file(tmp_path) -> Path:
     data = yaml.safe_load(helix.read_text())
     path.write_text(yaml.safe_dump({**data, "name": "helix-1s", "duration_s": 1.0}))
     return path
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Every kernel a plant or autopilot runs, compiled into numba's on-disk cache before the
+    first test: on a fresh clone the first processes would otherwise each compile for seconds,
+    and tests waiting for their first lines would measure the compiler, not the vehicle."""
+    import gc
+
+    from tuning.flights.template import warm_template
+    warm_template()
+    gc.unfreeze()  # the template freezes its objects for forked children; tests fork no template

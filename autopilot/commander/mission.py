@@ -28,6 +28,7 @@ NAV_KINDS = MappingProxyType({mavlink.MAV_CMD_NAV_WAYPOINT: "goto", mavlink.MAV_
              mavlink.MAV_CMD_NAV_LOITER_TIME: "goto", mavlink.MAV_CMD_NAV_TAKEOFF: "takeoff",
              mavlink.MAV_CMD_NAV_LAND: "land", mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "rtl"})
 LAST_NAV_COMMAND = 95  # MAV_CMD_NAV_LAST: ids below are navigation commands
+UNUSED_INT = 2**31 - 1  # MISSION_ITEM_INT's x, y for "unused"
 LOCAL_LIMIT_M = 10_000.0  # the farthest a local coordinate or an altitude may be, m
 MAX_SPEED_M_S = 100.0
 INVALID_PARAM = MappingProxyType({1: mavlink.MAV_MISSION_INVALID_PARAM1, 2: mavlink.MAV_MISSION_INVALID_PARAM2,
@@ -66,8 +67,9 @@ class MissionItem:
                 self.autocontinue, self.param1, self.param2, self.param3, self.param4)
         if as_int:
             scale = 1e4 if self.frame in LOCAL_FRAMES else 1e7
-            return mavlink.MAVLink_mission_item_int_message(
-                *args, int(round(self.x * scale)), int(round(self.y * scale)), self.z, 0)
+            x, y = (int(round(v * scale)) if math.isfinite(v) and abs(v * scale) < UNUSED_INT
+                    else UNUSED_INT for v in (self.x, self.y))  # NaN (unused) or what int32 cannot hold
+            return mavlink.MAVLink_mission_item_int_message(*args, x, y, self.z, 0)
         return mavlink.MAVLink_mission_item_message(*args, self.x, self.y, self.z, 0)
 
     def check(self) -> int:

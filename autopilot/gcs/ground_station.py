@@ -45,6 +45,8 @@ API_RATES_HZ = MappingProxyType({**GCS_RATES_HZ, M.MAVLINK_MSG_ID_ATTITUDE: 30.0
                 M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 30.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
                 M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 30.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0})
 SENSOR_STALE_S = 0.5
+DATAGRAMS_PER_PASS, MESSAGES_PER_PASS = 32, 64  # per link and pass of the autopilot loop (<= 5 ms)
+PARAMS_PER_PASS = 8  # PARAM_VALUEs of a PARAM_REQUEST_LIST sent per pass (about 1600/s)
 COMPONENT_ID = 1
 FTP_ACK, FTP_NAK, FTP_OPEN_READ_ONLY, FTP_TERMINATE, FTP_RESET = 128, 129, 4, 1, 2
 FTP_ERR_UNKNOWN_COMMAND, FTP_ERR_FILE_NOT_FOUND = 7, 10
@@ -89,6 +91,7 @@ class GroundStationLink:
         self.transfer = transfer
         self.interval_s = {mid: 1.0 / hz for mid, hz in config.rates_hz.items()}
         self.foreign_reported = False
+        self.param_cursor: int | None = None  # the next PARAM_VALUE of a PARAM_REQUEST_LIST
         # staggered first sends so the streams do not all fall due together
         self.next_s = {mid: now_s + 0.001 * i for i, mid in enumerate(self.interval_s)}
 
@@ -170,7 +173,9 @@ class GroundStations:
             self.odometry, self.odometry_s = odometry, now_s
         self.view = None
         for link in self.links:
-            for msg in link.endpoint.receive(0.0):
+            # a bounded share per pass: a flood waits in the socket (the kernel drops the
+            # excess) while the streams that are due, HEARTBEAT first, still go out
+            for msg in link.endpoint.receive(0.0, max_datagrams=DATAGRAMS_PER_PASS)[:MESSAGES_PER_PASS]:
                 try:
                     self._dispatch(link, msg, now_s)
                 except Exception as exc:  # a malformed request must not take the vehicle down
@@ -185,6 +190,11 @@ class GroundStations:
                 link.foreign_reported = True
             for reply in link.transfer.poll(now_s):
                 link.send(reply)
+            if link.param_cursor is not None:
+                stop = min(link.param_cursor + PARAMS_PER_PASS, len(self.params))
+                for spec in self.params.specs[link.param_cursor:stop]:
+                    link.send(self._param_value(spec.name))
+                link.param_cursor = stop if stop < len(self.params) else None
         self.commander.supervise(now_s)
         self._forward_events()
         state = (self.commander.armed, self.commander.mode)
@@ -309,8 +319,7 @@ class GroundStations:
     def _parameter(self, link: GroundStationLink, msg) -> None:
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
-            for spec in self.params.specs:
-                link.send(self._param_value(spec.name))
+            link.param_cursor = 0  # streamed by poll; a repeated request restarts, never queues
         elif kind == "PARAM_REQUEST_READ":
             # the spec: index -1 names the parameter by its id; any other index is the index
             if 0 <= msg.param_index < len(self.params):
