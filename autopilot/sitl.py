@@ -223,7 +223,11 @@ class AutopilotProcess:
                     reported = lost = False
             elif self.stats["ticks"]:
                 silent_s = now - last_heard
-                if self.exit_after_s is not None and silent_s > self.exit_after_s:
+                # a scenario flight ends with its plant: at once when the plant's port is
+                # closed (its probe answered ICMP), else after exit_after_s of silence (a
+                # plant stalled on a loaded host is waited for that long)
+                if self.exit_after_s is not None and (
+                        silent_s > self.exit_after_s or (self.plant.peer_gone and silent_s > 0.1)):
                     break
                 if silent_s >= self.dead_after_s and not reported:
                     reported = True

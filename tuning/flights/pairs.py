@@ -44,7 +44,7 @@ def _run_spawned(setup: FlightSetup, workdir: Path, timeout_s: float, realtime: 
                                                     log_path=workdir / "plant.npz"), airframe)
     autopilot_args = setup.autopilot_arguments(gains, model, workdir / "autopilot.npz")
     t0 = time.perf_counter()
-    with ProcessPair(plant_args, autopilot_args + ["--exit-after-s", "0.5"]) as pair:
+    with ProcessPair(plant_args, autopilot_args + ["--exit-after-s", "5"]) as pair:
         start_s = time.perf_counter() - t0
         try:
             results = pair.wait(timeout_s)
