@@ -323,8 +323,10 @@ class HotPath:
         self.odometry(sample)
         answer = self.actuator_packet(0, np.zeros(4), True, True)
         self.actuators(answer)
-        for msg in FastCodec().decode_all(sample + answer):  # the checks of the slow path
+        codec = FastCodec()
+        for msg in codec.decode_all(sample + answer):  # the checks of the slow path
             problem(msg)
+        codec.decode_all(sample[:-1])  # a truncated packet: the frame search
         sendable_state(np.r_[odometry, np.zeros(8)])
         self.mav.seq = seq
 

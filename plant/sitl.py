@@ -53,7 +53,7 @@ from plant.motors import trim_integral
 from plant.sensors import EARTH_FIELD_NED_GAUSS, barometer, imu
 from plant.state import initial_state
 from plant.vehicle import Plant
-from plant.wind import Wind, WindParams
+from plant.wind import Wind, WindParams, warm_up_gusts
 
 DIVERGED = 1e5  # m, m/s: a state this far out is a crashed simulation, not a flight
 
@@ -156,6 +156,7 @@ class PlantProcess:
                         actuator=self.config.actuator, state=self.plant.state.copy())
         scratch.step(np.zeros(4), 1)
         imu(self.plant.state[0], np.zeros(6), self.params, EARTH_FIELD_NED_GAUSS, self.imu)
+        warm_up_gusts()
         self.link.hot.warm_up()
 
     def _report_senders(self) -> None:

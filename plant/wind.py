@@ -68,6 +68,12 @@ class Wind:
         return out + self._mean
 
 
+def warm_up_gusts() -> None:
+    """Load the compiled gust recursion (numba's cache) before a flight needs it: the first
+    gusty draw would otherwise compile mid-flight, late for a real-time tick."""
+    _recurse(np.zeros((1, 6)), 0.5, np.zeros(6), np.empty((1, 6)))
+
+
 @kernel
 def _recurse(drive: np.ndarray, decay: float, start: np.ndarray, out: np.ndarray) -> None:
     """out[k] = decay * out[k - 1] + drive[k], from out[-1] = start (the OU step above)."""

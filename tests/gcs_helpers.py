@@ -104,50 +104,94 @@ class Vehicle:
         self.close()
 
 
-def connect(port: int, timeout_s: float = 20.0):
+def connect(port: int, vehicle: Vehicle | None = None, timeout_s: float = 60.0,
+            key: bytes | None = None):
     """A pymavlink GCS listening on ``port``, once the vehicle's first HEARTBEAT arrived.
 
-    ``conn.texts`` collects every STATUSTEXT's text, ``conn.reached`` every reached item.
+    ``conn.texts`` collects every STATUSTEXT's text, ``conn.reached`` every reached item and
+    ``conn.vehicle_ms`` the newest ``time_boot_ms`` (the vehicle's simulated clock). With
+    ``key`` the connection signs what it sends and verifies what it hears. ``timeout_s`` is a
+    bound, not a wait: the first HEARTBEAT usually comes within a second, later on a host busy
+    with other tests; a timeout says what ``vehicle``'s processes printed.
     """
     conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
                                       source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER)
+    if key is not None:
+        conn.setup_signing(key, sign_outgoing=True)
     conn.texts = []
     conn.reached = []
+    conn.vehicle_ms = 0
     conn.message_hooks.append(_collect)
     hb = conn.wait_heartbeat(timeout=timeout_s)
     if hb is None:
         conn.close()
-        raise TimeoutError(f"no HEARTBEAT on udp:{port} within {timeout_s} s")
+        said = "" if vehicle is None else f":\n{vehicle.output()}"
+        raise TimeoutError(f"no HEARTBEAT on udp:{port} within {timeout_s} s{said}")
     return conn
 
 
 def _collect(conn, msg) -> None:
-    """Keep every STATUSTEXT (``conn.texts``) and MISSION_ITEM_REACHED (``conn.reached``)."""
+    """Keep every STATUSTEXT (``conn.texts``) and MISSION_ITEM_REACHED (``conn.reached``), and
+    the vehicle's clock (``conn.vehicle_ms``)."""
     kind = msg.get_type()
     if kind == "STATUSTEXT":
         conn.texts.append(msg.text)
     elif kind == "MISSION_ITEM_REACHED":
         conn.reached.append(msg.seq)
+    stamp = getattr(msg, "time_boot_ms", None)
+    if stamp is not None and msg.get_srcComponent() == 1:
+        conn.vehicle_ms = max(conn.vehicle_ms, stamp)
 
 
-def recv(conn, kinds, timeout_s: float, condition=lambda m: True, keepalive=None):
+# a wait counted in the vehicle's time still ends when that clock stops (a wedged vehicle):
+# after this many wall-clock seconds per simulated second, plus a start
+WALL_PER_VEHICLE_S = 4.0
+WALL_START_S = 20.0
+
+
+def recv(conn, kinds, timeout_s: float, condition=lambda m: True, keepalive=None,
+         vehicle_clock: bool = False):
     """The first message of a type in ``kinds`` that satisfies ``condition``, or None at timeout.
 
     ``keepalive()``, if given, runs every 0.05 s meanwhile (heartbeats, offboard setpoints).
+    With ``vehicle_clock`` the timeout counts the vehicle's (simulated) time, so that a flight
+    gets the same time on a slow or busy host as on a fast one.
     """
     kinds = [kinds] if isinstance(kinds, str) else list(kinds)
-    deadline = time.monotonic() + timeout_s
+    start_ms = conn.vehicle_ms if vehicle_clock else 0
+    deadline = time.monotonic() + (WALL_START_S + WALL_PER_VEHICLE_S * timeout_s
+                                   if vehicle_clock else timeout_s)
     last_keep = 0.0
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and not (
+            vehicle_clock and conn.vehicle_ms - start_ms > timeout_s * 1000):
         if keepalive is not None and time.monotonic() - last_keep >= 0.05:
             keepalive()
             last_keep = time.monotonic()
         wait = max(0.005, deadline - time.monotonic())
         msg = conn.recv_match(type=kinds, blocking=True,
-                              timeout=min(wait, 0.05) if keepalive is not None else wait)
+                              timeout=min(wait, 0.05) if keepalive or vehicle_clock else wait)
         if msg is not None and condition(msg):
             return msg
     return None
+
+
+class LinkClock:
+    """Time since it was made, on the lesser of the wall clock and the vehicle's clock: how the
+    vehicle counts a silent peer (``autopilot.commander.failsafes``), so a timeout measured
+    with it is the same on a fast host (wall clock the lesser) and a busy one (vehicle time)."""
+
+    def __init__(self, conn) -> None:
+        self.conn = conn
+        self.wall_s = time.monotonic()
+        self.vehicle_ms = conn.vehicle_ms
+
+    def elapsed_s(self) -> float:
+        return min(time.monotonic() - self.wall_s, (self.conn.vehicle_ms - self.vehicle_ms) / 1000)
+
+
+def hold(conn, seconds: float, keepalive=None) -> None:
+    """Let ``seconds`` of the vehicle's time pass (reading, so forgetting, what arrives)."""
+    recv(conn, "LOCAL_POSITION_NED", seconds, lambda m: False, keepalive, vehicle_clock=True)
 
 
 def command_long(conn, command: int, *params: float, timeout_s: float = 1.0):
@@ -175,8 +219,9 @@ def position(conn, timeout_s: float = 2.0):
 
 
 def fly_until(conn, condition, timeout_s: float, keepalive=None):
-    """The first LOCAL_POSITION_NED that satisfies ``condition`` (None at timeout)."""
-    return recv(conn, "LOCAL_POSITION_NED", timeout_s, condition, keepalive)
+    """The first LOCAL_POSITION_NED that satisfies ``condition`` within ``timeout_s`` of the
+    vehicle's time (None at timeout)."""
+    return recv(conn, "LOCAL_POSITION_NED", timeout_s, condition, keepalive, vehicle_clock=True)
 
 
 def upload_mission(conn, items, timeout_s: float = 5.0) -> int:

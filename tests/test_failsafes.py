@@ -16,7 +16,7 @@ SENSOR_BITS = 0x27  # gyro, accel, mag, GPS
 def test_sensor_loss_is_announced_and_lands_and_the_vehicle_logs_it(tmp_path):
     tlog = tmp_path / "vehicle.tlog"
     with Vehicle(pace=2.0, autopilot_args=("--tlog", str(tlog))) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
         healthy = recv(conn, "SYS_STATUS", 10.0,
                        lambda m: m.onboard_control_sensors_health & SENSOR_BITS == SENSOR_BITS, keep)

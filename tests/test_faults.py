@@ -54,7 +54,7 @@ def take_off(conn, keep) -> None:
 
 def test_a_plant_paused_5_s_in_lockstep_passes_no_time_and_fires_no_failsafe(tmp_path):
     with Vehicle(pace=2.0, actuator="esc") as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
         healthy(conn, keep)
         take_off(conn, keep)
@@ -65,10 +65,12 @@ def test_a_plant_paused_5_s_in_lockstep_passes_no_time_and_fires_no_failsafe(tmp
         while time.monotonic() - paused < 5.0:
             m = recv(conn, "LOCAL_POSITION_NED", 0.5, keepalive=keep)
             if m is not None and time.monotonic() - paused > 0.1:
-                seen.append((m.x, m.y, m.z))
+                seen.append((m.time_boot_ms, m.x, m.y, m.z))
         plant.send_signal(signal.SIGCONT)
-        assert len(seen) > 20 and len(set(seen)) == 1  # the state stood still: no time passed
-        moving = recv(conn, "LOCAL_POSITION_NED", 3.0, lambda m: (m.x, m.y, m.z) != seen[0], keep)
+        # the state and the vehicle's clock (simulated time) stood still: no time passed
+        assert len(seen) > 20 and len(set(seen)) == 1
+        moving = recv(conn, "LOCAL_POSITION_NED", 3.0, lambda m: (m.x, m.y, m.z) != seen[0][1:],
+                      keep)
         assert moving is not None, "the flight did not go on after SIGCONT"
         hb = recv(conn, "HEARTBEAT", 3.0, lambda m: m.get_srcComponent() == 1, keep)
         assert hb.custom_mode == LOITER  # still holding: no failsafe switched the mode
@@ -83,7 +85,7 @@ def test_a_plant_paused_past_the_timeout_is_given_up_and_both_end_with_their_log
     tlog, plant_log = tmp_path / "vehicle.tlog", tmp_path / "plant.npz"
     with Vehicle(pace=2.0, actuator="esc", plant_args=("--log", str(plant_log), "--autopilot-timeout-s", "3"),
                  autopilot_args=("--tlog", str(tlog), "--plant-timeout-s", "2")) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
         healthy(conn, keep)
         plant, autopilot = vehicle.procs["plant"], vehicle.procs["autopilot"]
@@ -108,7 +110,7 @@ def test_a_killed_process_is_reported_within_1_5_s_and_nothing_is_left(tmp_path,
     plant_args = ("--realtime",) if mode == "realtime" else ()
     with Vehicle(pace=1.0, actuator="esc", plant_args=(*plant_args, "--autopilot-timeout-s", "3"),
                  autopilot_args=("--tlog", str(tlog))) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
         healthy(conn, keep)
         recv(conn, "HEARTBEAT", rng.uniform(0.1, 1.5), lambda m: False, keep)  # a random moment

@@ -12,8 +12,8 @@ import time
 
 import pytest
 
-from gcs_helpers import (Vehicle, command_long, connect, download_mission, drain, fly_until,
-                         heartbeat, mavlink, position, recv, upload_mission)
+from gcs_helpers import (LinkClock, Vehicle, command_long, connect, download_mission, drain,
+                         fly_until, heartbeat, hold, mavlink, position, recv, upload_mission)
 from link.geo import Home, ned_to_geodetic
 
 PACE = 3.0
@@ -31,7 +31,7 @@ pytestmark = pytest.mark.timeout(120)
 def flight():
     """(vehicle processes, pymavlink connection to the GCS link) for the whole module."""
     with Vehicle(pace=PACE) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         try:
             assert position(conn, 10.0) is not None, vehicle.output()
             yield vehicle, conn
@@ -39,11 +39,12 @@ def flight():
             conn.close()
 
 
-def heartbeat_of_vehicle(conn, condition=lambda m: True, timeout_s=3.0, keepalive=None):
+def heartbeat_of_vehicle(conn, condition=lambda m: True, timeout_s=3.0, keepalive=None,
+                         vehicle_clock=False):
     """The vehicle's next HEARTBEAT (component 1, quadrotor) that satisfies ``condition``."""
     return recv(conn, "HEARTBEAT", timeout_s,
                 lambda m: m.get_srcComponent() == 1 and m.type == mavlink.MAV_TYPE_QUADROTOR
-                and condition(m), keepalive)
+                and condition(m), keepalive, vehicle_clock)
 
 
 def set_param(conn, name: str, value: float, integer: bool = False, timeout_s: float = 2.0):
@@ -60,7 +61,7 @@ def set_mode(conn, main: int, sub: int = 0, base: int = CUSTOM):
 
 def test_arming_is_denied_without_odometry():
     with Vehicle(start_plant=False) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         try:
             status = recv(conn, "SYS_STATUS", 3.0)
             assert status.onboard_control_sensors_present & 0x27 == 0x27
@@ -198,7 +199,7 @@ def test_arm_and_a_gain_change_takes_effect_at_once(flight):
     assert set_param(conn, "PD_ALT_KP", 0.0).param_value == 0.0
     assert set_param(conn, "PD_ALT_KD", 0.0).param_value == 0.0
     assert command_long(conn, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN, 2.0).result == 0
-    time.sleep(1.0)
+    hold(conn, 1.0)
     assert position(conn).z > -0.1
     assert set_param(conn, "PD_ALT_KP", 100.0).param_value == 100.0
     assert set_param(conn, "PD_ALT_KD", 20.84).param_value == pytest.approx(20.84)
@@ -207,7 +208,7 @@ def test_arm_and_a_gain_change_takes_effect_at_once(flight):
 def test_takeoff_reaches_two_metres_in_air(flight):
     _, conn = flight
     assert fly_until(conn, lambda m: m.z < -1.95, 10.0) is not None
-    time.sleep(1.0)
+    hold(conn, 1.0)
     zs = [position(conn).z for _ in range(5)]
     assert all(abs(z + 2.0) < 0.2 for z in zs), zs
     assert recv(conn, "EXTENDED_SYS_STATE", 2.0).landed_state == mavlink.MAV_LANDED_STATE_IN_AIR
@@ -222,7 +223,7 @@ def test_controller_swap_in_flight_keeps_the_hover(flight):
     assert struct.unpack("<i", struct.pack("<f", echo.param_value))[0] == 1
     pos_kp = recv(conn, "PARAM_VALUE", 1.0, lambda m: m.param_id == "POS_X_KP")
     assert pos_kp.param_value == pytest.approx(11.0)  # the smc-ga preset's position loop
-    time.sleep(1.0)
+    hold(conn, 1.0)
     zs = [position(conn).z for _ in range(5)]
     assert all(abs(z + 2.0) < 0.2 for z in zs), zs
     set_param(conn, "AP_CONTROLLER", 0, integer=True)
@@ -243,11 +244,11 @@ def test_offboard_flies_to_a_local_point_and_falls_back_to_hold(flight):
     assert heartbeat_of_vehicle(conn, lambda m: m.custom_mode == OFFBOARD, keepalive=stream) is not None
     arrived = fly_until(conn, lambda m: math.dist((m.x, m.y, m.z), target) < 0.15, 15.0, stream)
     assert arrived is not None
-    lost_at = time.monotonic()
-    hb = heartbeat_of_vehicle(conn, lambda m: m.custom_mode == LOITER, 3.0)
-    assert hb is not None and time.monotonic() - lost_at < 2.0
+    lost = LinkClock(conn)  # COM_OF_LOSS_T 0.5 s
+    hb = heartbeat_of_vehicle(conn, lambda m: m.custom_mode == LOITER, 3.0, vehicle_clock=True)
+    assert hb is not None and lost.elapsed_s() < 2.0
     assert any("Offboard setpoints lost" in t for t in conn.texts)
-    time.sleep(1.0)
+    hold(conn, 1.0)
     m = position(conn)
     assert math.dist((m.x, m.y, m.z), target) < 0.3  # holding where it was
 
@@ -272,9 +273,9 @@ def test_gcs_heartbeat_loss_holds(flight):
     assert set_mode(conn, 3).result == mavlink.MAV_RESULT_ACCEPTED  # POSCTL
     assert heartbeat_of_vehicle(conn, lambda m: m.custom_mode == 3 << 16, keepalive=lambda: heartbeat(conn))
     heartbeat(conn)
-    silent_at = time.monotonic()
-    hb = heartbeat_of_vehicle(conn, lambda m: m.custom_mode == LOITER, 4.0)
-    assert hb is not None and 0.9 < time.monotonic() - silent_at < 2.5
+    silent = LinkClock(conn)
+    hb = heartbeat_of_vehicle(conn, lambda m: m.custom_mode == LOITER, 4.0, vehicle_clock=True)
+    assert hb is not None and 0.9 < silent.elapsed_s() < 2.5
     assert any("ground station lost" in t for t in conn.texts)
     assert any("Failsafe: holding" in t for t in conn.texts)
     heartbeat(conn)
@@ -289,7 +290,7 @@ def test_land_ends_on_the_ground_disarmed(flight):
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert heartbeat_of_vehicle(conn, lambda m: m.custom_mode == LAND) is not None
     assert recv(conn, "EXTENDED_SYS_STATE", 2.0).landed_state == mavlink.MAV_LANDED_STATE_LANDING
-    hb = heartbeat_of_vehicle(conn, lambda m: not m.base_mode & ARMED, 15.0)
+    hb = heartbeat_of_vehicle(conn, lambda m: not m.base_mode & ARMED, 15.0, vehicle_clock=True)
     assert hb is not None and hb.system_status == mavlink.MAV_STATE_STANDBY
     assert abs(position(conn).z) < 0.1
     assert recv(conn, "EXTENDED_SYS_STATE", 2.0).landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND
@@ -325,14 +326,17 @@ def test_mission_from_the_ground_takes_off_flies_and_returns(flight):
     assert math.dist((home.x, home.y), (here.x, here.y)) < 0.05  # home: where it armed (landed)
     assert command_long(conn, mavlink.MAV_CMD_MISSION_START, 0, 2).result == mavlink.MAV_RESULT_ACCEPTED
     assert heartbeat_of_vehicle(conn, lambda m: m.custom_mode == MISSION) is not None
-    assert recv(conn, "MISSION_ITEM_REACHED", 15.0, lambda m: m.seq == 0) or 0 in conn.reached
+    assert recv(conn, "MISSION_ITEM_REACHED", 15.0, lambda m: m.seq == 0,
+                vehicle_clock=True) or 0 in conn.reached
     assert abs(position(conn).z + 2.0) < 0.55  # within the acceptance radius (NAV_ACC_RAD 0.5 m)
-    assert recv(conn, "MISSION_ITEM_REACHED", 15.0, lambda m: m.seq == 1) or 1 in conn.reached
+    assert recv(conn, "MISSION_ITEM_REACHED", 15.0, lambda m: m.seq == 1,
+                vehicle_clock=True) or 1 in conn.reached
     m = position(conn)
     assert math.dist((m.x, m.y, m.z), (2.0, 2.0, -2.5)) < 0.5, m
     assert recv(conn, "MISSION_CURRENT", 2.0, lambda m: m.seq == 2) is not None
-    assert recv(conn, "MISSION_ITEM_REACHED", 20.0, lambda m: m.seq == 2) or 2 in conn.reached
-    hb = heartbeat_of_vehicle(conn, lambda m: not m.base_mode & ARMED, 5.0)
+    assert recv(conn, "MISSION_ITEM_REACHED", 20.0, lambda m: m.seq == 2,
+                vehicle_clock=True) or 2 in conn.reached
+    hb = heartbeat_of_vehicle(conn, lambda m: not m.base_mode & ARMED, 5.0, vehicle_clock=True)
     assert hb is not None
     m = position(conn)
     assert math.dist((m.x, m.y), (home.x, home.y)) < 0.5 and abs(m.z) < 0.1  # home, on the ground

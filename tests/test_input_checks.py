@@ -228,7 +228,7 @@ def test_the_ground_station_may_cancel_its_upload_and_start_again():
 @pytest.fixture(scope="module")
 def vehicle():
     with Vehicle(pace=2.0) as v:
-        conn = connect(v.gcs_port)
+        conn = connect(v.gcs_port, v)
         try:
             yield v, conn
         finally:

@@ -170,7 +170,7 @@ def status_with(conn, statuses: list, fragment: str, timeout_s: float = 3.0):
 @pytest.mark.timeout(120)
 def test_a_refused_param_set_answers_the_unchanged_value_and_says_why():
     with Vehicle() as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         statuses = []
         conn.message_hooks.append(lambda c, m: m.get_type() == "STATUSTEXT"
                                   and statuses.append((m.severity, m.text)))

@@ -93,7 +93,7 @@ def test_a_policy_must_be_known_and_peer_only_needs_a_peer():
 
 def test_another_process_cannot_take_the_plant_from_its_autopilot():
     with Vehicle(pace=2.0, actuator="esc") as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         try:
             assert command_long(conn, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
             assert command_long(conn, mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, NAN, NAN, NAN,
@@ -121,7 +121,7 @@ def test_another_process_cannot_take_the_plant_from_its_autopilot():
 
 def test_a_ground_station_link_hears_only_its_configured_ground_station():
     with Vehicle(pace=2.0) as vehicle:
-        conn = connect(vehicle.gcs_port)
+        conn = connect(vehicle.gcs_port, vehicle)
         rogue = None
         try:
             line = vehicle._wait_line("autopilot", "autopilot: gcs link to udp:")

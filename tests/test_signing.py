@@ -34,7 +34,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs_helpers import Vehicle, _collect, command_long, connect, drain, mavlink, mavutil, recv
+from gcs_helpers import Vehicle, command_long, connect, drain, mavlink, recv
 from link.mavlink import UdpEndpoint
 from link.signing import (Keyring, LinkSigning, key_from_passphrase, read_key_file,
                           signing_timestamp)
@@ -72,18 +72,13 @@ def _keep_acks(conn, msg) -> None:
         conn.acks.append((msg.command, msg.result))
 
 
-def signed_connect(port: int, key: bytes, timeout_s: float = 20.0):
+def signed_connect(port: int, key: bytes, vehicle=None):
     """A pymavlink GCS on ``udpin:127.0.0.1:PORT`` that signs with ``key`` (and verifies what
     it hears), once the vehicle's first HEARTBEAT arrived. ``conn.acks`` keeps every
     (command, result) COMMAND_ACK, ``conn.texts`` every STATUSTEXT."""
-    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255,
-                                      source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER)
-    conn.setup_signing(key, sign_outgoing=True)
-    conn.texts, conn.reached, conn.acks = [], [], []
-    conn.message_hooks += [_collect, _keep_acks]
-    if conn.wait_heartbeat(timeout=timeout_s) is None:
-        conn.close()
-        raise TimeoutError(f"no HEARTBEAT on udp:{port} within {timeout_s} s")
+    conn = connect(port, vehicle, key=key)
+    conn.acks = []
+    conn.message_hooks.append(_keep_acks)
     return conn
 
 
@@ -155,7 +150,7 @@ def signed(tmp_path_factory):
     keyfile = key_file(directory, PASSPHRASE + "\n")
     with Vehicle(pace=2.0, actuator="esc",
                  autopilot_args=("--signing-key", str(keyfile), "--tlog", str(tlog))) as vehicle:
-        conn = signed_connect(vehicle.gcs_port, KEY)
+        conn = signed_connect(vehicle.gcs_port, KEY, vehicle)
         state = Signed(vehicle, conn, tlog)
         try:
             yield state
@@ -223,7 +218,7 @@ def test_a_replayed_signed_command_is_dropped_on_either_link(signed):
     assert not armed(conn)
     assert "COMMAND_LONG" in vehicle._wait_line("autopilot", "gcs link drops a replayed")
     # the stream timestamps are the vehicle's, not the link's: replayed to the API link too
-    signed.api = api = signed_connect(vehicle.api_port, KEY)
+    signed.api = api = signed_connect(vehicle.api_port, KEY, vehicle)
     api.write(captured)
     handled(api)
     assert [a for a in api.acks if a[0] == ARM] == []
@@ -318,7 +313,7 @@ def test_mavproxy_with_the_passphrase_flies_and_without_it_cannot_arm(tmp_path):
     tlog = tmp_path / "vehicle.tlog"
     with Vehicle(pace=3.0, actuator="esc",
                  autopilot_args=("--signing-key", str(keyfile), "--tlog", str(tlog))) as vehicle:
-        api = signed_connect(vehicle.api_port, KEY)  # a signed observer on the API link
+        api = signed_connect(vehicle.api_port, KEY, vehicle)  # a signed observer on the API link
         try:
             (tmp_path / "unsigned").mkdir()
             mp = MavProxy(vehicle.gcs_port, str(tmp_path / "unsigned"))
@@ -364,10 +359,10 @@ def test_api_unsigned_keeps_the_api_link_unsigned_and_the_gcs_link_signed(tmp_pa
                  autopilot_args=("--signing-key", str(keyfile), "--api-unsigned")) as vehicle:
         line = vehicle._wait_line("autopilot", "MAVLink 2 signing on")
         assert "on the gcs link(s); api unsigned (--api-unsigned)" in line
-        api = connect(vehicle.api_port)  # an unsigned client, as MAVSDK is
+        api = connect(vehicle.api_port, vehicle)  # an unsigned client, as MAVSDK is
         api.acks = []
         api.message_hooks.append(_keep_acks)
-        gcs = signed_connect(vehicle.gcs_port, KEY)
+        gcs = signed_connect(vehicle.gcs_port, KEY, vehicle)
         try:
             assert not vehicle_heartbeat(api).get_signed()
             assert vehicle_heartbeat(gcs).get_signed()
@@ -400,7 +395,7 @@ def test_quadsitl_sitl_signs_every_ground_station_link(tmp_path):
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     conn = None
     try:
-        conn = signed_connect(14550 + instance, KEY, timeout_s=60.0)
+        conn = signed_connect(14550 + instance, KEY)
         before = len(conn.acks)
         conn.write(arm_packet(packer(None)))
         handled(conn)

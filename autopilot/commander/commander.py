@@ -182,7 +182,8 @@ class VehicleCommander:
             home_version=self.home_version, gcs_lost=self.gcs_lost,
             arming_problem=self.arming_problem(),
             mission_seq=min(store.current, max(len(store) - 1, 0)), mission_total=len(store),
-            mission_state=state, origin=self._origin)
+            mission_state=state, origin=self._origin,
+            plant_time_s=self._last_t_s or 0.0)
 
     def drain_events(self) -> list[StatusText | MissionEvent]:
         """The announcements since the last call (STATUSTEXTs and mission events), oldest first."""

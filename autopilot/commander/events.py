@@ -105,7 +105,8 @@ class VehicleStatus:
     ``euler`` ZYX rad; ``landed_state`` MAV_LANDED_STATE; ``home_ned`` m (None before the first
     position) and ``home_version`` (counts every change of home); ``arming_problem`` why arming
     would be refused ('' when it would pass); ``mission_seq``/``mission_total``/``mission_state``
-    as MISSION_CURRENT reports them; ``origin`` the geodetic origin of the local NED frame.
+    as MISSION_CURRENT reports them; ``origin`` the geodetic origin of the local NED frame;
+    ``plant_time_s`` the plant (simulated) time of the last control tick, 0 before one.
     """
 
     armed: bool
@@ -122,3 +123,4 @@ class VehicleStatus:
     mission_total: int
     mission_state: int
     origin: Home
+    plant_time_s: float

@@ -147,7 +147,6 @@ class GroundStations:
     def __init__(self, links: list[tuple[LinkConfig, UdpEndpoint]], commander: VehicleCommander,
                  params: Parameters, system_id: int = 1, host=None) -> None:
         now = time.monotonic()
-        self.started_s = now
         self.commander = commander
         self.params = params
         self.system_id = system_id
@@ -224,7 +223,7 @@ class GroundStations:
             if s.armed and self.host is not None:
                 throttle = float(np.mean(self.host.controller.command[0]))
             self.view = VehicleView(
-                time_boot_ms=int((now_s - self.started_s) * 1000), odometry=s.odometry,
+                time_boot_ms=int(s.plant_time_s * 1000), odometry=s.odometry,
                 euler=s.euler, armed=s.armed, mode=s.mode, landed_state=s.landed_state,
                 critical=s.gcs_lost or not fresh, sensors_ok=fresh,
                 prearm_ok=s.armed or not s.arming_problem, home_ned=s.home_ned, throttle=throttle,

@@ -34,7 +34,8 @@ UINT16_MAX = 65535
 class VehicleView:
     """The vehicle at one instant, as the ground stations are told about it.
 
-    ``odometry``: ``[pos NED m, vel NED m/s, quat wxyz, body rates rad/s]`` or None before the
+    ``time_boot_ms``: the plant's (simulated) time, as PX4's clock is in lockstep SITL, so a
+    ground station can time a flight in the vehicle's time on any machine; ``odometry``: ``[pos NED m, vel NED m/s, quat wxyz, body rates rad/s]`` or None before the
     first; ``euler`` ZYX rad; ``home_ned`` m; ``throttle`` 0..1; ``sensors_ok``: the state
     stream is fresh; ``prearm_ok``: arming would pass its checks (or the vehicle is armed).
     """
