@@ -10,20 +10,28 @@ directions, fly bit for bit the states of a clean link and count every injected 
 from __future__ import annotations
 
 import math
-import socket
 import struct
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
+from relay import Relay
 
 from link import hil
 from link.fastcodec import FastCodec, HotPath, x25_crc
-from link.hil import (BAD_ENUM, BAD_TIME, NOT_FINITE, NOT_UNIT, OUT_OF_RANGE, UNDEFINED_BITS,
-                      VALID, WRONG_FRAME, problem)
+from link.hil import (
+    BAD_ENUM,
+    BAD_TIME,
+    NOT_FINITE,
+    NOT_UNIT,
+    OUT_OF_RANGE,
+    UNDEFINED_BITS,
+    VALID,
+    WRONG_FRAME,
+    problem,
+)
 
 NAN, INF = math.nan, math.inf
 ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
@@ -211,61 +219,32 @@ def test_the_writers_stay_inside_the_ranges():
     assert hil.gps_problem(decoded) == VALID
 
 
-class InjectingRelay:
-    """A relay on one socket between a plant and an autopilot (both trust its address) that puts
-    an invalid packet with the current stamp in front of every datagram it forwards: invalid
-    HIL_ACTUATOR_CONTROLS to the plant, invalid ODOMETRY to the autopilot (cycling through the
-    ways each can be invalid). Counts what it injected."""
+class InjectingRelay(Relay):
+    """A relay that puts an invalid packet with the current stamp in front of every datagram
+    it forwards: invalid HIL_ACTUATOR_CONTROLS to the plant, invalid ODOMETRY to the autopilot
+    (cycling through the ways each can be invalid). Counts what it injected."""
 
     BAD_CONTROLS = ((NAN, 0.5, 0.5, 0.5), (INF, INF, INF, INF), (2000.0, 0, 0, 0), (-3e38, 0, 0, 0))
 
     def __init__(self, plant_port: int) -> None:
-        self.plant = ("127.0.0.1", plant_port)
-        self.autopilot = None
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
         self.injected = {"actuators": 0, "odometry": 0}
-        self.running = True
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    @property
-    def port(self) -> int:
-        return self.sock.getsockname()[1]
+        super().__init__(plant_port)
 
     def _bad_odometry(self, stamp: int, k: int) -> bytes:
         variants = ({"position": (NAN, 0.0, -2.0)}, {"q": (0.0, 0.0, 0.0, 0.0)},
                     {"velocity": (0.0, 1e30, 0.0)}, {"frames": (8, 1)}, {"quality": 120})
         return odometry(stamp=stamp, **variants[k % len(variants)])
 
-    def _run(self) -> None:
-        while self.running:
-            try:
-                data, sender = self.sock.recvfrom(65535)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            stamp = struct.unpack_from("<Q", data, 10)[0] if len(data) >= 18 and data[0] == 0xFD else 0
-            if sender == self.plant:
-                if self.autopilot is None:
-                    continue
-                self.sock.sendto(self._bad_odometry(stamp, self.injected["odometry"]), self.autopilot)
-                self.injected["odometry"] += 1
-                self.sock.sendto(data, self.autopilot)
-            else:
-                self.autopilot = sender
-                if data[7] == mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
-                    bad = self.BAD_CONTROLS[self.injected["actuators"] % len(self.BAD_CONTROLS)]
-                    self.sock.sendto(actuators(bad, stamp), self.plant)
-                    self.injected["actuators"] += 1
-                self.sock.sendto(data, self.plant)
-
-    def close(self) -> None:
-        self.running = False
-        self.thread.join(1.0)
-        self.sock.close()
+    def forward(self, data: bytes, target) -> None:
+        stamp = struct.unpack_from("<Q", data, 10)[0] if len(data) >= 18 and data[0] == 0xFD else 0
+        if target != self.plant:
+            super().forward(self._bad_odometry(stamp, self.injected["odometry"]), target)
+            self.injected["odometry"] += 1
+        elif data[7] == mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS:
+            bad = self.BAD_CONTROLS[self.injected["actuators"] % len(self.BAD_CONTROLS)]
+            super().forward(actuators(bad, stamp), target)
+            self.injected["actuators"] += 1
+        super().forward(data, target)
 
 
 def fly(tmp_path, name: str, inject: bool) -> tuple[dict, dict, dict, str]:

@@ -4,7 +4,6 @@ import dataclasses
 import json
 import random
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -12,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from relay import Relay
 
 from autopilot.control.gains import load_gains
 from link.launch import ProcessPair
@@ -43,50 +43,20 @@ def test_lockstep_flight_matches_the_in_process_flight(airframe, helix):
     assert link["actuator_messages"] == 4000 and link["loop_latency_max_s"] == 0.0
 
 
-class LossyRelay:
-    """A UDP relay between autopilot and plant that drops datagrams at random (seeded)."""
+class LossyRelay(Relay):
+    """A relay between autopilot and plant that drops datagrams at random (seeded)."""
 
     def __init__(self, plant_port: int, drop: float, seed: int) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
-        self.plant = ("127.0.0.1", plant_port)
-        self.autopilot = None
         self.rng = random.Random(seed)
         self.drop = drop
         self.dropped = 0
-        self.running = True
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
+        super().__init__(plant_port)
 
-    @property
-    def port(self) -> int:
-        return self.sock.getsockname()[1]
-
-    def _run(self) -> None:
-        while self.running:
-            try:
-                data, sender = self.sock.recvfrom(65535)
-            except socket.timeout:
-                continue
-            except OSError:
-                return
-            if sender != self.plant:
-                self.autopilot = sender
-                target = self.plant
-            else:
-                target = self.autopilot
-            if target is None:
-                continue
-            if self.rng.random() < self.drop:
-                self.dropped += 1
-                continue
-            self.sock.sendto(data, target)
-
-    def close(self) -> None:
-        self.running = False
-        self.thread.join(1.0)
-        self.sock.close()
+    def forward(self, data: bytes, target) -> None:
+        if self.rng.random() < self.drop:
+            self.dropped += 1
+        else:
+            super().forward(data, target)
 
 
 class Lines:
