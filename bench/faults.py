@@ -7,7 +7,9 @@ autopilot writing a tlog, waits for healthy telemetry at a pymavlink ground stat
 seeded random 0.2-3 s, SIGKILLs the plant or the autopilot, and measures: how soon the survivor
 said so (its stderr), whether it failed safe (the autopilot's "sensor stream lost" STATUSTEXT)
 or ended on its own (the plant, exit 1 after --autopilot-timeout-s), processes left behind, and
-how much of the killed autopilot's tlog was lost (kill time minus its last record). Then the
+how much of the killed autopilot's tlog was lost (the span of packets its ground station heard
+that the tlog lacks; beside it the kill time minus the last record, which also counts any quiet
+spell before the kill). Then the
 issue's pauses with the default timeouts: the plant SIGSTOPped 5 s in lockstep (no failsafe,
 no simulated time) and 15 s (the autopilot gives up at 10 s; both exit 1 with their logs).
 """
@@ -15,6 +17,7 @@ no simulated time) and 15 s (the autopilot gives up at 10 s; both exit 1 with th
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import random
 import signal
@@ -28,7 +31,7 @@ from pathlib import Path
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
-from link.tlog import read_tlog  # noqa: E402
+from link.tlog import read_tlog, unrecorded_tail  # noqa: E402
 
 M = mavutil.mavlink
 SENSOR_BITS = 0x27
@@ -58,6 +61,9 @@ class Pair:
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{self.gcs_port}",
                                                source_system=255)
         self.texts: list[str] = []
+        self.heard: list[tuple[int, bytes]] = []  # (arrival us, packet) from the vehicle
+        self.conn.message_hooks.append(lambda c, m: m.get_srcSystem() == 1 and self.heard.append(
+            (time.time_ns() // 1000, m.get_msgbuf())))
 
     def _start(self, name: str, args) -> None:
         out = open(self.dir / f"{name}.log", "w")
@@ -130,7 +136,8 @@ def kill_trial(rng: random.Random, victim: str, realtime: bool) -> dict:
             text = ("sensor stream lost" if victim == "plant" else
                     "actuator stream lost" if realtime else "no answer from the autopilot")
             said = pair.said_at(survivor, text, 5.0)
-            row = {"report_s": None if said is None else said - killed_s, "tlog_lost_s": 0.0}
+            row = {"report_s": None if said is None else said - killed_s, "tlog_lost_s": 0.0,
+                   "tlog_quiet_s": 0.0}
             if victim == "plant":
                 told = pair.serve(2.0, lambda m: m.get_type() == "STATUSTEXT"
                                   and "sensor stream lost" in m.text)
@@ -139,8 +146,12 @@ def kill_trial(rng: random.Random, victim: str, realtime: bool) -> dict:
                 row["safe"] &= pair.procs["autopilot"].wait(10) == 0
             else:
                 row["safe"] = pair.procs["plant"].wait(10) == 1  # ended on its own
+                while pair.conn.recv_match(blocking=False) is not None:
+                    pass  # what was on its way at the kill
                 records = read_tlog(pair.tlog)
-                row["tlog_lost_s"] = (killed_us - records[-1][0]) / 1e6 if records else float("inf")
+                row["tlog_lost_s"] = unrecorded_tail(records, pair.heard, killed_us)[1]
+                # the age of the last record at the kill: lost records and any quiet spell
+                row["tlog_quiet_s"] = (killed_us - records[-1][0]) / 1e6 if records else math.inf
         finally:
             row["left"] = pair.close()
         return row
@@ -188,15 +199,17 @@ def main() -> None:
         case = cases[i % len(cases)]
         rows[case].append(kill_trial(rng, *case))
     print(f"SIGKILL at a random moment (seed {args.seed}): survivor report within 1.5 s, "
-          f"failsafe or own end, processes left, tlog lost")
+          f"failsafe or own end, processes left; tlog lost: the span of what the ground station "
+          f"heard and the tlog lacks; last record age: kill time minus the tlog's last record")
     print(f"{'killed':10} {'mode':9} {'trials':>6} {'reported':>9} {'max_report_s':>12} "
-          f"{'safe':>5} {'left':>5} {'tlog_lost_max_ms':>16}")
+          f"{'safe':>5} {'left':>5} {'tlog_lost_max_ms':>16} {'last_record_age_max_ms':>22}")
     for (victim, rt), rs in rows.items():
         reports = [r["report_s"] for r in rs if r["report_s"] is not None]
         within = sum(1 for r in reports if r < 1.5)
         print(f"{victim:10} {'realtime' if rt else 'lockstep':9} {len(rs):6d} {within:5d}/{len(rs):<3d} "
               f"{max(reports, default=float('nan')):12.2f} {sum(r['safe'] for r in rs):5d} "
-              f"{sum(r['left'] for r in rs):5d} {1e3 * max(r['tlog_lost_s'] for r in rs):16.1f}")
+              f"{sum(r['left'] for r in rs):5d} {1e3 * max(r['tlog_lost_s'] for r in rs):16.1f} "
+              f"{1e3 * max(r['tlog_quiet_s'] for r in rs):22.1f}")
     if not args.no_pauses:
         print("\nSIGSTOP of the plant in lockstep (default timeouts: autopilot 10 s, plant 10 s)")
         for pause_s in (5.0, 15.0):

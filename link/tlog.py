@@ -21,8 +21,8 @@ which would need ``fsync``). So a SIGKILL loses only records younger than
 ``flush_interval_s`` plus the longest gap between two calls of ``write``/``flush_if_due``:
 with the default 0.025 s interval and a caller that writes or polls at least every 50 ms
 (the ground-station logger polls every 20 ms; a control loop writes every tick), at most the
-last 75 ms are lost (``bench/faults.py`` measures it on autopilots killed at random moments;
-with the former 0.05 s one of 50 kills on a loaded host lost 101 ms). Whole records are written, so a killed writer leaves at most one
+last 75 ms are lost (``bench/faults.py`` measures it on autopilots killed at random moments,
+with ``unrecorded_tail``). Whole records are written, so a killed writer leaves at most one
 partial record at the very end (only if the OS itself cut a write short), which readers skip.
 
 The writer is not thread-safe: give each thread its own, or serialise the calls.
@@ -191,3 +191,19 @@ def read_tlog(path: str | os.PathLike, *, include_bad: bool = False) -> list[tup
     finally:
         log.close()
     return out
+
+
+def unrecorded_tail(records: list[tuple[int, object]], received: list[tuple[int, bytes]],
+                    end_us: int) -> tuple[int, float]:
+    """What a killed writer's tlog lost of what a peer heard from it: (packets, seconds).
+
+    ``records`` are ``read_tlog``'s pairs; ``received`` are (arrival us, raw packet) pairs of
+    what a peer got from the writer's process, the last ones possibly read after ``end_us``
+    (the kill; they count as arrived then). A packet is recorded when the tlog holds the same
+    bytes. The seconds run from the arrival of the first unrecorded packet to ``end_us``
+    (0 when every packet is recorded): the span of the lost records. Unlike the age of the last
+    record, a quiet spell of the writer before the kill (nothing sent) counts nothing.
+    """
+    recorded = {bytes(msg.get_msgbuf()) for _, msg in records}
+    missing = [min(t_us, end_us) for t_us, packet in received if bytes(packet) not in recorded]
+    return len(missing), ((end_us - min(missing)) / 1e6 if missing else 0.0)

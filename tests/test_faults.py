@@ -5,7 +5,7 @@ a paused plant (SIGSTOP) in lockstep, past and within the plant timeout, and pro
 What must hold: a paused lockstep plant passes no simulated time and fires no failsafe; a plant
 paused past the timeout is given up by the autopilot and both end with exit 1 and their logs;
 the survivor of a kill says so within 1.5 s and fails safe or ends, no process is left, and
-the killed autopilot's tlog reads back with at most its last 100 ms missing.
+the killed autopilot's tlog holds what it sent its ground station but at most the last 100 ms.
 (``bench/faults.py`` runs the 50-trial version of the kills and the issue's 5 s / 15 s pauses.)
 """
 
@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gcs_helpers import Vehicle, command_long, connect, fly_until, heartbeat, mavlink, recv
-from link.tlog import read_tlog
+from gcs_helpers import (Vehicle, command_long, connect, drain, fly_until, heartbeat, mavlink,
+                         recv)
+from link.tlog import read_tlog, unrecorded_tail
 
 LOITER = 4 << 16 | 3 << 24
 SENSOR_BITS = 0x27
@@ -111,6 +112,9 @@ def test_a_killed_process_is_reported_within_1_5_s_and_nothing_is_left(tmp_path,
     with Vehicle(pace=1.0, actuator="esc", plant_args=(*plant_args, "--autopilot-timeout-s", "3"),
                  autopilot_args=("--tlog", str(tlog))) as vehicle:
         conn = connect(vehicle.gcs_port, vehicle)
+        heard = []  # (arrival us, packet) of what the vehicle sent the ground station
+        conn.message_hooks.append(lambda c, m: m.get_srcSystem() == 1 and heard.append(
+            (time.time_ns() // 1000, m.get_msgbuf())))
         keep = lambda: heartbeat(conn)  # noqa: E731
         healthy(conn, keep)
         recv(conn, "HEARTBEAT", rng.uniform(0.1, 1.5), lambda m: False, keep)  # a random moment
@@ -129,7 +133,8 @@ def test_a_killed_process_is_reported_within_1_5_s_and_nothing_is_left(tmp_path,
             assert vehicle.procs["autopilot"].wait(10) == 0
         else:  # the plant ends on its own after its autopilot timeout
             assert vehicle.procs["plant"].wait(10) == 1, vehicle.output()
-            records = read_tlog(tlog)
-            assert records and (killed_us - records[-1][0]) / 1e6 <= 0.1
+            drain(conn)  # what was on its way at the kill
+            lost, lost_s = unrecorded_tail(read_tlog(tlog), heard, killed_us)
+            assert len(heard) > 50 and lost_s <= 0.1, (lost, lost_s)
         conn.close()
         assert all(p.poll() is not None for p in vehicle.procs.values())

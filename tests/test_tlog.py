@@ -22,7 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from link.logger import run_logger
 from link.mavlink import UdpEndpoint
-from link.tlog import TlogWriter, read_tlog, wall_clock_us
+from link.tlog import TlogWriter, read_tlog, unrecorded_tail, wall_clock_us
 
 ROOT = Path(__file__).resolve().parents[1]
 T0_US = 1_700_000_000_123_457  # an arbitrary wall-clock stamp with all microsecond digits set
@@ -101,6 +101,19 @@ def test_written_tlog_reads_back_byte_identical_with_its_stamps(tmp_path):
     assert [bytes(m.get_msgbuf()) for _, m in records] == packets
     assert [m.get_type() for _, m in records][:3] == ["HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED"]
     assert records[2][1].x == pytest.approx(3.0)
+
+
+def test_the_unrecorded_tail_is_what_a_peer_heard_and_the_tlog_lacks(tmp_path):
+    packets = encode(vehicle_messages(10))  # 21 packets, sent 20 ms apart
+    write_tlog(tmp_path / "a.tlog", packets[:17])  # the writer was killed after 17
+    records = read_tlog(tmp_path / "a.tlog")
+    heard = [(T0_US + 20_000 * k + 100, p) for k, p in enumerate(packets)]  # 0.1 ms on the way
+    kill_us = T0_US + 20_000 * 20 + 5_000
+    # packets 17-20 were heard and never recorded: from the arrival of 17 (340.1 ms) to the kill
+    assert unrecorded_tail(records, heard, kill_us) == (4, pytest.approx(0.0649))
+    assert unrecorded_tail(records, heard[:17], kill_us) == (0, 0.0)
+    # one read after the kill counts as arrived at the kill; a gap before the kill counts nothing
+    assert unrecorded_tail(records, heard[:17] + [(kill_us + 9_000, packets[17])], kill_us) == (1, 0.0)
 
 
 def test_default_stamps_are_the_wall_clock_and_never_go_back(tmp_path):
