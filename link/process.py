@@ -5,7 +5,11 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import os
 import signal
+import sys
+import threading
+import time
 
 _LIBC = ctypes.CDLL(None, use_errno=True)  # loaded once: forked children call prctl at start
 
@@ -26,6 +30,27 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
         _LIBC.prctl(1, int(sig), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
     except AttributeError:
         pass
+
+
+def exit_unless_stopped_within(grace_s: float, message: str, code: int = 130) -> None:
+    """Start a daemon thread that prints ``message`` and ends this process with ``code`` after
+    ``grace_s`` seconds.
+
+    A clean stop that finishes first ends the process and the thread with it. Called on the
+    first stop signal of a process whose clean stop waits for others it cannot interrupt
+    (``quadsitl tune`` joining a worker pool: CPython's ProcessPoolExecutor can wedge in its
+    shutdown, seen once under load): the stop then takes at most ``grace_s``. Its children die
+    with it (``die_with_parent``). Calling it again does nothing more.
+    """
+    if any(t.name == "exit-unless-stopped" for t in threading.enumerate()):
+        return
+
+    def watch() -> None:
+        time.sleep(grace_s)
+        print(message, file=sys.stderr, flush=True)
+        os._exit(code)
+
+    threading.Thread(target=watch, name="exit-unless-stopped", daemon=True).start()
 
 
 def positive_seconds(text: str) -> float:

@@ -261,6 +261,23 @@ def test_sigint_stops_cleanly_keeps_the_checkpoint_and_leaves_no_process(tmp_pat
     assert _processes_mentioning(str(out)) == []
 
 
+WEDGED = """
+import os, signal, threading
+import tuning.search.executors as executors
+executors.STOP_GRACE_S = 0.5
+with executors._signals_deferred():  # a submit that never returns
+    os.kill(os.getpid(), signal.SIGINT)
+    threading.Event().wait()
+"""
+
+
+def test_a_stop_signal_ends_a_process_wedged_in_a_submit_within_the_grace_time():
+    out = subprocess.run([sys.executable, "-c", WEDGED], capture_output=True, text=True,
+                         timeout=60)  # without the grace time it would wait for ever
+    assert out.returncode == 130, out.stderr
+    assert "not stopped within 0.5 s of the stop signal; exiting" in out.stderr
+
+
 @pytest.mark.parametrize("args, message", [
     (["--controller", "pd", "--loop", "roll", "--algo", "ga", "--trials", "0"],
      "key 'trials' must be >= 1, got 0"),

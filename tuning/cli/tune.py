@@ -9,6 +9,7 @@ import sys
 
 from autopilot.control.gains import CONTROLLERS
 from link.config import ConfigError, build
+from link.process import exit_unless_stopped_within
 from tuning.analysis.latency_sweep import parse_durations, parse_fractions
 from tuning.cli.options import add_vehicle_options
 from tuning.search.evaluators import EVALUATORS
@@ -128,10 +129,6 @@ def _executor(args: argparse.Namespace):
     return LocalExecutor(args.workers)
 
 
-def _interrupt(*_args) -> None:
-    raise KeyboardInterrupt
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``quadsitl tune``; returns the exit code."""
     if args.resume:
@@ -140,7 +137,18 @@ def run(args: argparse.Namespace) -> int:
         config = _config(args)
         out = args.out or f"runs/{config.controller}-{config.algo}-{config.loop}-seed{config.seed}"
         tuning = TuningRun.create(out, config)
-    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops like Ctrl-C: checkpoint kept
+    from tuning.search.executors import STOP_GRACE_S
+    resume = (f"the checkpoint is kept. Continue with: quadsitl tune --resume "
+              f"{tuning.run_dir}")
+
+    def interrupt(*_args) -> None:
+        """SIGINT and SIGTERM alike: a clean stop, which takes STOP_GRACE_S at most."""
+        exit_unless_stopped_within(STOP_GRACE_S, f"quadsitl tune: the workers did not stop "
+                                                 f"within {STOP_GRACE_S:g} s; exiting; {resume}")
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
     executor = _executor(args)
     try:
         print(f"quadsitl tune: {tuning.config.controller} {tuning.config.algo} loop "
@@ -149,8 +157,7 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr, flush=True)
         summary = tuning.run(executor, progress=not args.no_progress)
     except KeyboardInterrupt:
-        print(f"quadsitl tune: interrupted; the checkpoint is kept. Continue with: "
-              f"quadsitl tune --resume {tuning.run_dir}", file=sys.stderr, flush=True)
+        print(f"quadsitl tune: interrupted; {resume}", file=sys.stderr, flush=True)
         return 130
     finally:
         executor.close()

@@ -26,8 +26,12 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from link.process import exit_unless_stopped_within
 from tuning.search.evaluators import Evaluation, evaluate
 from tuning.search.problem import TuningProblem
+
+# the longest a stop signal may take to end a process evaluating on a worker pool
+STOP_GRACE_S = 20.0
 
 
 @contextlib.contextmanager
@@ -38,14 +42,20 @@ def _signals_deferred():
     inside it leaves the lock taken and the ``shutdown`` of the clean stop then waits for it
     for ever (seen: ``quadsitl tune`` hanging after Ctrl-C under load). The signals are
     recorded meanwhile and raised again when the submits are done, outside the lock. (Not a
-    signal mask: worker processes started by a submit would inherit it.)"""
+    signal mask: worker processes started by a submit would inherit it.) Should a submit
+    itself never return, the process ends ``STOP_GRACE_S`` after the signal."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     pending = []
     held = (signal.SIGINT, signal.SIGTERM)
-    previous = {signum: signal.signal(signum, lambda number, _frame: pending.append(number))
-                for signum in held}
+
+    def hold(number: int, _frame) -> None:
+        pending.append(number)
+        exit_unless_stopped_within(STOP_GRACE_S, f"quadsitl: not stopped within {STOP_GRACE_S:g} s "
+                                   f"of the stop signal; exiting (the last checkpoint is kept)")
+
+    previous = {signum: signal.signal(signum, hold) for signum in held}
     try:
         yield
     finally:
