@@ -168,7 +168,7 @@ def test_control_batch_dispatches_to_the_registered_law(vehicle_model, kind, spe
     for i in range(n):
         meas, e, de, acc = np.empty(N_MEAS), np.empty(4), np.empty(4), np.empty(4)
         measurement(odom[i], meas)
-        loop_errors(meas, ref[i], e, de, acc)
+        loop_errors(meas, ref[i], e, de, acc, 1.0)
         for law in (spec.law, lambda *a: call_law(kind, *a)):  # the kernel and the Python stub
             ui, ci = np.empty(4), np.empty(4)
             law(meas, e, de, acc, matrix[i], model, ui)

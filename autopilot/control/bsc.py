@@ -11,12 +11,14 @@ import numpy as np
 from link.jit import kernel
 
 from autopilot.control.inner import invert_model
+from autopilot.control.layout import M_BSC_PRINTED
 from autopilot.control.registration import Controller, gain
 
 
 @dataclass(frozen=True)
 class BscLoop:
-    """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (Table 12)."""
+    """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (the
+    paper's Table 11 in its paper reading: Tables 11 and 12 trade places, docs/paper-reproduction.md)."""
 
     c1: float = gain(unit="1/s", doc="first-error gain, virtual rate dr + c1 e")
     c2: float = gain(unit="1/s", doc="second-error gain; the law's bare L1 term carries an "
@@ -40,12 +42,18 @@ def bsc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
     (48)-(50) subtract c2 times the second error where the Lyapunov step adds it; (47) has the
     signs of L1, c1 dL1 and z_dd_d flipped for the NED model (36) of the same section, and
     taken literally with (42) gives the error polynomial s^2 + (c2 - c1) s - (1 + c1 c2),
-    unstable; (50) uses L6 where the yaw error L8 belongs.
+    unstable; (50) uses L6 where the yaw error L8 belongs. The paper's BSC rows come from this
+    law with the printed b factors of eq. (34) (the ``input_factors`` option). The
+    ``bsc_second_error`` option ``printed`` flies (42) and (47)-(50) as printed instead:
+    L2 = de - c1 e and ``w = r_dd + e + c1 de - c2 L2``.
     """
+    printed = model[M_BSC_PRINTED] != 0.0
     for i in range(4):
         c1, c2 = g[2 * i], g[2 * i + 1]
-        second = de[i] + c1 * e[i]
-        out[i] = acc_ref[i] + c1 * de[i] + e[i] + c2 * second
+        if printed:
+            out[i] = acc_ref[i] + e[i] + c1 * de[i] - c2 * (de[i] - c1 * e[i])
+        else:
+            out[i] = acc_ref[i] + c1 * de[i] + e[i] + c2 * (de[i] + c1 * e[i])
     invert_model(meas, out, model, out)
 
 

@@ -25,8 +25,8 @@ import numpy as np
 
 from autopilot.control import bsc, pd, smc
 from autopilot.control.inner import loop_errors, measurement
-from autopilot.control.layout import (N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP, O_XY_HELD,
-                                      R_EUL, R_EUL_ACC, R_EUL_RATE)
+from autopilot.control.layout import (M_ANGLE_SCALE, N_MEAS, N_REF, O_INT_X, O_INT_Y, O_ROLL_SP,
+                                      O_XY_HELD, R_EUL, R_EUL_ACC, R_EUL_RATE)
 from autopilot.control.mixer import mix, saturate
 from autopilot.control.outer import limit_climb_rate, limit_horizontal_speed, position_law
 from autopilot.control.registration import Controller
@@ -126,7 +126,7 @@ def control_batch(kind: int, odom: np.ndarray, ref: np.ndarray, gains: np.ndarra
             outer_state[n, O_INT_X] = 0.0
             outer_state[n, O_INT_Y] = 0.0
             outer_state[n, O_XY_HELD] = 0.0
-        loop_errors(meas, r, e, de, acc)
+        loop_errors(meas, r, e, de, acc, model[M_ANGLE_SCALE])
         u = u_out[n]
         call_law(kind, meas, e, de, acc, gains[n], model, u)
         saturate(u, model)

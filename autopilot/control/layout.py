@@ -30,7 +30,8 @@ from autopilot.model import VehicleModel
 (M_MASS, M_G, M_IX, M_IY, M_IZ, M_ARM, M_CT, M_CD, M_SPEED_MIN, M_SPEED_MAX, M_ATT_SCALE,
  M_SATURATE, M_TILT_MAX, M_U1_MIN, M_U1_MAX, M_TX_MAX, M_TY_MAX, M_TZ_MAX, M_OUTER_DT,
  M_TILT_STEP_MAX, M_CLIMB_STEP_MAX, M_DESCENT_STEP_MAX, M_INNER_DT, M_Z_ACCEL_MAX,
- M_XY_STEP_MAX, M_XY_ACCEL_MAX, M_ACC_FF, M_COUNT) = range(28)
+ M_XY_STEP_MAX, M_XY_ACCEL_MAX, M_ACC_FF, M_TILT_INPUT_SCALE, M_SMC_PRINTED, M_BSC_PRINTED,
+ M_ANGLE_SCALE, M_COUNT) = range(32)
 
 # values of model[M_SATURATE]: one flag, so the packed model keeps its size and layout
 SATURATE_THRUST, SATURATE_PRIORITY, SATURATE_AIRMODE = 0.0, 1.0, 2.0
@@ -97,4 +98,9 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     accel = options.horizontal_accel_max_m_s2
     out[M_XY_ACCEL_MAX] = accel if accel > 0 else math.inf
     out[M_ACC_FF] = options.acceleration_feedforward
+    # the printed b1 = l/Ix, b2 = l/Iy: the roll and pitch torques of the inversion, times 1/l
+    out[M_TILT_INPUT_SCALE] = 1.0 if options.input_factors == "exact" else 1.0 / model.arm_length_m
+    out[M_SMC_PRINTED] = 1.0 if options.smc_rate_term == "printed" else 0.0
+    out[M_BSC_PRINTED] = 1.0 if options.bsc_second_error == "printed" else 0.0
+    out[M_ANGLE_SCALE] = 1.0 if options.law_angle_unit == "rad" else math.degrees(1.0)
     return out

@@ -14,6 +14,21 @@ class Options:
     ``attitude_input``: ``torque`` - the attitude laws' U2..U4 are body torques (N m);
     ``force_times_arm`` - U2, U3 are rotor force differences (N) that act through the arm, as
     eq. (7) prints. Only PD is affected: SMC and BSC invert their model either way.
+    ``input_factors``: ``exact`` - the SMC and BSC laws invert the model (15) exactly;
+    ``printed`` - they divide by b1 = l/Ix, b2 = l/Iy, b3 = 1/Iz of eq. (34) as (31)-(33) and
+    (48)-(50) print, flown by a plant that takes U2-U4 as torques: roll and pitch then answer
+    1/l (4.4 for the ST-450) times harder than the law designs, yaw exactly. The paper's SMC and
+    BSC step rows come from this reading (docs/paper-reproduction.md).
+    ``smc_rate_term``: ``derived`` - the sliding-mode law of ``autopilot.control.smc``;
+    ``printed`` - (30)-(33) as printed: the commanded acceleration ``k1 y' + k2 sat(S / BND)``
+    with the measured rate y' (a positive rate feedback that the surface's own damping, k2 > k1,
+    outweighs) and no reference acceleration.
+    ``bsc_second_error``: ``derived`` - the backstepping law of ``autopilot.control.bsc``;
+    ``printed`` - the second error of eq. (42), L2 = L1' - c1 L1, in (47)-(50) as printed:
+    ``w = r_dd + (1 + c1 c2) e + (c1 - c2) e'`` (unstable for c2 > c1).
+    ``law_angle_unit``: ``rad`` - the laws read angle errors in radians; ``deg`` - the roll,
+    pitch and yaw errors and their rates reach the laws in degrees (their output still read in
+    SI units), a reading the search of ``bench/paper_readings.py`` tries.
     ``saturation``: ``airframe`` - eq. (17)-(18) with limits from the rotor-speed range of the
     running ESC and the rotor-speed range kept by the ``mixer``; ``thrust`` - only
     0 <= U1 <= ``max_thrust_to_weight`` m g, torques unbounded, and rotor speeds unbounded and
@@ -50,6 +65,10 @@ class Options:
     outer_rate_hz: float = field(default=100.0, metadata=limits(gt=0))
     tilt_limit_deg: float = field(default=35.0, metadata=limits(gt=0, lt=90))
     attitude_input: str = field(default="torque", metadata=limits(choices=("torque", "force_times_arm")))
+    input_factors: str = field(default="exact", metadata=limits(choices=("exact", "printed")))
+    smc_rate_term: str = field(default="derived", metadata=limits(choices=("derived", "printed")))
+    bsc_second_error: str = field(default="derived", metadata=limits(choices=("derived", "printed")))
+    law_angle_unit: str = field(default="rad", metadata=limits(choices=("rad", "deg")))
     saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))
     mixer: str = field(default="priority", metadata=limits(choices=("priority", "airmode")))

@@ -11,7 +11,7 @@ import numpy as np
 from link.jit import kernel
 
 from autopilot.control.inner import invert_model
-from autopilot.control.layout import G_BOUNDARY
+from autopilot.control.layout import G_BOUNDARY, M_SMC_PRINTED
 from autopilot.control.registration import Controller, gain
 
 
@@ -54,11 +54,21 @@ def smc_law(meas: np.ndarray, e: np.ndarray, de: np.ndarray, acc_ref: np.ndarray
     the surface needs ``-k1 dphi = +k1 de``; (32) and (33) switch on S_phi instead of S_theta,
     S_psi; (27) and (29) mix up the indices of k1, k2 with an extra -k2 S term that the final
     laws (30)-(33) do not contain and Table 11 has no gain for.
+
+    With the ``printed`` rate term (``model[M_SMC_PRINTED]``) the law is (31)-(33) as printed,
+    each on its own surface, for all four loops: ``w = k1 y' + k2 sat(S / Phi)`` with the
+    measured rate y' (NED z' for altitude, the Euler rates for the angles). Inside the layer a
+    step then obeys e'' + (k2 / Phi - k1) e' + (k1 k2 / Phi) e = 0: stable for k2 > k1 Phi, as
+    every loop of the gains that fly the paper's SMC rows (printed as Table 12) has it.
     """
+    printed = model[M_SMC_PRINTED] != 0.0
     for i in range(4):
         k1, k2 = g[2 * i], g[2 * i + 1]
         surface = k1 * e[i] + de[i]
-        out[i] = acc_ref[i] + k1 * de[i] + k2 * switching(surface, g[G_BOUNDARY + i])
+        if printed:
+            out[i] = k1 * meas[8 + i] + k2 * switching(surface, g[G_BOUNDARY + i])
+        else:
+            out[i] = acc_ref[i] + k1 * de[i] + k2 * switching(surface, g[G_BOUNDARY + i])
     invert_model(meas, out, model, out)
 
 

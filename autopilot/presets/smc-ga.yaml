@@ -1,20 +1,20 @@
-# SMC gains of the paper's Table 11, SMC-GA row (position loop: k_x1, k_x2 -> kp, kd).
+# The paper's SMC-GA gains, in its paper reading (docs/paper-reproduction.md): the print's
+# Tables 11 and 12 trade places (a whole table moved in typesetting), so these are the GA row
+# of the table captioned "BSC" (Table 12), flown with the law as printed (31)-(33)
+# (smc_rate_term: printed), the printed b factors of eq. (34) (input_factors: printed) and a
+# boundary layer of 1 (rad/s for attitude, m/s for altitude) in place of the pure sign.
+# Position loop: c_x1, c_x2 -> kp, kd of the same row.
 controller: smc
-# boundary: width of the boundary layer replacing sign(S) (rad/s for attitude, m/s for altitude).
-# The paper's pure sign (boundary 0) chatters at a 500 Hz loop (U1 switching 0-20 N); 0.5 keeps
-# the step metrics within 0.02 s of the pure-sign law (docs/paper-reproduction.md).
-source: "Table 11, SMC-GA"
-roll:     {k1: 92.59, k2: 72.72, boundary: 0.5}
-pitch:    {k1: 92.59, k2: 72.72, boundary: 0.5}
-yaw:      {k1: 17.44, k2: 17.16, boundary: 0.5}
-# Table 11 prints altitude k_z1 = 100, k_z2 = 5.15. Under eq. (30) that is a surface slope of
-# 100 1/s and a switching gain of 5.15 m/s^2: a 2 m climb at k2/k1 = 5 cm/s, which cannot give
-# Table 9's 0.754 s rise. The PSO row has (5.15, 100) and Table 9's GA and PSO rows are nearly
-# identical, so the GA pair is read as transposed in print and flown as (5.15, 100).
-altitude: {k1: 5.15, k2: 100.0, boundary: 0.5}
-x:        {kp: 11.0, kd: 6.60}
-y:        {kp: 11.39, kd: 6.60}
+source: "Table 12 (captioned BSC), GA row"
+roll:     {k1: 13.98, k2: 99.29, boundary: 1.0}
+pitch:    {k1: 13.98, k2: 99.29, boundary: 1.0}
+yaw:      {k1: 3.77, k2: 18.22, boundary: 1.0}
+altitude: {k1: 3.18, k2: 68.02, boundary: 1.0}
+x:        {kp: 7.43, kd: 4.57}
+y:        {kp: 8.91, kd: 5.08}
 options:
   attitude_input: torque
   saturation: thrust
   max_thrust_to_weight: 2.0
+  input_factors: printed
+  smc_rate_term: printed

@@ -7,7 +7,7 @@ import math
 from autopilot.control.gains import load_gains, preset_names
 from autopilot.model import VehicleModel
 from plant.airframe import Airframe
-from tuning.analysis.paper_tables import STEP_TABLES, TRACKING_TABLES
+from tuning.analysis.paper_tables import STEP_TABLES, TRACKING_TABLES, step_row_matches
 from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup
@@ -41,23 +41,31 @@ def paper_report(airframe: Airframe, model: VehicleModel) -> str:
              "`tuning/scenarios/*.yaml` flown with the gain presets `autopilot/presets/*.yaml`; "
              "paper: the printed tables. Differences are ours minus the paper's. "
              "J is the objective of eq. (56) for the stepped loop alone, U1 absolute.", ""]
+    step_summary_at, rows_matched, rows = len(lines), 0, 0
     for loop, (table, paper) in STEP_TABLES.items():
         scenario = load_scenario(f"step-{loop}")
         axis = scenario.reference.axes[0]
         lines += [f"## {table}: {loop} step ({scenario.description})", "",
                   "| preset | rise s | paper | diff | overshoot % | paper | diff "
-                  "| settling s | paper | diff | J | paper J |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "| settling s | paper | diff | J | paper J | row |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for name in presets:
             result = flown(scenario, name)
             m = result.metrics[axis]
             rise, over, settle, j = paper[name]
+            matched = step_row_matches(m.rise_time_s, m.overshoot_pct, m.settling_time_s, paper[name])
+            rows_matched += matched
+            rows += 1
             lines.append(
                 f"| {name} | {_fmt(m.rise_time_s)} | {rise:.3f} | {_diff(m.rise_time_s, rise)} "
                 f"| {_fmt(m.overshoot_pct, 1)} | {over:.1f} | {_diff(m.overshoot_pct, over, 1)} "
                 f"| {_fmt(m.settling_time_s)} | {settle:.3f} | {_diff(m.settling_time_s, settle)} "
-                f"| {_fmt(result.objective.per_loop[loop], 2)} | {j:.2f} |")
+                f"| {_fmt(result.objective.per_loop[loop], 2)} | {j:.2f} "
+                f"| {'matched' if matched else 'missed'} |")
         lines.append("")
+    lines.insert(step_summary_at, f"Step rows reproduced (rise and settling time within 20 %, "
+                                  f"overshoot within 2 points): **{rows_matched} of {rows}**.")
+    lines.insert(step_summary_at + 1, "")
     for name_scn, (table, paper) in TRACKING_TABLES.items():
         scenario = load_scenario(name_scn)
         lines += [f"## {table}: {name_scn} ({scenario.description})", "",

@@ -80,3 +80,19 @@ GAIN_TABLES = {
 # The step characteristics of Tables 6-9 and the best J: (rise s, overshoot %, settling s, J).
 STEP_TABLES = {loop: (table, {key: (row[4], row[5], row[6], row[0]) for key, row in rows.items()})
                for loop, (table, rows) in TUNING_TABLES.items()}
+
+# a step row is reproduced when rise and settling time are within 20 % of the print and the
+# overshoot within 2 percentage points (issue 12's criterion)
+STEP_TIME_TOLERANCE = 0.20
+STEP_OVERSHOOT_TOLERANCE_PCT = 2.0
+
+
+def step_row_matches(rise_s: float | None, overshoot_pct: float | None, settling_s: float | None,
+                     paper: tuple[float, float, float, float]) -> bool:
+    """Whether a flown step (rise s, overshoot %, settling s) reproduces a ``STEP_TABLES`` row."""
+    if None in (rise_s, overshoot_pct, settling_s):
+        return False
+    rise, over, settle, _ = paper
+    return (abs(rise_s - rise) <= STEP_TIME_TOLERANCE * rise
+            and abs(settling_s - settle) <= STEP_TIME_TOLERANCE * settle
+            and abs(overshoot_pct - over) <= STEP_OVERSHOOT_TOLERANCE_PCT)
