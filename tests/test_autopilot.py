@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from autopilot.control.controllers import control_batch
-from autopilot.control.gains import KIND, load_gains, pack_gains
+from autopilot.control.gains import KIND, load_gains, pack_gains, with_derived_laws
 from autopilot.control.layout import (G_COUNT, G_X, G_X_KI, G_Y, G_Y_KI, M_OUTER_DT, M_SPEED_MAX,
                                       M_SPEED_MIN, O_COUNT, O_INT_X, O_INT_Y, O_PITCH_SP, O_ROLL_SP,
                                       O_X_SP, O_XY_HELD, R_ACC, R_POS, R_VEL, pack_model)
@@ -117,22 +117,35 @@ def linear_step(a1, a0, step, t):
     return sol.y[0]
 
 
-@pytest.mark.parametrize("preset", ["pd-ga", "bsc-ga", "smc-linear"])
+@pytest.mark.parametrize("preset", ["pd-ga", "bsc-ga", "bsc-derived", "smc-linear",
+                                    "smc-printed-linear"])
 def test_roll_step_follows_the_designed_error_dynamics(airframe, preset):
-    """Pure roll at small angle is exactly phi'' = tau / Ix, so each law's error ODE shows."""
-    ix = airframe.inertia_kg_m2[0]
-    if preset == "smc-linear":  # boundary layer wide enough that sat() stays linear
+    """Pure roll at small angle is exactly phi'' = tau / Ix, so each law's error ODE shows.
+
+    The paper presets (``bsc-ga``, ``smc-printed-linear``) divide by the printed b1 = l/Ix, so
+    their roll loop is the designed one times 1/l; ``bsc-derived`` and ``smc-linear`` fly the
+    same gains with the project's laws and the exact inversion."""
+    ix, arm = airframe.inertia_kg_m2[0], airframe.arm_length_m
+    if preset.startswith("smc"):  # boundary layer wide enough that sat() stays linear
         gains = load_gains("smc-ga")
-        gains = dataclasses.replace(gains, roll=dataclasses.replace(gains.roll, boundary=50.0))
-        k1, k2, width = gains.roll.k1, gains.roll.k2, 50.0
-        a1, a0 = k1 + k2 / width, k1 * k2 / width
-    else:
+        width = 50.0 if preset == "smc-linear" else 2.0
+        gains = dataclasses.replace(gains, roll=dataclasses.replace(gains.roll, boundary=width))
+        k1, k2 = gains.roll.k1, gains.roll.k2
+        if preset == "smc-linear":
+            gains = with_derived_laws(gains)
+            a1, a0 = k1 + k2 / width, k1 * k2 / width
+        else:  # w = k1 phi' + k2 S / width: e'' + (k2 / width - k1) e' / l + k1 k2 e / (width l)
+            a1, a0 = (k2 / width - k1) / arm, k1 * k2 / (width * arm)
+    elif preset == "pd-ga":
         gains = load_gains(preset)
-    if preset == "pd-ga":
         a1, a0 = gains.roll.kd / ix, gains.roll.kp / ix
-    elif preset == "bsc-ga":
+    else:
+        gains = load_gains("bsc-ga")
         c1, c2 = gains.roll.c1, gains.roll.c2
-        a1, a0 = c1 + c2, 1 + c1 * c2
+        scale = 1.0 if preset == "bsc-derived" else 1.0 / arm
+        if preset == "bsc-derived":
+            gains = with_derived_laws(gains)
+        a1, a0 = scale * (c1 + c2), scale * (1 + c1 * c2)
     gains = dataclasses.replace(gains, options=dataclasses.replace(gains.options, inner_rate_hz=1000.0))
     scenario = dataclasses.replace(load_scenario("step-roll"), duration_s=1.0)
     log = simulate(FlightSetup.of(scenario, gains, airframe))

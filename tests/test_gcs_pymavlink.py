@@ -171,7 +171,7 @@ def test_parameter_protocol(flight):
         assert name in names, name
     by_name = {m.param_id: m for m in values.values()}
     assert by_name["PD_ROLL_KP"].param_value == pytest.approx(100.0)   # pd-ga, Table 10
-    assert by_name["SMC_ROLL_K1"].param_value == pytest.approx(92.59, rel=1e-6)  # smc-ga preset
+    assert by_name["SMC_ROLL_K1"].param_value == pytest.approx(13.98, rel=1e-6)  # smc-ga preset
     assert by_name["AP_INNER_HZ"].param_value == pytest.approx(500.0)
     ctrl = by_name["AP_CONTROLLER"]
     assert ctrl.param_type == mavlink.MAV_PARAM_TYPE_INT32
@@ -222,7 +222,7 @@ def test_controller_swap_in_flight_keeps_the_hover(flight):
     echo = set_param(conn, "AP_CONTROLLER", 1, integer=True)
     assert struct.unpack("<i", struct.pack("<f", echo.param_value))[0] == 1
     pos_kp = recv(conn, "PARAM_VALUE", 1.0, lambda m: m.param_id == "POS_X_KP")
-    assert pos_kp.param_value == pytest.approx(11.0)  # the smc-ga preset's position loop
+    assert pos_kp.param_value == pytest.approx(7.43)  # the smc-ga preset's position loop
     hold(conn, 1.0)
     zs = [position(conn).z for _ in range(5)]
     assert all(abs(z + 2.0) < 0.2 for z in zs), zs

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from autopilot.control.flight_controller import FlightController
-from autopilot.control.gains import load_gains, pack_gains
+from autopilot.control.gains import load_gains, pack_gains, with_derived_laws
 from link.shaping import Impairment
 from plant.vehicle import Plant
 from tuning.analysis.objective import Weights, flight_objective
@@ -28,7 +28,8 @@ FIELDS = ("odometry", "attitude_ref", "u", "command", "rotor_speed")
 #: Delay, jitter and loss both ways that the GA presets still fly through (pd-ga does not
 #: survive 2 ms of delay each way on the ideal actuator).
 FLYABLE = Impairment(delay_s=0.001, jitter_s=0.001, loss=0.05)
-#: 20 ms of loop delay: every GA preset diverges, in the batch flight as over the link.
+#: 20 ms of loop delay: every GA preset (as the paper reads it) diverges, in the batch flight
+#: as over the link.
 UNFLYABLE = Impairment(delay_s=0.01, jitter_s=0.001, loss=0.05)
 
 
@@ -44,8 +45,14 @@ def warm():
     warm_template()
 
 
-def setup_of(scenario: str, preset: str, link: Impairment, seed: int) -> FlightSetup:
-    return FlightSetup.of(short(scenario, SCENARIOS[scenario]), load_gains(preset),
+def setup_of(scenario: str, preset: str, link: Impairment, seed: int,
+             derived: bool = True) -> FlightSetup:
+    # the paper's reading of smc-ga diverges under 1 ms of delay (its printed laws and b factors,
+    # docs/paper-reproduction.md): its gains on the project's derived laws (``derived``) fly
+    # FLYABLE
+    gains = load_gains(preset)
+    return FlightSetup.of(short(scenario, SCENARIOS[scenario]),
+                          with_derived_laws(gains) if derived else gains,
                           sensor_link=link, actuator_link=link, link_seed=seed)
 
 
@@ -77,7 +84,7 @@ def test_batch_flight_equals_the_lockstep_flight(scenario, preset, link):
 
 @pytest.mark.parametrize("preset", ["smc-ga", "pd-ga"])
 def test_a_link_that_destabilizes_diverges_in_both(preset):
-    setup = setup_of("step-roll", preset, UNFLYABLE, seed=2)
+    setup = setup_of("step-roll", preset, UNFLYABLE, seed=2, derived=False)
     lockstep, _ = fly_over_link(setup, fork=True)
     batch = simulate(setup, wire_float32=True, end_diverged=True)
     assert diverged(lockstep)[0] and diverged(batch)[0]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from autopilot.control.gains import load_gains
+from autopilot.control.gains import load_gains, with_derived_laws, write_gains
 from link.config import ConfigError
 from tuning.analysis import latency_sweep as ls
 from tuning.cli import latency_sweep as cli
@@ -63,8 +63,15 @@ def test_points_come_back_in_grid_order_whatever_order_they_finish(short_helix, 
                  map_points=_reversed_map)
 
 
+@pytest.fixture
+def smc_derived_file(tmp_path) -> str:
+    """smc-ga's gains on the project's derived laws, as a gain file: the paper's reading of
+    smc-ga does not fly 2 ms of delay (docs/paper-reproduction.md), these do."""
+    return str(write_gains(with_derived_laws(load_gains("smc-ga")), tmp_path / "smc-derived.yaml"))
+
+
 def test_a_real_sweep_labels_and_orders_rows_by_gains(short_helix, airframe, vehicle_model):
-    gains = [("smc-ga", load_gains("smc-ga")), ("pd-ga", load_gains("pd-ga"))]
+    gains = [("smc-ga", with_derived_laws(load_gains("smc-ga"))), ("pd-ga", load_gains("pd-ga"))]
     points = ls.sweep(short_helix, gains, [0.0, 0.002], 0.0, [0.0], airframe, vehicle_model,
                       jobs=2)
     assert [(p.gains, p.controller, p.delay_s) for p in points] == [
@@ -99,8 +106,9 @@ def _sweep(*args: str) -> subprocess.CompletedProcess:
                           cwd=ROOT, timeout=300)
 
 
-def test_dask_local_gives_the_local_table(short_helix_file):
-    common = [str(short_helix_file), "--gains", "smc-ga,pd-ga", "--delays", "2ms", "--json"]
+def test_dask_local_gives_the_local_table(short_helix_file, smc_derived_file):
+    common = [str(short_helix_file), "--gains", f"{smc_derived_file},pd-ga", "--delays", "2ms",
+              "--json"]
     local = _sweep(*common, "--jobs", "2")  # with the progress bar
     dask = _sweep(*common, "--dask-local", "2", "--no-progress")
     assert local.returncode == 0, local.stderr
@@ -108,16 +116,16 @@ def test_dask_local_gives_the_local_table(short_helix_file):
     (local_line,), (dask_line,) = local.stdout.splitlines(), dask.stdout.splitlines()
     local_data, dask_data = json.loads(local_line), json.loads(dask_line)
     assert local_data == dask_data
-    assert local_data["gains"] == ["smc-ga", "pd-ga"]
-    assert [p["gains"] for p in local_data["points"]] == ["smc-ga", "pd-ga"]
+    assert local_data["gains"] == [smc_derived_file, "pd-ga"]
+    assert [p["gains"] for p in local_data["points"]] == [smc_derived_file, "pd-ga"]
     assert all(p["J"] is not None and p["goodness_pct"]["z"] > 90.0 for p in local_data["points"])
     assert "2/2" in local.stderr and "2/2" not in dask.stderr  # the bar: stderr, or nothing
 
 
-def test_the_inprocess_sweep_gives_the_lockstep_table(short_helix_file):
+def test_the_inprocess_sweep_gives_the_lockstep_table(short_helix_file, smc_derived_file):
     """Same points, same numbers: goodness, J, divergence and the loop latency (from the same
     delay lines), with delay, jitter and loss, including a point that diverges."""
-    common = [str(short_helix_file), "--gains", "smc-ga,pd-ga", "--delays", "0,4ms",
+    common = [str(short_helix_file), "--gains", f"{smc_derived_file},pd-ga", "--delays", "0,4ms",
               "--jitter", "1ms", "--loss", "5%", "--seed", "3", "--json", "--no-progress"]
     lockstep, inprocess = _sweep(*common), _sweep(*common, "--inprocess")
     assert lockstep.returncode == 0 and inprocess.returncode == 0, inprocess.stderr

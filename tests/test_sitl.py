@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from relay import Relay
 
-from autopilot.control.gains import load_gains
+from autopilot.control.gains import load_gains, with_derived_laws
 from link.launch import ProcessPair
 from link.shaping import Impairment
 from plant.airframe import DEFAULT_AIRFRAME
@@ -188,8 +188,9 @@ def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
     short = dataclasses.replace(helix, duration_s=3.0)
     imp = Impairment(delay_s=0.002, jitter_s=0.0, loss=0.0)
     def impaired(link, seed):
-        return FlightSetup.of(short, load_gains("smc-ga"), sensor_link=link, actuator_link=link,
-                              link_seed=seed)
+        # smc-ga's gains on the derived laws: the paper's reading does not fly 2 ms of delay
+        return FlightSetup.of(short, with_derived_laws(load_gains("smc-ga")), sensor_link=link,
+                              actuator_link=link, link_seed=seed)
     a, link_a = fly_over_link(impaired(imp, 5))
     b, _ = fly_over_link(impaired(imp, 5))
     np.testing.assert_array_equal(a.odometry, b.odometry)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from autopilot.control.gains import load_gains
+from autopilot.control.gains import load_gains, with_derived_laws
 from autopilot.model import load_model
 from link.config import ConfigError, build
 from link.shaping import Impairment
@@ -140,7 +140,8 @@ def test_a_sitl_candidate_flies_every_condition_and_j_is_their_mean():
     condition gives alone, each the lockstep flight of that condition and seed."""
     scenario = load_scenario("step-roll")
     conditions = (Impairment(0.002), Impairment(0.004, 0.001, 0.05))  # both on the float32 wire
-    both = TuningProblem(load_gains("smc-ga"), "roll", scenario, load_airframe(), load_model(),
+    both = TuningProblem(with_derived_laws(load_gains("smc-ga")), "roll", scenario,
+                         load_airframe(), load_model(),
                          conditions=conditions, link_seed=3)
     x = np.array([[92.59, 72.72]])
     alone = [evaluate_sitl(TuningProblem(**{**both.__dict__, "conditions": (c,)}), x).objective[0]
@@ -156,7 +157,7 @@ def test_the_batch_evaluator_gives_the_sitl_j_under_link_conditions():
     of every candidate is the J of its own lockstep pair (float32 wire rounding modelled)."""
     warm_template()
     conditions = (Impairment(), Impairment(0.001, 0.001, 0.05))
-    problem = TuningProblem(load_gains("smc-ga"), "roll",
+    problem = TuningProblem(with_derived_laws(load_gains("smc-ga")), "roll",
                             dataclasses.replace(load_scenario("step-roll"), duration_s=1.0),
                             load_airframe(), load_model(), conditions=conditions, link_seed=5)
     x = np.array([[92.59, 72.72], [60.0, 40.0], [120.0, 90.0]])

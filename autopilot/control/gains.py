@@ -53,6 +53,20 @@ def with_acceleration_feedforward(gains: Gains, weight: float = 1.0) -> Gains:
         gains.options, acceleration_feedforward=weight))
 
 
+def with_derived_laws(gains: Gains) -> Gains:
+    """``gains`` flown with the project's derived SMC and BSC laws and the exact model inversion
+    (the ``input_factors``, ``smc_rate_term`` and ``bsc_second_error`` options at their defaults).
+
+    The paper presets fly the paper's reading of its laws, whose printed b factors and SMC rate
+    term make the attitude loops fast and fragile under link delay (docs/paper-reproduction.md);
+    this is the same gains on the laws this project derives.
+    """
+    default = Options()
+    return dataclasses.replace(gains, options=dataclasses.replace(
+        gains.options, input_factors=default.input_factors, smc_rate_term=default.smc_rate_term,
+        bsc_second_error=default.bsc_second_error))
+
+
 ACTUATORS = ("esc", "ideal")  # the plant's actuators, named as ``python -m plant`` names them
 
 
