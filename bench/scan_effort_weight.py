@@ -21,7 +21,7 @@ from autopilot.control.gains import load_gains
 from autopilot.model import load_model
 from plant.airframe import load_airframe
 from tuning.analysis.objective import Weights
-from tuning.analysis.paper_tables import GAIN_TABLES
+from tuning.analysis.paper_tables import READ_GAIN_TABLES
 from tuning.search.evaluators import evaluate_batch
 from tuning.search.problem import TuningProblem
 
@@ -36,7 +36,7 @@ def main() -> int:
     airframe = load_airframe()
     grid = np.geomspace(0.05, 100.0, args.points)
     candidates = np.array([(a, b) for a in grid for b in grid])
-    table, paper = GAIN_TABLES[args.controller]
+    table, paper = READ_GAIN_TABLES[args.controller]
     print(f"{args.controller.upper()}: {args.points} x {args.points} grid in [0.05, 100] per gain; "
           f"paper ({table}, GA row) beside each loop")
     for loop in ("roll", "yaw", "altitude"):

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from link.config import build
-from tuning.analysis.paper_tables import GAIN_TABLES, TUNING_TABLES
+from tuning.analysis.paper_tables import READ_GAIN_TABLES, TUNING_TABLES
 from tuning.analysis.tuning_report import AXIS_OF_LOOP, PAPER_ALGO
 from tuning.search.executors import LocalExecutor
 from tuning.search.tuner import TuneConfig, TuningRun
@@ -66,7 +66,7 @@ def markdown(loop: str, results: dict, evaluator: str) -> list[str]:
                      f"| {st:.3f} | |")
     lines += ["", f"Best gains ({loop}), ours beside Tables 10-12:", ""]
     for (controller, algo), summary in results.items():
-        table, gains = GAIN_TABLES[controller]
+        table, gains = READ_GAIN_TABLES[controller]
         ours = ", ".join(f"{k} {v:.2f}" for k, v in summary["stages"][0]["best_gains"].items())
         theirs = ", ".join(f"{v:g}" for v in gains[PAPER_ALGO[algo]][loop])
         lines.append(f"- {controller.upper()}-{algo.upper()}: ours {ours}; paper ({table}) {theirs}")

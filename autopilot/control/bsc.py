@@ -18,7 +18,8 @@ from autopilot.control.registration import Controller, gain
 @dataclass(frozen=True)
 class BscLoop:
     """Backstepping gains ``c1`` (first error) and ``c2`` (second error) of one loop (the
-    paper's Table 11 in its paper reading: Tables 11 and 12 trade places, docs/paper-reproduction.md)."""
+    paper's Table 11 in its paper reading, where Tables 11 and 12 trade places:
+    docs/paper-reproduction.md)."""
 
     c1: float = gain(unit="1/s", doc="first-error gain, virtual rate dr + c1 e")
     c2: float = gain(unit="1/s", doc="second-error gain; the law's bare L1 term carries an "

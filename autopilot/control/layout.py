@@ -99,7 +99,8 @@ def pack_model(model: VehicleModel, options: Options) -> np.ndarray:
     out[M_XY_ACCEL_MAX] = accel if accel > 0 else math.inf
     out[M_ACC_FF] = options.acceleration_feedforward
     # the printed b1 = l/Ix, b2 = l/Iy: the roll and pitch torques of the inversion, times 1/l
-    out[M_TILT_INPUT_SCALE] = 1.0 if options.input_factors == "exact" else 1.0 / model.arm_length_m
+    exact = options.input_factors == "exact"
+    out[M_TILT_INPUT_SCALE] = 1.0 if exact else 1.0 / model.arm_length_m
     out[M_SMC_PRINTED] = 1.0 if options.smc_rate_term == "printed" else 0.0
     out[M_BSC_PRINTED] = 1.0 if options.bsc_second_error == "printed" else 0.0
     out[M_ANGLE_SCALE] = 1.0 if options.law_angle_unit == "rad" else math.degrees(1.0)

@@ -67,7 +67,8 @@ class Options:
     attitude_input: str = field(default="torque", metadata=limits(choices=("torque", "force_times_arm")))
     input_factors: str = field(default="exact", metadata=limits(choices=("exact", "printed")))
     smc_rate_term: str = field(default="derived", metadata=limits(choices=("derived", "printed")))
-    bsc_second_error: str = field(default="derived", metadata=limits(choices=("derived", "printed")))
+    bsc_second_error: str = field(default="derived",
+                                  metadata=limits(choices=("derived", "printed")))
     law_angle_unit: str = field(default="rad", metadata=limits(choices=("rad", "deg")))
     saturation: str = field(default="airframe", metadata=limits(choices=("airframe", "thrust")))
     max_thrust_to_weight: float = field(default=2.0, metadata=limits(gt=1))

@@ -53,7 +53,8 @@ def paper_report(airframe: Airframe, model: VehicleModel) -> str:
             result = flown(scenario, name)
             m = result.metrics[axis]
             rise, over, settle, j = paper[name]
-            matched = step_row_matches(m.rise_time_s, m.overshoot_pct, m.settling_time_s, paper[name])
+            matched = step_row_matches(m.rise_time_s, m.overshoot_pct, m.settling_time_s,
+                                       paper[name])
             rows_matched += matched
             rows += 1
             lines.append(

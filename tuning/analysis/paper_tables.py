@@ -77,6 +77,13 @@ GAIN_TABLES = {
                 "altitude": (3.17, 49.06), "x": (6.80, 4.35), "y": (8, 4.71)}}),
 }
 
+# The gains each controller flies in the paper's reading (docs/paper-reproduction.md): the
+# print's Tables 11 and 12 trade places, so SMC's are the table captioned BSC and BSC's the one
+# captioned SMC. What our tuning results are compared with.
+READ_GAIN_TABLES = {"pd": GAIN_TABLES["pd"],
+                    "smc": ("Table 12 (captioned BSC)", GAIN_TABLES["bsc"][1]),
+                    "bsc": ("Table 11 (captioned SMC)", GAIN_TABLES["smc"][1])}
+
 # The step characteristics of Tables 6-9 and the best J: (rise s, overshoot %, settling s, J).
 STEP_TABLES = {loop: (table, {key: (row[4], row[5], row[6], row[0]) for key, row in rows.items()})
                for loop, (table, rows) in TUNING_TABLES.items()}

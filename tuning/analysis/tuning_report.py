@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tuning.analysis.paper_tables import GAIN_TABLES, TUNING_TABLES
+from tuning.analysis.paper_tables import READ_GAIN_TABLES, TUNING_TABLES
 
 AXIS_OF_LOOP = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",), "altitude": ("z",),
                 "position": ("x", "y")}
@@ -173,7 +173,7 @@ def report_tuning(run_dir: str | Path) -> str:
         else:
             out.append(f"{'paper':14} (the paper gives no table for the position loop)")
         out.append("")
-    table, gains = GAIN_TABLES[config["controller"]]
+    table, gains = READ_GAIN_TABLES[config["controller"]]
     paper = gains[PAPER_ALGO[config["algo"]]]
     out.append(f"Best gains beside {table} ({name}):")
     for stage in summary["stages"]:
