@@ -2,9 +2,44 @@
 
 ``error_model="numpy"`` lets a division by zero give inf/NaN instead of raising, which removes a
 branch from every division in the physics and control laws (NaNs are caught at the edges: the
-mixer and the scoring). Compiled code is cached next to the sources.
+mixer and the scoring).
+
+Compiled code is cached on disk, under numba's cache directory (``NUMBA_CACHE_DIR``, else
+``~/.cache/quadsitl/numba``) in a folder named after a digest of the project's sources. numba
+checks only the source file of the kernel it loads, so a kernel that inlines one from another
+module (the in-process flight inlines the control laws) would otherwise keep the old compiled
+copy after that module changed: a checkout updated in place would fly stale laws. A new digest
+compiles everything once (about a minute on two cores).
 """
 
-from numba import njit
+from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
+from numba import config, njit
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("autopilot", "link", "plant", "tuning")  # every package that holds or calls kernels
+
+
+def sources_digest(root: Path = ROOT) -> str:
+    """A digest of every Python source of ``PACKAGES`` under ``root`` (names and contents)."""
+    digest = hashlib.sha256()
+    for package in PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels of these sources are cached."""
+    base = os.environ.get("NUMBA_CACHE_DIR") or Path(
+        os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadsitl" / "numba"
+    return Path(base) / sources_digest()
+
+
+config.CACHE_DIR = str(cache_dir())  # before any kernel is decorated: each takes it then
 kernel = njit(cache=True, error_model="numpy")
