@@ -98,7 +98,8 @@ class Reading:
 
 
 class Flights:
-    """Flies step rows, each (gains, loop) once; keeps count of the flights."""
+    """Flies step rows in process (the flights of ``tuning.analysis.paper_report.step_rows``,
+    with a reading's gains instead of a preset's); counts them."""
 
     def __init__(self) -> None:
         self.airframe, self.model = load_airframe(), load_model()

@@ -4,11 +4,10 @@ step rows of Tables 6-9 that the presets reproduce, and the matching rule of the
 import pytest
 
 from autopilot.control.gains import load_gains, with_derived_laws
-from tuning.analysis.paper_tables import STEP_TABLES, step_row_matches
-from tuning.analysis.scoring import score
-from tuning.flights.inprocess import simulate
-from tuning.flights.setup import FlightSetup
-from tuning.scenarios import load_scenario
+from autopilot.model import load_model
+from plant.airframe import load_airframe
+from tuning.analysis.paper_report import step_rows
+from tuning.analysis.paper_tables import step_row_matches
 
 ROW = (0.100, 5.0, 0.200, 1.0)  # rise s, overshoot %, settling s, J
 
@@ -28,15 +27,8 @@ def test_a_row_matches_within_20_percent_and_2_points(rise, over, settle, matche
 
 
 def _rows(gains_of) -> dict[str, bool]:
-    out = {}
-    for loop, (_, paper) in STEP_TABLES.items():
-        scenario = load_scenario(f"step-{loop}")
-        for name, row in paper.items():
-            m = score(simulate(FlightSetup.of(scenario, gains_of(name)))).metrics[
-                scenario.reference.axes[0]]
-            out[f"{loop} {name}"] = step_row_matches(m.rise_time_s, m.overshoot_pct,
-                                                     m.settling_time_s, row)
-    return out
+    rows = step_rows(load_airframe(), load_model(), gains_of)
+    return {f"{row.loop} {row.preset}": row.matched for row in rows}
 
 
 def test_the_paper_presets_reproduce_the_step_rows():
