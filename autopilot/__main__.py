@@ -196,6 +196,14 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
 
     params.apply_ekf = apply_ekf
     stations.host = process
+    commander.failure_injector = process.inject_failure  # MAV_CMD_INJECT_FAILURE's end
+    if process.estimator == "ekf":  # arming and the position failsafe read the filter
+        commander.watch_estimator(process.estimator_status[0])
+    # the kernels first: the link lines below tell a supervisor (quadsitl sitl) the vehicle is
+    # ready, and a client that connects then is answered at once, even after a cold compile
+    print("autopilot: loading the compiled kernels (a first run compiles them: a minute or "
+          "more)", flush=True)
+    process.warm_up()
     for link in stations.links:
         host, port = link.endpoint.address
         print(f"autopilot: {link.config.name} link to udp:{link.config.peer[0]}:{link.config.peer[1]} "

@@ -41,12 +41,29 @@ UNIT_SLOTS = {"gyro": SLOT_GYRO, "accel": SLOT_ACCEL, "mag": SLOT_MAG, "baro": S
               "gps": SLOT_GPS, "motor1": SLOT_MOTOR1, "motor2": SLOT_MOTOR2,
               "motor3": SLOT_MOTOR3, "motor4": SLOT_MOTOR4}
 TYPE_NAMES = {"ok": OK, "off": OFF, "stuck": STUCK, "glitch": WRONG}
+SLOT_NAMES = {slot: name for name, slot in UNIT_SLOTS.items()}
+FAILURE_NAMES = {kind: name for name, kind in TYPE_NAMES.items()}
 # MAV_CMD_INJECT_FAILURE's FAILURE_UNIT (param1) of each sensor slot
 MAV_UNIT_SLOTS = {mavlink.FAILURE_UNIT_SENSOR_GYRO: SLOT_GYRO,
                   mavlink.FAILURE_UNIT_SENSOR_ACCEL: SLOT_ACCEL,
                   mavlink.FAILURE_UNIT_SENSOR_MAG: SLOT_MAG,
                   mavlink.FAILURE_UNIT_SENSOR_BARO: SLOT_BARO,
                   mavlink.FAILURE_UNIT_SENSOR_GPS: SLOT_GPS}
+
+
+MOTOR_SLOTS = (SLOT_MOTOR1, SLOT_MOTOR2, SLOT_MOTOR3, SLOT_MOTOR4)
+
+
+def injection_slots(unit: int, instance: int) -> tuple[int, ...]:
+    """The slots MAV_CMD_INJECT_FAILURE's ``unit`` (FAILURE_UNIT, param1) and ``instance``
+    (param3: 0 every instance, else 1-based, as PX4 reads it) name; () when this vehicle has no
+    such unit or instance (one of each sensor, four motors)."""
+    if unit == mavlink.FAILURE_UNIT_SYSTEM_MOTOR:
+        if instance == 0:
+            return MOTOR_SLOTS
+        return (MOTOR_SLOTS[instance - 1],) if 1 <= instance <= len(MOTOR_SLOTS) else ()
+    slot = MAV_UNIT_SLOTS.get(unit)
+    return (slot,) if slot is not None and instance in (0, 1) else ()
 
 
 def new_failure_state() -> np.ndarray:

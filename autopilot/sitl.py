@@ -54,8 +54,8 @@ import numpy as np
 from autopilot.control.flight_controller import FlightController
 from autopilot.estimation.ekf import new_memory
 from autopilot.estimation.layout import I_COUNT, K_COUNT, ST_COUNT
-from autopilot.failures import (apply_motor_failures, new_failure_state, schedule_failures,
-                                set_failure)
+from autopilot.failures import (F_TYPE, OFF, SLOT_GPS, apply_motor_failures, new_failure_state,
+                                schedule_failures, set_failure)
 from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
@@ -67,6 +67,7 @@ from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
 from link.mavlink import UdpEndpoint, mavlink
 
 ESTIMATORS = ("truth", "ekf")
+GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
 
 
 class ReferenceCommander:
@@ -120,6 +121,7 @@ class AutopilotProcess:
         self.estimate = np.zeros((1, 13))
         self.estimator_status = np.zeros((1, ST_COUNT))
         self.wire = np.zeros((1, W_COUNT))  # the latest sensor readings (HIL_SENSOR, HIL_GPS)
+        self.sensor_stamp_us = self.gps_stamp_us = -1  # of the latest of each (-1: none yet)
         self.failures = new_failure_state()[None]  # one vehicle's, with the batch axis
         self.failure_table = (np.zeros((0, 4), dtype=np.int64) if failure_table is None
                               else failure_table)
@@ -146,6 +148,7 @@ class AutopilotProcess:
         self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "plant_lost": False, "invalid_odometry": 0,
                       "invalid_sensor": 0, "invalid_gps": 0}
         self.invalid_reported = False
+        self.warmed = False
         self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
                                      "attitude_ref": [], "u": [], "command": []}
 
@@ -210,15 +213,29 @@ class AutopilotProcess:
                     self._refuse("HIL_SENSOR", problem(msg))
             return None
         stamp, start, end = fast
+        self.sensor_stamp_us = stamp
         wire[W_GPS_NEW] = 0.0
         if start >= 0:
             for msg in self.plant.parse(data[start:end]):
                 code = problem(msg)
                 if code == VALID:
                     wire_from_hil_gps(msg, wire)
+                    self.gps_stamp_us = stamp
                 else:
                     self._refuse("HIL_GPS", code)
         return stamp
+
+    def sensing_view(self, plant_time_s: float) -> dict:
+        """What the ground stations tell of the sensors and the filter at plant time
+        ``plant_time_s`` (``autopilot.gcs.telemetry.VehicleView``'s fields, copies): the latest
+        readings (None before the first), whether the GPS has a fresh fix (not failed off, heard
+        within ``GPS_STALE_S``), the filter's status row (None on the truth), the failures."""
+        gps_off = self.failures[0, SLOT_GPS, F_TYPE] == OFF
+        return {"readings": self.wire[0].copy() if self.sensor_stamp_us >= 0 else None,
+                "gps_fresh": (self.gps_stamp_us >= 0 and not gps_off
+                              and plant_time_s - self.gps_stamp_us * 1e-6 < GPS_STALE_S),
+                "estimator": self.estimator_status[0].copy() if self.estimator == "ekf" else None,
+                "failures": self.failures[0].copy()}
 
     def _sensors_lost(self, text: str, why: str) -> None:
         """Say the sensor stream is lost (stderr, the commander's failsafe, the ground stations)."""
@@ -238,7 +255,11 @@ class AutopilotProcess:
             self.invalid_reported = True
 
     def warm_up(self) -> None:
-        """Load the compiled kernels (numba cache) before the first tick, on a scratch copy."""
+        """Load the compiled kernels (numba cache) before the first tick, on a scratch copy
+        (once: ``run`` skips it when it was done)."""
+        if self.warmed:
+            return
+        self.warmed = True
         scratch = FlightController(self.controller.gains, self.vehicle_model, self.physics_rate_hz)
         odom = np.zeros((1, 13))
         odom[0, 6] = 1.0
@@ -283,6 +304,8 @@ class AutopilotProcess:
                         heard = True
                     continue
                 fast = self.plant.hot.odometry(data)  # None too if its values are invalid
+                if self.ground_stations:  # the readings, for the ground stations alone
+                    self._sensors(data)
                 if fast is not None and not self.commander_wants_sensors:
                     self._control(*fast, now)
                     heard = True

@@ -19,6 +19,7 @@ from autopilot.commander.failsafes import FailsafeAction, Failsafes, Instant
 from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
 from autopilot.control.gains import load_gains
+from autopilot.estimation.layout import ST_ALIGNED, ST_COUNT, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID
 from autopilot.gcs.parameters import Parameters
 
 TICK_S = 0.004
@@ -235,3 +236,43 @@ def test_sensor_loss_in_the_air(params, flying, com_sns_loss_act, mode, said):
     flying.sensors_lost("sensor stream lost for 0.5 s")
     assert flying.mode is mode
     assert texts(flying) == said
+
+
+# --- the position failsafe (a vehicle on its estimate) ----------------------------------------
+
+def test_the_position_loss_is_told_once_and_only_after_a_first_valid_position(params):
+    failsafes = Failsafes(params)
+    assert failsafes.check_position(False, flying=True) is None  # the filter is starting
+    assert failsafes.check_position(True, flying=True) is None
+    decision = failsafes.check_position(False, flying=True)
+    assert decision.action is FailsafeAction.DESCEND
+    assert [t.text for t in decision.texts] == ["Local position estimate invalid",
+                                                "Failsafe: no position, descending"]
+    assert failsafes.check_position(False, flying=True) is None  # said once
+    back = failsafes.check_position(True, flying=True)
+    assert back.action is FailsafeAction.NONE
+    assert [t.text for t in back.texts] == ["Local position estimate valid"]
+    on_ground = failsafes.check_position(False, flying=False)
+    assert on_ground.action is FailsafeAction.NONE  # on the ground: only told
+
+
+def test_a_lost_position_lands_level_on_the_height_and_overrides_a_mode_asked_for(flight):
+    commander = flight.commander
+    status = np.zeros(ST_COUNT)
+    status[[ST_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID]] = 1.0
+    commander.watch_estimator(status)
+    flight.to(flight.t_s + 0.1)
+    assert commander.mode is Mode.POSCTL and texts(commander) == []
+    status[ST_POS_HORIZ_VALID] = 0.0
+    _, position_control = commander.setpoint(flight.t_s + TICK_S, odometry(-2.0))
+    assert commander.mode is Mode.LAND and not position_control
+    assert texts(commander) == ["Local position estimate invalid",
+                                "Failsafe: no position, descending"]
+    assert commander.landed_state == mavlink.MAV_LANDED_STATE_LANDING
+    reference, _ = commander.setpoint(flight.t_s + 2 * TICK_S, odometry(-2.0))
+    assert reference[9] == 0.0 and reference[10] == 0.0  # level: no roll, no pitch
+    commander.hold(Mode.LOITER)  # a ground station asks for a position mode: overridden
+    _, position_control = commander.setpoint(flight.t_s + 3 * TICK_S, odometry(-2.0))
+    assert commander.mode is Mode.LAND and not position_control
+    assert texts(commander) == []
+    assert commander.arming_problem() == "no valid position estimate"

@@ -10,10 +10,12 @@ import pytest
 
 from autopilot.estimation.layout import (I_ACCEL, I_BARO_ALT_M, I_BARO_NEW, I_COUNT, I_GPS_NEW,
                                          I_GPS_POS, I_GPS_VEL, I_GYRO, I_MAG, I_MAG_NEW)
-from autopilot.failures import (GLITCH_NORTH_M, OFF, SLOT_GPS, SLOT_MAG, SLOT_MOTOR2, STUCK,
-                                WRONG, ScheduledFailure, apply_motor_failures,
-                                apply_sensor_failures, failure_table, new_failure_state,
-                                parse_failure, schedule_failures, set_failure)
+from pymavlink.dialects.v20 import common as mavlink
+
+from autopilot.failures import (GLITCH_NORTH_M, OFF, SLOT_GPS, SLOT_GYRO, SLOT_MAG, SLOT_MOTOR1,
+                                SLOT_MOTOR2, STUCK, WRONG, ScheduledFailure, apply_motor_failures,
+                                apply_sensor_failures, failure_table, injection_slots,
+                                new_failure_state, parse_failure, schedule_failures, set_failure)
 
 
 def row(seed: int) -> np.ndarray:
@@ -105,3 +107,18 @@ def test_bad_failure_specs_say_what_is_wrong(text, message):
 def test_failure_specs_read_as_written():
     assert parse_failure("gps:glitch@20s+3s") == ScheduledFailure("gps", "glitch", 20.0, 3.0)
     assert parse_failure("motor2:off@10") == ScheduledFailure("motor2", "off", 10.0)
+
+
+@pytest.mark.parametrize(("unit", "instance", "slots"), [
+    (mavlink.FAILURE_UNIT_SENSOR_GPS, 0, (SLOT_GPS,)),
+    (mavlink.FAILURE_UNIT_SENSOR_GPS, 1, (SLOT_GPS,)),
+    (mavlink.FAILURE_UNIT_SENSOR_GPS, 2, ()),  # one GPS
+    (mavlink.FAILURE_UNIT_SENSOR_GYRO, 0, (SLOT_GYRO,)),
+    (mavlink.FAILURE_UNIT_SYSTEM_MOTOR, 0, (SLOT_MOTOR1, SLOT_MOTOR1 + 1, SLOT_MOTOR1 + 2,
+                                            SLOT_MOTOR1 + 3)),
+    (mavlink.FAILURE_UNIT_SYSTEM_MOTOR, 3, (SLOT_MOTOR1 + 2,)),
+    (mavlink.FAILURE_UNIT_SYSTEM_MOTOR, 5, ()),
+    (mavlink.FAILURE_UNIT_SENSOR_AIRSPEED, 0, ()),
+])
+def test_inject_failure_names_slots_as_px4_reads_unit_and_instance(unit, instance, slots):
+    assert injection_slots(unit, instance) == slots

@@ -1,8 +1,12 @@
 """``quadsitl sitl`` as a user runs it: real processes, real UDP, MAVSDK-Python from PyPI.
 
-* With no vehicle flags, the README's MAVSDK script (examples/mavsdk_flight.py) flies it: arm,
-  take off, an offboard move that arrives within 0.15 m overshoot and then holds within 0.10 m,
-  a two-waypoint mission, a landing; Ctrl-C then stops both processes and exits 0.
+* With no vehicle flags (the EKF on simulated sensors, as PX4 SITL), the README's MAVSDK script
+  (examples/mavsdk_flight.py) flies it: arm, take off, an offboard move that arrives within
+  0.15 m overshoot and then holds within 0.10 m, a two-waypoint mission, a landing; Ctrl-C then
+  stops both processes and exits 0. The same script flies the truth on ideal sensors.
+* GPS off in a 5 m hover (MAVSDK's Failure plugin, refused until SYS_FAILURE_EN is 1): the
+  local position is reported invalid within EKF2_NOAID_TOUT, the vehicle lands level on its
+  height, disarms and says why (examples/mavsdk_gps_loss.py).
 * ``--count 2 --speed 4``: two vehicles at four times real time, one MAVSDK script each, both
   fly (the link timeouts count the lesser of wall and plant time, so 20 Hz wall-clock offboard
   setpoints are as fresh at 4x as at 1x), one with SMC and one with BSC (the scripts set
@@ -31,10 +35,13 @@ import pytest
 
 from link.geo import Home, geodetic_to_ned
 
+POS_HORIZ_REL = 8  # ESTIMATOR_STATUS_FLAGS: the local horizontal position is valid
+
 pytest.importorskip("mavsdk", reason="MAVSDK-Python 4.x flies these tests (pip install mavsdk)")
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "mavsdk_flight.py"
+GPS_LOSS = ROOT / "examples" / "mavsdk_gps_loss.py"
 pytestmark = pytest.mark.timeout(240)
 
 
@@ -100,9 +107,11 @@ def processes_with(text: str) -> list[int]:
     return pids
 
 
-def run_example(port: int, *args: str, timeout_s: float = 150.0) -> dict[str, str]:
-    """Run examples/mavsdk_flight.py against API port ``port``; its output lines by stage."""
-    out = subprocess.run([sys.executable, str(EXAMPLE), "--port", str(port), *args],
+def run_example(port: int, *args: str, timeout_s: float = 150.0,
+                script: Path = EXAMPLE) -> dict[str, str]:
+    """Run ``script`` (examples/mavsdk_flight.py) against API port ``port``; its output lines by
+    stage."""
+    out = subprocess.run([sys.executable, str(script), "--port", str(port), *args],
                          capture_output=True, text=True, timeout=timeout_s)
     assert out.returncode == 0, out.stdout + out.stderr[-3000:]
     return {line.split(":")[0].split()[0]: line for line in out.stdout.splitlines()}
@@ -126,14 +135,28 @@ def check_flight(stages: dict[str, str]) -> None:
     assert stages["landed"] == "landed and disarmed: True | landed state: ON_GROUND"
 
 
-def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags():
-    with Sitl("--instance", "31") as sitl:
+def touchdown_speeds(truth_log: Path) -> np.ndarray:
+    """The true down speeds (m/s) of the vehicle's landings in a truth log (the ticks at which
+    it reached the ground; the parked vehicle's rest excluded)."""
+    state = np.load(truth_log)["state"]
+    down = np.flatnonzero((state[:-1, 2] < 0.0) & (state[1:, 2] >= 0.0))
+    speeds = state[down, 5]  # the down speed at the last tick in the air
+    return speeds[speeds > 0.05]
+
+
+def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
+    """The default vehicle flies its EKF on the sitl sensors; the script's flight holds (on
+    what the vehicle reports), and in the truth log the vehicle touched down once, slower than
+    1 m/s (a touchdown its accelerometer felt)."""
+    truth = tmp_path / "truth.npz"
+    with Sitl("--instance", "31", "--truth-log", str(truth)) as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14571")
         stages = run_example(14571)
         assert sitl.stop(signal.SIGINT) == 0, sitl.output
     check_flight(stages)
     assert stages["controller"] == "controller: AP_CONTROLLER 0"
     assert "in lockstep at up to 1x real time" in sitl.output
+    assert "sitl sensors (seeds from 0), the autopilots fly their estimate" in sitl.output
     # the defaults: each controller bank holds its tuned preset for the ESC-driven vehicle
     assert ("esc actuator, gains pd-esc-pso (AP_CONTROLLER 0; the banks 0 pd-esc-pso, "
             "1 smc-esc-pso, 2 bsc-esc-pso)") in sitl.output
@@ -141,25 +164,82 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags():
         assert any(line.startswith(f"[{name}] {name}: stopped after") for line in sitl.lines), \
             sitl.output
     assert not processes_with("127.0.0.1:4591"), "a process of the vehicle outlived it"
+    landings = touchdown_speeds(truth)
+    assert landings.size == 1 and landings[0] < 1.0, landings
 
 
-def test_the_readme_mavsdk_script_flies_the_vehicle_on_its_estimate(tmp_path):
-    """``--estimator ekf --sensors sitl``: the autopilot flies its filter over the noisy
-    sensors; the script's flight holds (on what the vehicle reports), and in the truth log the
-    vehicle touched down once, slower than 1 m/s (a touchdown its accelerometer felt)."""
-    truth = tmp_path / "truth.npz"
-    with Sitl("--instance", "36", "--speed", "4", "--estimator", "ekf", "--sensors", "sitl",
-              "--truth-log", str(truth)) as sitl:
+def test_the_readme_mavsdk_script_flies_the_truth_on_ideal_sensors():
+    with Sitl("--instance", "36", "--speed", "4", "--estimator", "truth", "--sensors",
+              "ideal") as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14576")
         stages = run_example(14576)
         assert sitl.stop(signal.SIGINT) == 0, sitl.output
     check_flight(stages)
-    assert "sitl sensors (seeds from 0), the autopilots fly their estimate" in sitl.output
-    state = np.load(truth)["state"]
-    down = np.flatnonzero((state[:-1, 2] < 0.0) & (state[1:, 2] >= 0.0))
-    speeds = state[down, 5]  # the down speed at the last tick in the air
-    landings = speeds[speeds > 0.05]  # the others are the parked vehicle's rest
-    assert landings.size == 1 and landings[0] < 1.0, speeds
+    assert "ideal sensors (seeds from 0), the autopilots fly the truth" in sitl.output
+
+
+class GroundStation:
+    """A pymavlink ground station listening on ``port`` in a thread: every STATUSTEXT and
+    ESTIMATOR_STATUS with the vehicle's time (ms) of the latest stamped message before it."""
+
+    def __init__(self, port: int) -> None:
+        from pymavlink import mavutil
+        self.link = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", dialect="common")
+        self.texts: list[tuple[int, str]] = []
+        self.estimator: list[tuple[int, int]] = []  # (time ms, flags)
+        self.running = True
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        now_ms = 0
+        while self.running:
+            msg = self.link.recv_match(blocking=True, timeout=0.2)
+            if msg is None:
+                continue
+            if hasattr(msg, "time_boot_ms"):
+                now_ms = msg.time_boot_ms
+            if msg.get_type() == "STATUSTEXT":
+                self.texts.append((now_ms, msg.text))
+            elif msg.get_type() == "ESTIMATOR_STATUS":
+                self.estimator.append((msg.time_usec // 1000, msg.flags))
+
+    def said_at_ms(self, text: str) -> int:
+        """The vehicle's time at which it first said ``text``."""
+        return next(t for t, said in self.texts if said.startswith(text))
+
+    def close(self) -> None:
+        self.running = False
+        self.thread.join(2.0)
+        self.link.close()
+
+
+def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
+    truth = tmp_path / "truth.npz"
+    with Sitl("--instance", "37", "--speed", "4", "--truth-log", str(truth)) as sitl:
+        sitl.wait_for("MAVSDK udpin://0.0.0.0:14577")
+        gcs = GroundStation(14587)
+        try:
+            stages = run_example(14577, script=GPS_LOSS)
+        finally:
+            gcs.close()
+        assert sitl.stop(signal.SIGINT) == 0, sitl.output
+    assert stages["refused"].startswith("refused while SYS_FAILURE_EN is 0: True"), stages
+    assert stages["gps"] == "gps off: local position ok False"
+    assert stages["landed"] == "landed and disarmed: True | landed state: ON_GROUND"
+    said = stages["said"]
+    for text in ("Failure injected: gps off", "Local position estimate invalid",
+                 "Failsafe: no position, descending", "Disarmed after landing"):
+        assert text in said, said
+    # in the vehicle's time: the filter gives the position up after EKF2_NOAID_TOUT (5 s) of
+    # dead reckoning, measured from the last GPS it fused (at the delayed horizon)
+    injected = gcs.said_at_ms("Failure injected")
+    invalid = gcs.said_at_ms("Local position estimate invalid")
+    assert 4.0 <= (invalid - injected) / 1000 <= 5.5, gcs.texts
+    flags = [f for t, f in gcs.estimator if t >= invalid + 500]
+    assert flags and not any(f & POS_HORIZ_REL for f in flags), gcs.estimator
+    landings = touchdown_speeds(truth)
+    assert landings.size == 1 and landings[0] < 1.0, landings
 
 
 def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():

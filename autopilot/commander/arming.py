@@ -1,8 +1,9 @@
 """Arming: the pre-arm checks, the armed/disarmed state machine and home, set where it armed.
 
-Arming is refused without position data, when the vehicle is tilted more than
+Arming is refused without position data, while the estimator has not aligned or has no valid
+position (``estimator_problem``, from the commander), when the vehicle is tilted more than
 ``COM_ARM_MAX_TILT`` (deg) or moving faster than ``ARM_MAX_SPEED_M_S``; the force magic skips
-the tilt and speed checks but never the position one. Disarming is refused in the air unless
+the tilt, speed and estimator checks but never the position one. Disarming is refused in the air unless
 forced. Home is the first position until the vehicle arms, then where it armed.
 """
 
@@ -58,10 +59,13 @@ class Arming:
         """True in ARMED."""
         return self.state is ArmingState.ARMED
 
-    def problem(self, odometry: np.ndarray | None, euler: tuple[float, float, float]) -> str:
+    def problem(self, odometry: np.ndarray | None, euler: tuple[float, float, float],
+                estimator_problem: str = "") -> str:
         """Why arming would be refused now ('' when the checks pass)."""
         if odometry is None:
             return "no position data yet"
+        if estimator_problem:
+            return estimator_problem
         if tilt_deg(euler) > self.settings.value("COM_ARM_MAX_TILT"):
             return "vehicle not level"
         if math.hypot(*odometry[3:6]) > ARM_MAX_SPEED_M_S:
@@ -69,14 +73,14 @@ class Arming:
         return ""
 
     def arm(self, odometry: np.ndarray | None, euler: tuple[float, float, float],
-            force: bool = False) -> Verdict:
+            force: bool = False, estimator_problem: str = "") -> Verdict:
         """Arm after the checks (``force`` skips all but the position one); home is set here.
 
         Accepted and nothing changes when already armed.
         """
         if self.armed:
             return Verdict(ACCEPTED)
-        problem = self.problem(odometry, euler)
+        problem = self.problem(odometry, euler, estimator_problem)
         if problem and (not force or odometry is None):
             return Verdict(DENIED, f"Arming denied: {problem}")
         self.state = ArmingState.ARMED

@@ -11,6 +11,10 @@ and take its announcements with ``drain_events()``.
 
 The flight modes are the navigator's (``navigator``, ``mission_flight``); a touchdown the land
 detector declares disarms the vehicle here; the failsafes decide and the commander applies.
+On an estimate (``watch_estimator``) arming waits for the filter's alignment and position,
+and a horizontal position lost in the air lands the vehicle on its height alone; failures
+asked for over MAVLink (``inject_failure``, behind SYS_FAILURE_EN as in PX4) go to the
+autopilot loop's ``failure_injector``.
 Home is where the vehicle armed (the first position until then). Dynamics use the plant's
 clock; link timeouts (offboard, ground-station heartbeat) count both clocks
 (``failsafes.Instant``): the verbs' wall-clock ``now_s`` and the plant time of the last tick.
@@ -41,6 +45,8 @@ from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
 from autopilot.commander.navigator import Navigator
 from autopilot.commander.settings import Settings
+from autopilot.estimation.layout import ST_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID
+from autopilot.failures import FAILURE_NAMES, SLOT_NAMES, injection_slots, supported
 from link.frames import quat_to_euler
 from link.geo import Home, ned_to_geodetic
 
@@ -57,6 +63,7 @@ class VehicleCommander:
     def __init__(self, params: Settings, mission: MissionStore,
                  origin: Home = DEFAULT_ORIGIN) -> None:
         self._origin = origin
+        self._settings = params
         self._mission = mission
         self._outbox: deque = deque(maxlen=EVENTS_KEPT)
         self._home = HomePosition()
@@ -69,6 +76,8 @@ class VehicleCommander:
         self._euler = (0.0, 0.0, 0.0)
         self._last_t_s: float | None = None
         self._offboard_at: Instant | None = None  # when the last offboard setpoint arrived
+        self._estimator: np.ndarray | None = None  # the filter's status row (ST_*), or none
+        self.failure_injector = None  # (slot, FAILURE_TYPE) -> None: the autopilot loop's
 
     # --- the commander interface of autopilot.sitl -------------------------------------------
 
@@ -85,6 +94,8 @@ class VehicleCommander:
         self._last_t_s = t_s
         if self._home.position_ned is None:
             self._home.set(odometry[:3])
+        if self._estimator is not None:
+            self._check_position()
         if not self.armed:
             self._navigator.follow(odometry[:3], self._euler[2])
         else:
@@ -92,7 +103,14 @@ class VehicleCommander:
                 self._touchdown()
             if self.armed:
                 self._detector.check_liftoff(self._home.position_ned[2] - odometry[2])
-        return self._navigator.reference(), True
+        return self._navigator.reference(), self._navigator.position_control
+
+    def watch_estimator(self, status: np.ndarray) -> None:
+        """Fly on an estimate: ``status`` is the filter's status row
+        (``autopilot.estimation.layout`` ``ST_*``), which the autopilot loop updates in place
+        before every tick. Arming then needs it aligned with a valid position, and a position
+        lost in the air lands the vehicle (``failsafes.check_position``)."""
+        self._estimator = status
 
     def handle(self, msg, now_s: float) -> None:
         """The plant's other messages (HIL_GPS): the truth in ODOMETRY is enough."""
@@ -163,7 +181,19 @@ class VehicleCommander:
 
     def arming_problem(self) -> str:
         """Why arming would be refused now ('' when the checks pass)."""
-        return self._arming.problem(self._odometry, self._euler)
+        return self._arming.problem(self._odometry, self._euler, self._estimator_problem())
+
+    def _estimator_problem(self) -> str:
+        """What the estimate lacks for flight ('' when aligned with a valid position, or when
+        the vehicle flies the truth)."""
+        status = self._estimator
+        if status is None:
+            return ""
+        if status[ST_ALIGNED] == 0.0:
+            return "estimator not aligned"
+        if status[ST_POS_HORIZ_VALID] == 0.0 or status[ST_POS_VERT_VALID] == 0.0:
+            return "no valid position estimate"
+        return ""
 
     def status(self) -> VehicleStatus:
         """A snapshot of what the ground stations may know, for telemetry."""
@@ -197,7 +227,7 @@ class VehicleCommander:
         """Arm after the checks (no position data refuses even when forced); home is set here."""
         if self.armed:
             return Verdict(ACCEPTED)
-        verdict = self._arming.arm(self._odometry, self._euler, force)
+        verdict = self._arming.arm(self._odometry, self._euler, force, self._estimator_problem())
         if not verdict.accepted:
             return self._refused(verdict)
         self._detector.on_ground()
@@ -265,6 +295,25 @@ class VehicleCommander:
             return self.start_mission()
         return self.hold(mode)
 
+    def inject_failure(self, unit: int, failure_type: int, instance: int) -> Verdict:
+        """MAV_CMD_INJECT_FAILURE: make ``unit`` (FAILURE_UNIT) instance ``instance`` (0: all)
+        fail as ``failure_type`` (FAILURE_TYPE; OK ends it). Denied unless SYS_FAILURE_EN is
+        1, as PX4 does; a unit, instance or type this vehicle cannot fail is UNSUPPORTED."""
+        if int(self._settings.value("SYS_FAILURE_EN")) != 1:
+            return self._refused(Verdict(DENIED, "Failure injection disabled (SYS_FAILURE_EN)"))
+        slots = injection_slots(unit, instance)
+        if (not slots or self.failure_injector is None or failure_type not in FAILURE_NAMES
+                or not all(supported(slot, failure_type) for slot in slots)):
+            return self._refused(Verdict(mavlink.MAV_RESULT_UNSUPPORTED,
+                                         f"Failure unit {unit} instance {instance} type "
+                                         f"{failure_type} not supported"))
+        for slot in slots:
+            self.failure_injector(slot, failure_type)
+        names = ", ".join(SLOT_NAMES[slot] for slot in slots)
+        self._say(mavlink.MAV_SEVERITY_WARNING,
+                  f"Failure injected: {names} {FAILURE_NAMES[failure_type]}")
+        return Verdict(ACCEPTED)
+
     def set_offboard_setpoint(self, setpoint: OffboardSetpoint) -> None:
         """Keep the latest offboard setpoint (flown in OFFBOARD; it arrived at wall-clock
         ``setpoint.received_s``)."""
@@ -313,7 +362,19 @@ class VehicleCommander:
             self.land()
         elif decision.action is FailsafeAction.RETURN:
             self.return_to_launch()
+        elif decision.action is FailsafeAction.DESCEND:
+            self._navigator.descend_without_position()
         self._outbox.extend(decision.texts)
+
+    def _check_position(self) -> None:
+        """The position failsafe of this tick: descend when the estimate's horizontal
+        position is lost in the air, and keep descending while it stays lost (a mode asked
+        for meanwhile is overridden at the next tick)."""
+        valid = self._estimator[ST_POS_HORIZ_VALID] != 0.0
+        self._apply(self._failsafes.check_position(valid, self._flying()))
+        if (self._failsafes.position_lost and self._flying()
+                and self._navigator.position_control):
+            self._navigator.descend_without_position()
 
     def _say(self, severity: int, text: str) -> None:
         self._outbox.append(StatusText.of(severity, text))

@@ -5,6 +5,10 @@
   in the air, ``NAV_GCS_ACT`` (0 nothing, 1 hold, 2 land, 3 return); announce when it is back.
 * The sensor stream silent (the autopilot loop says so): in the air, ``COM_SNS_LOSS_ACT``
   (0 nothing, 1 hold, 2 land).
+* The estimate's horizontal position invalid (the filter has had no horizontal aiding for
+  EKF2_NOAID_TOUT: a GPS that is off or rejected): in the air, descend and land on the height
+  alone, as PX4's position-loss failsafe does without a pilot (its Descend); announced once per
+  loss, and again when the position is back.
 
 ``Failsafes`` only decides (a ``Decision``: an action and the texts to announce); the commander
 applies it.
@@ -50,12 +54,14 @@ class Instant:
 
 
 class FailsafeAction(Enum):
-    """What a failsafe makes the vehicle do (the values of NAV_GCS_ACT)."""
+    """What a failsafe makes the vehicle do (the values of NAV_GCS_ACT; DESCEND: land without
+    a position)."""
 
     NONE = 0
     HOLD = 1
     LAND = 2
     RETURN = 3
+    DESCEND = 4
 
 
 @dataclass(frozen=True)
@@ -80,6 +86,8 @@ class Failsafes:
         self.settings = settings
         self.gcs_seen: Instant | None = None
         self.gcs_lost = False
+        self.position_lost = False
+        self.position_seen = False  # no loss before the first valid position (the start)
 
     def offboard_fresh(self, received: Instant | None, now: Instant) -> bool:
         """True when the last offboard setpoint (``received`` then) is younger than
@@ -124,3 +132,21 @@ class Failsafes:
             return None
         action = FailsafeAction.HOLD if setting == 1 else FailsafeAction.LAND
         return Decision(action, (StatusText.of(WARNING, SENSOR_ACTION_TEXT[action]),))
+
+    def check_position(self, valid: bool, flying: bool) -> Decision | None:
+        """The estimate's horizontal position: DESCEND when it is lost in the air (None:
+        nothing to do); the loss is announced once and its end once, from the first valid
+        position on (before it the filter is still starting)."""
+        self.position_seen |= valid
+        if not valid and self.position_seen and not self.position_lost:
+            self.position_lost = True
+            said = StatusText.of(CRITICAL, "Local position estimate invalid")
+            if not flying:
+                return Decision(FailsafeAction.NONE, (said,))
+            return Decision(FailsafeAction.DESCEND,
+                            (said, StatusText.of(CRITICAL, "Failsafe: no position, descending")))
+        if valid and self.position_lost:
+            self.position_lost = False
+            return Decision(FailsafeAction.NONE,
+                            (StatusText.of(INFO, "Local position estimate valid"),))
+        return None

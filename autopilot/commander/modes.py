@@ -41,9 +41,11 @@ HOLD_MODES = (Mode.POSCTL, Mode.ALTCTL, Mode.LOITER)
 
 
 class Phase(Enum):
-    """The sub-phase of an auto mode: none, climbing first, going at altitude, descending."""
+    """The sub-phase of an auto mode: none, climbing first, going at altitude, descending, and
+    descending level without a position (PX4's Descend: the estimate has lost it)."""
 
     NONE = "none"
     CLIMB = "climb"
     GO = "go"
     DESCEND = "descend"
+    BLIND_DESCEND = "blind descend"

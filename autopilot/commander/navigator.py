@@ -5,7 +5,9 @@ Hold modes (POSCTL, ALTCTL, AUTO.LOITER) hold a target (where braking ends when 
 AUTO.TAKEOFF climbs to the takeoff height above home, then holds (AUTO.LOITER) once within
 ``TAKEOFF_DONE_M`` and slower than ``TAKEOFF_DONE_VZ_M_S`` vertically; AUTO.LAND and AUTO.RTL
 fly to the landing point at the current altitude (``Phase.GO``), then descend at
-``MPC_LAND_SPEED`` (``Phase.DESCEND``) until the land detector declares touchdown; OFFBOARD
+``MPC_LAND_SPEED`` (``Phase.DESCEND``) until the land detector declares touchdown; without a
+valid horizontal position AUTO.LAND descends level at the same speed on the height alone
+(``Phase.BLIND_DESCEND``, PX4's Descend: no position control); OFFBOARD
 follows the last offboard setpoint (position or velocity); AUTO.MISSION flies the legs of the
 mission items in order (``mission_flight``).
 
@@ -112,7 +114,13 @@ class Navigator:
     @property
     def descending(self) -> bool:
         """True during a landing's descent."""
-        return self.phase is Phase.DESCEND
+        return self.phase in (Phase.DESCEND, Phase.BLIND_DESCEND)
+
+    @property
+    def position_control(self) -> bool:
+        """False while descending without a position: the controller then holds the attitude
+        level and flies the height alone."""
+        return self.phase is not Phase.BLIND_DESCEND
 
     # --- verbs --------------------------------------------------------------------------------
 
@@ -134,6 +142,12 @@ class Navigator:
         self.start_landing(xy)
         self.mode = Mode.LAND
         return Verdict(ACCEPTED)
+
+    def descend_without_position(self) -> None:
+        """AUTO.LAND, descending level where the vehicle is (no horizontal position to hold)."""
+        self.land_xy = self.shaper.p[:2].copy()
+        self.mode, self.phase = Mode.LAND, Phase.BLIND_DESCEND
+        self.detector.start_descent()
 
     def return_to_launch(self) -> Verdict:
         """AUTO.RTL: fly to home at the current altitude, then land there."""

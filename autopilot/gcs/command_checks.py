@@ -63,6 +63,9 @@ PARAMETERS: MappingProxyType = MappingProxyType({
     M.MAV_CMD_DO_SET_MISSION_CURRENT: {1: Accepted("item", -1.0, 65535.0, whole=True,
                                                    unused_ok=False)},
     M.MAV_CMD_REQUEST_MESSAGE: {1: MESSAGE_ID},
+    M.MAV_CMD_INJECT_FAILURE: {1: Accepted("failure unit", 0.0, 255.0, whole=True, unused_ok=False),
+                               2: Accepted("failure type", 0.0, 255.0, whole=True, unused_ok=False),
+                               3: Accepted("instance", 0.0, 255.0, whole=True, unused_ok=False)},
     M.MAV_CMD_SET_MESSAGE_INTERVAL: {1: MESSAGE_ID},  # the interval: GroundStationLink.set_interval
 })
 

@@ -120,6 +120,8 @@ def execute(cmd: Command, commander: VehicleCommander, link, now_s: float) -> tu
         return ACCEPTED, [mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION]
     if c == mavlink.MAV_CMD_GET_HOME_POSITION:
         return ACCEPTED, [mavlink.MAVLINK_MSG_ID_HOME_POSITION]
+    if c == mavlink.MAV_CMD_INJECT_FAILURE:
+        return commander.inject_failure(int(cmd.p(1)), int(cmd.p(2)), int(cmd.p(3))), []
     if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
         msg_id = int(cmd.p(1)) if math.isfinite(cmd.p(1)) else -1
         return Verdict(link.set_interval(msg_id, cmd.p(2))), []

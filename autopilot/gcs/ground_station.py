@@ -40,7 +40,8 @@ GCS_RATES_HZ = MappingProxyType({M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_
                 M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
                 M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
                 M.MAVLINK_MSG_ID_VFR_HUD: 4.0, M.MAVLINK_MSG_ID_HOME_POSITION: 1.0,
-                M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0})
+                M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,
+                M.MAVLINK_MSG_ID_SCALED_PRESSURE: 1.0, M.MAVLINK_MSG_ID_HIGHRES_IMU: 2.0})
 API_RATES_HZ = MappingProxyType({**GCS_RATES_HZ, M.MAVLINK_MSG_ID_ATTITUDE: 30.0,
                 M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 30.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
                 M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 30.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0})
@@ -141,7 +142,8 @@ class GroundStations:
     """Every ground-station link of one vehicle, polled from the autopilot loop.
 
     ``host`` (optional) is the autopilot process: its flight controller's motor commands give
-    VFR_HUD's throttle.
+    VFR_HUD's throttle, its latest sensor readings GPS_RAW_INT, SCALED_PRESSURE and
+    HIGHRES_IMU, its filter's status ESTIMATOR_STATUS and, with its failures, the health bits.
     """
 
     def __init__(self, links: list[tuple[LinkConfig, UdpEndpoint]], commander: VehicleCommander,
@@ -220,8 +222,10 @@ class GroundStations:
             s = self.commander.status()
             fresh = now_s - self.odometry_s < SENSOR_STALE_S
             throttle = 0.0
-            if s.armed and self.host is not None:
-                throttle = float(np.mean(self.host.controller.command[0]))
+            host = self.host
+            if s.armed and host is not None:
+                throttle = float(np.mean(host.controller.command[0]))
+            sensing = {} if host is None else host.sensing_view(s.plant_time_s)
             self.view = VehicleView(
                 time_boot_ms=int(s.plant_time_s * 1000), odometry=s.odometry,
                 euler=s.euler, armed=s.armed, mode=s.mode, landed_state=s.landed_state,
@@ -229,7 +233,7 @@ class GroundStations:
                 prearm_ok=s.armed or not s.arming_problem, home_ned=s.home_ned, throttle=throttle,
                 mission_seq=s.mission_seq, mission_total=s.mission_total,
                 mission_state=s.mission_state, origin=s.origin,
-                uid=0x5154_0000_0000 + self.system_id)
+                uid=0x5154_0000_0000 + self.system_id, **sensing)
         return self.view
 
     def _broadcast(self, msg) -> None:

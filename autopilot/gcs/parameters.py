@@ -166,6 +166,8 @@ SETTINGS = (
     ParamSpec("COM_SNS_LOSS_ACT", 2, 0, 2, "", "sensor-stream loss action: 0 none, 1 hold, 2 land",
               integer=True),
     ParamSpec("COM_ARM_MAX_TILT", 15.0, 1.0, 90.0, "deg", "arming check: largest tilt"),
+    ParamSpec("SYS_FAILURE_EN", 0, 0, 1, "", "failure injection (MAV_CMD_INJECT_FAILURE): 0 "
+              "refused, 1 allowed", integer=True),
 )
 
 

@@ -1,9 +1,17 @@
 """Telemetry a PX4-flavoured vehicle streams, built from one snapshot of the vehicle.
 
 ``VehicleView`` is what the ground-station face knows at one instant (odometry, commander
-state, home); ``build(msg_id, view)`` turns it into a MAVLink message. Positions are local NED
-(m) around the geodetic origin ``view.origin``; GLOBAL_POSITION_INT's ``relative_alt`` is the
-height above home; times are since the autopilot started (wall clock).
+state, home, the sensors' latest readings and the estimator's status); ``build(msg_id, view)``
+turns it into a MAVLink message. Positions are local NED (m) around the geodetic origin
+``view.origin``; GLOBAL_POSITION_INT's ``relative_alt`` is the height above home; times are the
+plant's (simulated) time.
+
+The odometry is what the controllers fly: the filter's estimate on ``--estimator ekf``, so
+ATTITUDE, LOCAL_POSITION_NED and GLOBAL_POSITION_INT say what the vehicle believes, as PX4's
+do. GPS_RAW_INT, SCALED_PRESSURE and HIGHRES_IMU give the readings as the plant's sensors sent
+them (an injected failure shows in the health bits, and a GPS that is off or silent for
+``autopilot.sitl.GPS_STALE_S`` reports no fix); ESTIMATOR_STATUS gives the filter's flags, test ratios and
+accuracies (on the truth: everything valid, ratios 0).
 """
 
 from __future__ import annotations
@@ -16,11 +24,46 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.modes import Mode
+from autopilot.estimation.layout import (
+    FLAG_ATTITUDE,
+    FLAG_POS_HORIZ_ABS,
+    FLAG_POS_HORIZ_REL,
+    FLAG_POS_VERT_ABS,
+    FLAG_PRED_POS_HORIZ_ABS,
+    FLAG_PRED_POS_HORIZ_REL,
+    FLAG_VELOCITY_HORIZ,
+    FLAG_VELOCITY_VERT,
+    ST_ALIGNED,
+    ST_FLAGS,
+    ST_HGT_TEST_RATIO,
+    ST_MAG_TEST_RATIO,
+    ST_POS_HORIZ_ACCURACY,
+    ST_POS_HORIZ_VALID,
+    ST_POS_TEST_RATIO,
+    ST_POS_VERT_ACCURACY,
+    ST_VEL_TEST_RATIO,
+)
+from autopilot.failures import F_TYPE, OFF, SLOT_ACCEL, SLOT_BARO, SLOT_GPS, SLOT_GYRO, SLOT_MAG
 from link.geo import Home, ned_to_geodetic
+from link.hil_sensors import (W_FIELDS, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_EPH_CM,
+                              W_GPS_EPV_CM, W_GPS_FIX, W_GPS_LAT_E7, W_GPS_LON_E7, W_GPS_SATS,
+                              W_GPS_VEL_CMS, W_SENSOR)
 
-SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG | mavlink.MAV_SYS_STATUS_SENSOR_GPS)  # 0x27
-PREARM = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+M = mavlink
+# the sensors' health bits, each cleared while that sensor is failed off
+SENSOR_BITS = MappingProxyType({SLOT_GYRO: M.MAV_SYS_STATUS_SENSOR_3D_GYRO,
+                                SLOT_ACCEL: M.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+                                SLOT_MAG: M.MAV_SYS_STATUS_SENSOR_3D_MAG,
+                                SLOT_BARO: M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+                                SLOT_GPS: M.MAV_SYS_STATUS_SENSOR_GPS})
+SENSORS = 0
+for _bit in SENSOR_BITS.values():
+    SENSORS |= _bit  # 0x2f: gyro, accel, mag, baro, GPS
+AHRS = M.MAV_SYS_STATUS_AHRS
+PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
+ALL_VALID = float(FLAG_ATTITUDE | FLAG_VELOCITY_HORIZ | FLAG_VELOCITY_VERT | FLAG_POS_HORIZ_REL
+                  | FLAG_POS_HORIZ_ABS | FLAG_POS_VERT_ABS | FLAG_PRED_POS_HORIZ_REL
+                  | FLAG_PRED_POS_HORIZ_ABS)
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
@@ -56,6 +99,31 @@ class VehicleView:
     mission_state: int
     origin: Home
     uid: int = 1
+    readings: np.ndarray | None = None
+    gps_fresh: bool = False
+    estimator: np.ndarray | None = None
+    failures: np.ndarray | None = None
+
+
+def sensor_health(v: VehicleView) -> int:
+    """SYS_STATUS health: each sensor while the stream is fresh and it is not failed off; GPS
+    also while it has a fix and the estimate has a horizontal position (MAVSDK reads local
+    and global position health from this bit); the AHRS while the filter is aligned."""
+    if not v.sensors_ok:
+        return 0
+    health = SENSORS | AHRS
+    if v.failures is not None:
+        for slot, bit in SENSOR_BITS.items():
+            if v.failures[slot, F_TYPE] == OFF:
+                health &= ~bit
+    if not v.gps_fresh:
+        health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
+    if v.estimator is not None:
+        if v.estimator[ST_POS_HORIZ_VALID] == 0.0:
+            health &= ~M.MAV_SYS_STATUS_SENSOR_GPS
+        if v.estimator[ST_ALIGNED] == 0.0:
+            health &= ~AHRS
+    return health
 
 
 def base_mode(mode: Mode, armed: bool) -> int:
@@ -79,10 +147,11 @@ def heartbeat(v: VehicleView):
 
 
 def sys_status(v: VehicleView):
-    """SYS_STATUS: gyro, accel, mag, GPS and the pre-arm check present, enabled and healthy."""
-    present = SENSORS | PREARM
+    """SYS_STATUS: gyro, accel, mag, baro, GPS, the AHRS and the pre-arm check present and
+    enabled, healthy as ``sensor_health`` and the arming checks say."""
+    present = SENSORS | AHRS | PREARM
     # no geofence: its health bit stays set ("not breached"), or MAVProxy announces a breach
-    health = ((SENSORS if v.sensors_ok else 0) | (PREARM if v.prearm_ok else 0)
+    health = (sensor_health(v) | (PREARM if v.prearm_ok else 0)
               | mavlink.MAV_SYS_STATUS_GEOFENCE)
     return mavlink.MAVLink_sys_status_message(present, present, health, 0, UINT16_MAX, -1, -1,
                                               0, 0, 0, 0, 0, 0)
@@ -132,13 +201,44 @@ def global_position_int(v: VehicleView):
 
 
 def gps_raw_int(v: VehicleView):
-    """GPS_RAW_INT: a 3-D fix at the true position, 12 satellites."""
-    lat, lon, alt = _geodetic(v)
-    vn, ve = float(v.odometry[3]), float(v.odometry[4])
-    ground = math.hypot(vn, ve)
-    cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100)) % 36000 if ground > 0.05 else UINT16_MAX
-    return mavlink.MAVLink_gps_raw_int_message(v.time_boot_ms * 1000, mavlink.GPS_FIX_TYPE_3D_FIX,
-                                               lat, lon, alt, 80, 120, int(round(ground * 100)), cog, 12)
+    """GPS_RAW_INT: the receiver's last fix as HIL_GPS gave it (fix type, position, eph/epv,
+    ground speed, course, satellites); no fix (type 0, no satellites) once it is stale."""
+    g = [int(x) for x in v.readings[W_GPS_FIX:W_GPS_SATS + 1]]
+    fix, sats = (g[0], g[W_GPS_SATS - W_GPS_FIX]) if v.gps_fresh else (mavlink.GPS_FIX_TYPE_NO_GPS, 0)
+    return mavlink.MAVLink_gps_raw_int_message(
+        v.time_boot_ms * 1000, fix, *(g[i - W_GPS_FIX] for i in (
+            W_GPS_LAT_E7, W_GPS_LON_E7, W_GPS_ALT_MM, W_GPS_EPH_CM, W_GPS_EPV_CM, W_GPS_VEL_CMS,
+            W_GPS_COG_CDEG)), sats)
+
+
+def scaled_pressure(v: VehicleView):
+    """SCALED_PRESSURE: the barometer's absolute pressure (hPa) and temperature (cdegC)."""
+    r = v.readings
+    return mavlink.MAVLink_scaled_pressure_message(
+        v.time_boot_ms, float(r[W_SENSOR + 9]), float(r[W_SENSOR + 10]),
+        int(round(r[W_SENSOR + 12] * 100)), 0)
+
+
+def highres_imu(v: VehicleView):
+    """HIGHRES_IMU: accelerometer (m/s^2), gyro (rad/s), magnetometer (gauss), pressures (hPa),
+    pressure altitude (m) and temperature (deg C) as the last HIL_SENSOR read them, FRD body."""
+    r = v.readings
+    return mavlink.MAVLink_highres_imu_message(v.time_boot_ms * 1000,
+                                               *(float(x) for x in r[W_SENSOR:W_SENSOR + 13]),
+                                               int(r[W_FIELDS]) & 0xFFFF, 0)
+
+
+def estimator_status(v: VehicleView):
+    """ESTIMATOR_STATUS: the filter's solution flags, test ratios (> 1: rejected) and
+    horizontal and vertical position accuracies (m); on the truth every solution is valid."""
+    e = v.estimator
+    if e is None:
+        return mavlink.MAVLink_estimator_status_message(v.time_boot_ms * 1000, int(ALL_VALID),
+                                                        0, 0, 0, 0, 0, 0, 0, 0)
+    return mavlink.MAVLink_estimator_status_message(
+        v.time_boot_ms * 1000, int(e[ST_FLAGS]), float(e[ST_VEL_TEST_RATIO]),
+        float(e[ST_POS_TEST_RATIO]), float(e[ST_HGT_TEST_RATIO]), float(e[ST_MAG_TEST_RATIO]),
+        0.0, 0.0, float(e[ST_POS_HORIZ_ACCURACY]), float(e[ST_POS_VERT_ACCURACY]))
 
 
 def vfr_hud(v: VehicleView):
@@ -180,6 +280,9 @@ BUILDERS = MappingProxyType({
     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: local_position_ned,
     mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
     mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
+    mavlink.MAVLINK_MSG_ID_SCALED_PRESSURE: scaled_pressure,
+    mavlink.MAVLINK_MSG_ID_HIGHRES_IMU: highres_imu,
+    mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: estimator_status,
     mavlink.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
@@ -187,13 +290,18 @@ BUILDERS = MappingProxyType({
 })
 NEEDS_ODOMETRY = frozenset({mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
                   mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-                  mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, mavlink.MAVLINK_MSG_ID_VFR_HUD})
+                  mavlink.MAVLINK_MSG_ID_VFR_HUD, mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS})
+NEEDS_READINGS = frozenset({mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, mavlink.MAVLINK_MSG_ID_SCALED_PRESSURE,
+                            mavlink.MAVLINK_MSG_ID_HIGHRES_IMU})
 
 
 def build(msg_id: int, view: VehicleView):
-    """The message ``msg_id`` for ``view``, or None (unknown id, or no odometry for it yet)."""
+    """The message ``msg_id`` for ``view``, or None (unknown id, or no odometry or readings
+    for it yet)."""
     builder = BUILDERS.get(msg_id)
     if builder is None or (msg_id in NEEDS_ODOMETRY and view.odometry is None):
+        return None
+    if msg_id in NEEDS_READINGS and view.readings is None:
         return None
     if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION and view.home_ned is None:
         return None

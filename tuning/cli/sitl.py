@@ -80,7 +80,8 @@ def add_parser(sub) -> None:
                    help="keep each vehicle's true state per tick in this .npz (the plant's --log; "
                         "with --count N, FILE-INSTANCE.npz)")
     add_link_arguments(p)
-    add_sensing_options(p)
+    # as PX4 SITL flies EKF2 on simulated sensors (scenario flights keep truth and ideal)
+    add_sensing_options(p, sensors="sitl", estimator="ekf")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,11 +207,9 @@ def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
                  f"{CONTROLLERS.index(controller)}; the banks {banks})")
     lines = [f"sitl: {len(fleet)} vehicle(s) {clock}, {args.actuator} actuator, {flown}; "
              "Ctrl-C stops"]
-    if args.estimator != "truth" or args.sensors != "ideal":
-        lines.append(f"sitl: {args.sensors} sensors (seeds from {args.sensor_seed}), the "
-                     f"autopilots fly " + ("their estimate (ekf, tuning "
-                                           f"{args.ekf})" if args.estimator == "ekf" else
-                                           "the truth"))
+    lines.append(f"sitl: {args.sensors} sensors (seeds from {args.sensor_seed}), the autopilots "
+                 "fly " + (f"their estimate (ekf, tuning {args.ekf})" if args.estimator == "ekf"
+                           else "the truth"))
     if args.signing_key is not None:
         lines.append("sitl: MAVLink 2 signing on the ground-station links (in MAVProxy: "
                      "'signing key PASSPHRASE' with the passphrase of --signing-key); MAVSDK "
@@ -236,7 +235,8 @@ def run(args: argparse.Namespace) -> int:
                            ready="listening on udp:"),
                      Child(f"autopilot{suffix}", tuple(autopilot_command(args, ports, home)),
                            ready="link to udp:")]
-    supervisor = Supervisor(children)
+    # a cold kernel cache (a first run, or new sources) compiles for minutes on a slow machine
+    supervisor = Supervisor(children, ready_timeout_s=900.0)
     try:
         return supervisor.run(on_started=lambda: print(describe(args, fleet), flush=True))
     except SupervisorError as exc:
