@@ -144,10 +144,31 @@ def touchdown_speeds(truth_log: Path) -> np.ndarray:
     return speeds[speeds > 0.05]
 
 
+def truth_arrival(truth_log: Path, start_ne: tuple[float, float],
+                  target_ned: tuple[float, float, float], hold_s: float = 2.0) -> tuple[float, float]:
+    """A move to ``target_ned`` from ``start_ne`` in the truth log, as the example measures it
+    on the estimate: (overshoot past the target along the line from the start until the
+    vehicle leaves it again, m; the largest distance from it from 1 s after first coming
+    within 0.1 m, for ``hold_s`` or until it leaves, beyond 0.25 m, m)."""
+    log = np.load(truth_log)
+    t_s, p = log["t_us"] * 1e-6, log["state"][:, :3]
+    distance = np.linalg.norm(p - np.array(target_ned), axis=1)
+    first = int(np.argmax(distance <= 0.1))
+    assert distance[first] <= 0.1, f"never within 0.1 m of {target_ned}"
+    gone = np.flatnonzero(distance[first:] > 0.25)
+    end = first + int(gone[0]) if gone.size else len(t_s)
+    line = np.array(target_ned[:2]) - np.array(start_ne)
+    along = (p[:end, :2] - np.array(start_ne)) @ line / np.linalg.norm(line) - np.linalg.norm(line)
+    window = (t_s[:end] >= t_s[first] + 1.0) & (t_s[:end] <= t_s[first] + 1.0 + hold_s)
+    assert window.any()
+    return float(along.max()), float(distance[:end][window].max())
+
+
 def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
     """The default vehicle flies its EKF on the sitl sensors; the script's flight holds (on
-    what the vehicle reports), and in the truth log the vehicle touched down once, slower than
-    1 m/s (a touchdown its accelerometer felt)."""
+    what the vehicle reports), and so does the truth: issue 10's bounds, 0.15 m of overshoot
+    and a hold within 0.10 m, measured in the truth log, where the vehicle also touched down
+    once, slower than 1 m/s (a touchdown its accelerometer felt)."""
     truth = tmp_path / "truth.npz"
     with Sitl("--instance", "31", "--truth-log", str(truth)) as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14571")
@@ -164,6 +185,10 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
         assert any(line.startswith(f"[{name}] {name}: stopped after") for line in sitl.lines), \
             sitl.output
     assert not processes_with("127.0.0.1:4591"), "a process of the vehicle outlived it"
+    for start, target in (((0.0, 0.0), (5.0, 3.0, -2.0)),  # offboard; the mission's last leg
+                          ((0.0, 0.0), (-2.0, 2.0, -3.0))):
+        overshoot, held = truth_arrival(truth, start, target)
+        assert overshoot <= 0.15 and held <= 0.10, (target, overshoot, held)
     landings = touchdown_speeds(truth)
     assert landings.size == 1 and landings[0] < 1.0, landings
 
