@@ -12,9 +12,10 @@ from link.config import ConfigError, build
 from link.process import exit_unless_stopped_within
 from tuning.analysis.latency_sweep import parse_durations, parse_fractions
 from tuning.cli.options import add_vehicle_options
+from tuning.search.config import ALGORITHMS, TuneConfig
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.problem import COMBINE, LOOPS
-from tuning.search.tuner import ALGORITHMS, TuneConfig, TuningRun
+from tuning.search.tuner import TuningRun
 
 
 def add_parser(sub) -> None:

@@ -1,0 +1,208 @@
+"""The configuration of a tuning study (``TuneConfig``): what ``quadsitl tune`` runs, kept in
+RUN_DIR/run.json, and the problem and optimizer of each loop it makes."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+import yaml
+
+from autopilot.control.gains import CONTROLLERS, Gains, Options, default_preset, load_gains
+from autopilot.model import DEFAULT_MODEL, VehicleModel
+from link.config import ConfigError, build, limits
+from link.shaping import Impairment
+from plant.airframe import DEFAULT_AIRFRAME, Airframe
+from tuning.analysis.objective import Weights
+from tuning.scenarios import Scenario, load_scenario
+from tuning.search.evaluators import EVALUATORS
+from tuning.search.ga import GaOptions, GeneticAlgorithm
+from tuning.search.optimizer import Optimizer
+from tuning.search.problem import COMBINE, INNER, LOOP_SCENARIOS, LOOPS, OBJECTIVES, TuningProblem
+from tuning.search.pso import ParticleSwarm, PsoOptions
+
+ALGORITHMS = ("ga", "mpso")
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """What a tuning run does. ``budget``: most evaluations per trial (None: the optimizer's
+    own stopping rules only). ``gains``: base gains (preset or file; default
+    ``<controller>-ga``, its registered default preset). ``population``: GA population / swarm
+    size (None: Table 3). ``verify_top``: re-fly the K best candidates of each stage on SITL
+    pairs (under the same link conditions).
+
+    ``actuator``: ``esc`` or ``ideal`` replaces the loop scenarios' actuator (``scenario``
+    keeps each one's). ``scenarios``: ``LOOP=FILE[,FILE...]`` entries replacing a loop's tuning
+    scenario (several: every candidate flies all of them, combined as the link conditions).
+    Link conditions: every delay of ``delays_s`` with every loss of ``losses``, each with
+    ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
+    ``combine`` (``tuning.search.problem``). ``options``: ``KEY=VALUE`` entries replacing the
+    base gains' options (e.g. ``saturation=airframe``, ``mixer=airmode`` for the ESC vehicle).
+    ``start_from_base``: each trial's initial population holds the loop's base gains (the rest
+    is drawn as without it), so a trial never ends worse than the base; on the ESC vehicle,
+    whose stable attitude gains fill well under 0.1 % of the [0, 100]^2 box, a small budget
+    otherwise often finds no stable candidate at all. ``search_span``: each gain searches
+    [base / F, base * F] (within [0, 100]) instead of the whole box. ``objective``: ``loop``
+    (the tuned loop's term of eq. 56, the paper's procedure) or ``total`` (all loops' terms).
+    ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
+    stage's trial is picked, flown on ``validate_links`` link realizations
+    (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
+    ``validate_objective``: what they are judged by (default: the tuning ``objective``;
+    ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure).
+    """
+
+    controller: str = field(metadata=limits(choices=CONTROLLERS))
+    loop: str = field(metadata=limits(choices=LOOPS + ("all",)))
+    algo: str = field(metadata=limits(choices=ALGORITHMS))
+    trials: int = field(default=10, metadata=limits(ge=1))
+    seed: int = field(default=0, metadata=limits(ge=0))
+    budget: int | None = field(default=None, metadata=limits(ge=1))
+    evaluator: str = field(default="sitl", metadata=limits(choices=EVALUATORS))
+    gains: str | None = None
+    airframe: str = str(DEFAULT_AIRFRAME)
+    model: str = str(DEFAULT_MODEL)
+    weights: Weights = Weights()
+    timeout_s: float | None = field(default=None, metadata=limits(gt=0))
+    verify_top: int = field(default=0, metadata=limits(ge=0))
+    population: int | None = field(default=None, metadata=limits(ge=2))
+    max_generations: int | None = field(default=None, metadata=limits(ge=1))
+    actuator: str = field(default="scenario", metadata=limits(choices=("scenario", "esc", "ideal")))
+    scenarios: tuple[str, ...] = ()
+    delays_s: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0))
+    jitter_s: float = field(default=0.0, metadata=limits(ge=0))
+    losses: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0, lt=1))
+    combine: str = field(default="mean", metadata=limits(choices=COMBINE))
+    options: tuple[str, ...] = ()
+    start_from_base: bool = False
+    search_span: float | None = field(default=None, metadata=limits(gt=1))
+    objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
+    validate: tuple[str, ...] = ()
+    validate_links: int = field(default=1, metadata=limits(ge=1))
+    validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
+
+    def __post_init__(self) -> None:
+        self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
+        for name in self.validate:
+            load_scenario(name)
+        if not self.delays_s or not self.losses:
+            raise ValueError("delays_s and losses need at least one value each")
+
+    @property
+    def stages(self) -> tuple[str, ...]:
+        return INNER + ("position",) if self.loop == "all" else (self.loop,)
+
+    @property
+    def conditions(self) -> tuple[Impairment, ...]:
+        """The link conditions every candidate flies (both directions)."""
+        return tuple(Impairment(delay_s, self.jitter_s, loss)
+                     for loss in self.losses for delay_s in self.delays_s)
+
+    def scenario_overrides(self) -> dict[str, tuple[Scenario, ...]]:
+        """{loop: scenarios} of the ``LOOP=FILE[,FILE...]`` entries (ValueError naming a bad
+        one)."""
+        out = {}
+        for entry in self.scenarios:
+            loop, sep, names = entry.partition("=")
+            if not sep or loop not in LOOPS or not names or "" in names.split(","):
+                raise ValueError(f"scenario {entry!r} must be LOOP=FILE[,FILE...] with LOOP one "
+                                 f"of {', '.join(LOOPS)}")
+            out[loop] = tuple(load_scenario(name) for name in names.split(","))
+        return out
+
+    def command(self) -> str:
+        """The ``quadsitl tune`` command line that makes this run (options left at their
+        defaults are left out; ``--out`` and where it runs do not change the result)."""
+        default = {f.name: f.default for f in dataclasses.fields(self)}
+        def ms(values: tuple[float, ...]) -> str:
+            return ",".join(f"{v * 1e3:g}ms" for v in values)
+        flags = {"trials": str(self.trials), "seed": str(self.seed), "budget": str(self.budget),
+                 "evaluator": self.evaluator, "gains": str(self.gains),
+                 "airframe": self.airframe, "model": self.model,
+                 "effort-weight": f"{self.weights.effort:g}", "timeout-s": f"{self.timeout_s:g}"
+                 if self.timeout_s else "", "verify-top": str(self.verify_top),
+                 "population": str(self.population), "max-generations": str(self.max_generations),
+                 "actuator": self.actuator, "delays": ms(self.delays_s),
+                 "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
+                 "combine": self.combine,
+                 "search-span": f"{self.search_span:g}" if self.search_span else "",
+                 "objective": self.objective, "validate": ",".join(self.validate),
+                 "validate-links": str(self.validate_links),
+                 "validate-objective": str(self.validate_objective)}
+        names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
+                 "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
+                 "loss": "losses", "search-span": "search_span",
+                 "validate-links": "validate_links", "validate-objective": "validate_objective"}
+        words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
+                 "--algo", self.algo]
+        for flag, text in flags.items():
+            name = names.get(flag, flag)
+            if getattr(self, name) != default[name]:
+                words += [f"--{flag}", text]
+        for flag, entries in (("--scenario", self.scenarios), ("--option", self.options)):
+            for entry in entries:
+                words += [flag, entry]
+        if self.start_from_base:
+            words.append("--start-from-base")
+        return " ".join(words)
+
+    def problem(self, base: Gains, loop: str, airframe: Airframe,
+                model: VehicleModel) -> TuningProblem:
+        """The tuning problem of ``loop`` from ``base``: its scenario (replaced or standard,
+        with this run's actuator), the link conditions and the weights of this run."""
+        scenarios = (self.scenario_overrides().get(loop)
+                     or (load_scenario(LOOP_SCENARIOS[loop]),))
+        if self.actuator != "scenario":
+            scenarios = tuple(dataclasses.replace(s, actuator=self.actuator) for s in scenarios)
+        return TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
+                             conditions=self.conditions, link_seed=self.seed,
+                             combine=self.combine, more_scenarios=scenarios[1:],
+                             span=self.search_span, objective=self.objective)
+
+    def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
+                           model: VehicleModel) -> TuningProblem:
+        """``problem`` with the ``validate`` scenarios in place of the tuning scenarios."""
+        scenarios = tuple(load_scenario(name) for name in self.validate)
+        problem = self.problem(base, loop, airframe, model)
+        return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
+                                   objective=self.validate_objective or problem.objective)
+
+    def base_gains(self) -> Gains:
+        """The gains the search starts from, with the ``options`` entries applied."""
+        gains = load_gains(self.gains or default_preset(self.controller))
+        if gains.controller != self.controller:
+            raise ConfigError(f"--gains {self.gains} holds {gains.controller} gains, "
+                              f"but --controller is {self.controller}")
+        if not self.options:
+            return gains
+        changes = {}
+        for entry in self.options:
+            key, sep, text = entry.partition("=")
+            if not sep or not key:
+                raise ConfigError(f"--option {entry!r} must be KEY=VALUE, KEY one of "
+                                  f"{', '.join(f.name for f in dataclasses.fields(Options))}")
+            changes[key] = yaml.safe_load(text)
+        options = build(Options, {**dataclasses.asdict(gains.options), **changes},
+                        source="--option")
+        return dataclasses.replace(gains, options=options)
+
+    def optimizer(self, lower: np.ndarray, upper: np.ndarray, seed: int,
+                  initial: np.ndarray | None = None) -> Optimizer:
+        """A fresh GA or MPSO over the box [lower, upper] with this run's options; ``initial``
+        rows (if any) are the first members of its initial population or swarm."""
+        if self.algo == "ga":
+            options = GaOptions(**_given(population_size=self.population,
+                                         max_generations=self.max_generations))
+            return GeneticAlgorithm(lower, upper, options, seed=seed, initial=initial)
+        options = PsoOptions(**_given(swarm_size=self.population,
+                                      max_iterations=self.max_generations))
+        return ParticleSwarm(lower, upper, options, seed=seed, initial=initial)
+
+    def restore(self, state: dict) -> Optimizer:
+        """The optimizer of this run's algorithm continuing from its checkpointed ``state``."""
+        return (GeneticAlgorithm if self.algo == "ga" else ParticleSwarm).from_state(state)
+
+
+def _given(**kwargs) -> dict:
+    return {k: v for k, v in kwargs.items() if v is not None}
