@@ -27,7 +27,7 @@ from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.flights.link_schedule import link_schedule, loop_latencies_s
 from tuning.flights.pairs import fly_over_link
-from tuning.flights.setup import FlightSetup
+from tuning.flights.setup import FlightSetup, Sensing
 from tuning.scenarios import Scenario
 
 SURVIVAL_GOODNESS_PCT = 90.0
@@ -86,14 +86,17 @@ PointMap = Callable[[Callable[..., SweepPoint], Sequence[tuple]], Iterable[tuple
 
 def fly_point(scenario: Scenario, gains_name: str, gains: Gains, delay_s: float, jitter_s: float,
               loss: float, airframe: Airframe, model: VehicleModel, seed: int,
-              fork: bool = False, inprocess: bool = False) -> SweepPoint:
+              fork: bool = False, inprocess: bool = False,
+              sensing: Sensing | None = None) -> SweepPoint:
     """Fly one point of the sweep: a lockstep pair (spawned, or ``fork``ed from this warm
     process) with ``delay_s`` plus up to ``jitter_s`` and ``loss`` on both directions; or, with
     ``inprocess``, the compiled loop flying the same seeded impairments and float32 wire (the
-    same flight, ``tuning.flights.inprocess``)."""
+    same flight, ``tuning.flights.inprocess``). ``sensing`` (default: ideal sensors, the truth)
+    is what the plant senses and the autopilot flies on."""
     impairment = Impairment(delay_s, jitter_s, loss)
-    setup = FlightSetup(scenario, gains, airframe, model, gains_name=gains_name,
-                        sensor_link=impairment, actuator_link=impairment, link_seed=seed)
+    setup = (sensing or Sensing()).apply(FlightSetup(
+        scenario, gains, airframe, model, gains_name=gains_name, sensor_link=impairment,
+        actuator_link=impairment, link_seed=seed))
     if inprocess:
         log = simulate(setup, wire_float32=True, end_diverged=True)
         config = setup.plant_config()
@@ -131,7 +134,7 @@ def thread_map(jobs: int) -> PointMap:
 def sweep(scenario: Scenario, gains: Sequence[tuple[str, Gains]], delays_s: Sequence[float],
           jitter_s: float, losses: Sequence[float], airframe: Airframe, model: VehicleModel,
           seed: int = 0, jobs: int = 2, *, map_points: PointMap | None = None, fork: bool = False,
-          inprocess: bool = False,
+          inprocess: bool = False, sensing: Sensing | None = None,
           on_point: Callable[[SweepPoint], None] | None = None) -> list[SweepPoint]:
     """Fly every point; the points in (gains, loss, delay) order, the order of ``gains``.
 
@@ -140,13 +143,15 @@ def sweep(scenario: Scenario, gains: Sequence[tuple[str, Gains]], delays_s: Sequ
     map with ``fork`` for warm workers; ``inprocess`` flies the compiled loop instead of pairs)
     and are put back in grid order, so the result does not
     depend on where they ran; ``on_point`` is called as each one finishes (a progress bar).
+    Every point senses as ``sensing`` says (``fly_point``; it travels with the point to the
+    worker that flies it).
     """
     names = [name for name, _ in gains]
     twice = sorted({name for name in names if names.count(name) > 1})
     if twice:
         raise ValueError(f"gains named twice: {', '.join(twice)}")
-    grid = [(scenario, name, g, d, jitter_s, loss, airframe, model, seed, fork, inprocess)
-            for name, g in gains for loss in losses for d in delays_s]
+    grid = [(scenario, name, g, d, jitter_s, loss, airframe, model, seed, fork, inprocess,
+             sensing) for name, g in gains for loss in losses for d in delays_s]
     points: list[SweepPoint | None] = [None] * len(grid)
     for index, point in (map_points or thread_map(jobs))(fly_point, grid):
         points[index] = point

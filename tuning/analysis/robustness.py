@@ -22,7 +22,7 @@ from autopilot.model import VehicleModel
 from plant.airframe import Airframe
 from tuning.analysis.scoring import score
 from tuning.flights.log import FlightLog
-from tuning.flights.setup import FlightSetup
+from tuning.flights.setup import FlightSetup, Sensing
 from tuning.scenarios import Scenario
 
 
@@ -69,10 +69,13 @@ def believed_model(model: VehicleModel, mass_error: float, inertia_error: float)
 
 
 def setup_of(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airframe,
-             model: VehicleModel, mass_error: float, inertia_error: float) -> FlightSetup:
-    """The flight of one point: the true ``airframe``, the autopilot believing the scaled model."""
-    return FlightSetup(scenario, gains, airframe, believed_model(model, mass_error, inertia_error),
-                       gains_name=gains_name)
+             model: VehicleModel, mass_error: float, inertia_error: float,
+             sensing: Sensing | None = None) -> FlightSetup:
+    """The flight of one point: the true ``airframe``, the autopilot believing the scaled model,
+    sensing as ``sensing`` says (default: ideal sensors, the truth)."""
+    return (sensing or Sensing()).apply(FlightSetup(
+        scenario, gains, airframe, believed_model(model, mass_error, inertia_error),
+        gains_name=gains_name))
 
 
 def fly(setup: FlightSetup, lockstep: bool = False) -> FlightLog:
@@ -86,10 +89,10 @@ def fly(setup: FlightSetup, lockstep: bool = False) -> FlightLog:
 
 def fly_point(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airframe,
               model: VehicleModel, mass_error: float, inertia_error: float,
-              lockstep: bool = False) -> RobustnessPoint:
+              lockstep: bool = False, sensing: Sensing | None = None) -> RobustnessPoint:
     """Fly and score one point."""
     result = score(fly(setup_of(scenario, gains_name, gains, airframe, model, mass_error,
-                                inertia_error), lockstep))
+                                inertia_error, sensing), lockstep))
     goodness = {axis: (m.goodness_pct if m.goodness_pct is not None else math.nan)
                 for axis, m in result.metrics.items()}
     return RobustnessPoint(gains_name, gains.controller, mass_error, inertia_error, goodness,
@@ -99,10 +102,12 @@ def fly_point(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airfr
 
 def robustness(scenario: Scenario, gains: Sequence[tuple[str, Gains]], airframe: Airframe,
                model: VehicleModel, mass_errors: Sequence[float], inertia_errors: Sequence[float],
-               *, lockstep: bool = False, jobs: int = 1) -> list[RobustnessPoint]:
-    """Every (gains, mass error, inertia error) point, in that order; lockstep pairs ``jobs``
-    at a time (in-process flights run one after the other, each takes milliseconds)."""
-    grid = [(scenario, name, g, airframe, model, m, i, lockstep)
+               *, lockstep: bool = False, jobs: int = 1,
+               sensing: Sensing | None = None) -> list[RobustnessPoint]:
+    """Every (gains, mass error, inertia error) point, in that order, each sensing as
+    ``sensing`` says; lockstep pairs ``jobs`` at a time (in-process flights run one after the
+    other, each takes milliseconds)."""
+    grid = [(scenario, name, g, airframe, model, m, i, lockstep, sensing)
             for name, g in gains for m in mass_errors for i in inertia_errors]
     if not lockstep or jobs <= 1:
         return [fly_point(*args) for args in grid]

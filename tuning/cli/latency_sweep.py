@@ -21,7 +21,7 @@ from autopilot.model import load_model
 from link.config import ConfigError
 from plant.airframe import load_airframe
 from tuning.cli.fly import parse_gain_list
-from tuning.cli.options import add_vehicle_options
+from tuning.cli.options import add_sensing_options, add_vehicle_options, sensing_json, sensing_of
 from tuning.scenarios import load_scenario
 
 
@@ -50,6 +50,7 @@ def add_parser(sub) -> None:
                        help="fly the compiled in-process loop with the same seeded link "
                             "impairments and float32 wire: the lockstep numbers, much faster")
     add_vehicle_options(sweep)
+    add_sensing_options(sweep)
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
     sweep.add_argument("--plot", metavar="FILE", help="draw goodness and latency against delay")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -124,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
     gains = _gains(args)
     scenario = load_scenario(args.scenario)
     airframe, model = load_airframe(args.airframe), load_model(args.model)
+    sensing = sensing_of(args)
     executor, where = _executor(args)
     tqdm.monitor_interval = 0  # no monitor thread: pairs may be forked
     total = len(gains) * len(delays) * len(losses)
@@ -133,18 +135,20 @@ def run(args: argparse.Namespace) -> int:
             points = ls.sweep(scenario, gains, delays, jitter, losses, airframe, model, args.seed,
                               args.jobs, on_point=lambda _point: bar.update(1),
                               map_points=dask_map(executor.client) if executor else None,
-                              fork=executor is not None, inprocess=args.inprocess)
+                              fork=executor is not None, inprocess=args.inprocess,
+                              sensing=sensing)
     finally:
         if executor is not None:
             executor.close()
     if args.plot:
         ls.plot_sweep(points, args.plot)
     if args.json:
-        print(json.dumps(_as_json(scenario.name, jitter, args.seed, points)))
+        print(json.dumps({**_as_json(scenario.name, jitter, args.seed, points),
+                          **sensing_json(args)}))
     else:
         how = "in-process flights (the lockstep link model)" if args.inprocess else "lockstep flights"
         print(f"{scenario.name}: {how}, delay and jitter on both directions, "
-              f"seed {args.seed}")
+              f"seed {args.seed}" + ("" if sensing.default else f"; {sensing.describe()}"))
         print(ls.format_sweep(points, jitter))
     return 0
 

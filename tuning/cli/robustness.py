@@ -17,7 +17,7 @@ from autopilot.model import load_model
 from link.config import ConfigError
 from plant.airframe import load_airframe
 from tuning.cli.fly import parse_gain_list
-from tuning.cli.options import add_vehicle_options
+from tuning.cli.options import add_sensing_options, add_vehicle_options, sensing_json, sensing_of
 from tuning.scenarios import load_scenario, scenario_names
 
 DEFAULT_GAINS = ",".join(default_preset(c) for c in CONTROLLERS)
@@ -44,6 +44,7 @@ def add_parser(sub) -> None:
                         help=f"errors of the believed inertias (all three), %% or fractions, "
                              f"each > -100 %% (default {shown})")
     add_vehicle_options(robust)  # the errors scale --model; the plant flies --airframe
+    add_sensing_options(robust)
     robust.add_argument("--seed", type=int, help="override the scenario's wind seed")
     mode = robust.add_mutually_exclusive_group()
     mode.add_argument("--inprocess", action="store_true",
@@ -73,16 +74,19 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--seed must be >= 0, got {args.seed}")
         scenario = dataclasses.replace(scenario, seed=args.seed)
     airframe, model = load_airframe(args.airframe), load_model(args.model)
+    sensing = sensing_of(args)
     points = rb.robustness(scenario, gains, airframe, model, masses, inertias,
-                           lockstep=args.lockstep, jobs=args.jobs)
+                           lockstep=args.lockstep, jobs=args.jobs, sensing=sensing)
     how = "lockstep over UDP" if args.lockstep else "in-process"
     if args.json:
         print(json.dumps({"scenario": scenario.name, "seed": scenario.seed, "model": model.name,
                           "airframe": args.airframe, "mode": "lockstep" if args.lockstep
-                          else "inprocess", "points": rb.as_records(points)}))
+                          else "inprocess", **sensing_json(args),
+                          "points": rb.as_records(points)}))
     else:
         print(f"{scenario.name} (seed {scenario.seed}), {how}: the autopilot's model "
               f"{model.name!r} with mass x (1 + mass_%) and inertias x (1 + inertia_%), "
-              "the plant the true airframe")
+              "the plant the true airframe" + ("" if sensing.default
+                                               else f"; {sensing.describe()}"))
         print(rb.format_robustness(points))
     return 0

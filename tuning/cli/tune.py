@@ -11,7 +11,7 @@ from autopilot.control.gains import CONTROLLERS
 from link.config import ConfigError, build
 from link.process import exit_unless_stopped_within
 from tuning.analysis.latency_sweep import parse_durations, parse_fractions
-from tuning.cli.options import add_vehicle_options
+from tuning.cli.options import add_sensing_options, add_vehicle_options
 from tuning.search.config import ALGORITHMS, TuneConfig
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.problem import COMBINE, LOOPS
@@ -38,6 +38,7 @@ def add_parser(sub) -> None:
                            "batch: the population as one in-process flight")
     tune.add_argument("--gains", help="base gains (preset or file); default CONTROLLER-ga")
     add_vehicle_options(tune)
+    add_sensing_options(tune)
     tune.add_argument("--actuator", choices=("esc", "ideal"),
                       help="fly every loop's scenario with this actuator (default: the scenario's)")
     tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE[,FILE]",
@@ -115,7 +116,9 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "max_generations": args.max_generations, "start_from_base": args.start_from_base,
         "search_span": args.search_span, "objective": args.objective,
         "validate": args.validate.split(",") if args.validate else [],
-        "validate_links": args.validate_links, "validate_objective": args.validate_objective},
+        "validate_links": args.validate_links, "validate_objective": args.validate_objective,
+        "sensors": args.sensors, "sensor_seed": args.sensor_seed, "estimator": args.estimator,
+        "ekf": args.ekf},
         source="quadsitl tune")
 
 

@@ -21,7 +21,8 @@ from autopilot.control.gains import Gains
 from autopilot.estimation.params import EkfParams, ekf_parameters, load_ekf_params
 from autopilot.failures import ScheduledFailure, failure_table
 from autopilot.model import VehicleModel, load_model
-from autopilot.sitl import AutopilotProcess, ReferenceCommander
+from autopilot.sitl import ESTIMATORS, AutopilotProcess, ReferenceCommander
+from link.config import ConfigError
 from link.geo import Home
 from link.mavlink import UdpEndpoint
 from link.shaping import Impairment
@@ -29,6 +30,12 @@ from plant.airframe import Airframe, load_airframe
 from plant.sensors.profile import SensorProfile, load_sensors
 from plant.sitl import PlantConfig
 from tuning.scenarios import Scenario
+
+DEFAULT_EKF = "sitl"  # the filter tuning a flight believes unless told otherwise
+
+
+def _default_ekf() -> EkfParams:
+    return load_ekf_params(DEFAULT_EKF)
 
 
 @dataclass(frozen=True)
@@ -54,7 +61,7 @@ class FlightSetup:
     sensors: SensorProfile = dataclasses.field(default_factory=load_sensors)
     sensor_seed: int = 0
     estimator: str = "truth"
-    ekf: EkfParams = dataclasses.field(default_factory=lambda: load_ekf_params("sitl"))
+    ekf: EkfParams = dataclasses.field(default_factory=_default_ekf)
     failures: tuple[ScheduledFailure, ...] = ()
 
     @classmethod
@@ -136,3 +143,47 @@ class FlightSetup:
         """(tick times (n,), the scenario's 18-value reference at each tick (n, 18))."""
         t_s = np.arange(self.n_ticks) * self.tick_s
         return t_s, np.ascontiguousarray(self.scenario.reference(t_s))
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """What the plant senses and what the autopilot flies on, as a ``FlightSetup`` holds it
+    (``--sensors``, ``--sensor-seed``, ``--estimator``, ``--ekf``): the sensor profile seeded by
+    ``sensor_seed``, the estimator (``truth`` or ``ekf``) and the filter's tuning, named
+    ``ekf_name`` in reports. The default is every flight's until now: ideal sensors, the truth.
+    """
+
+    sensors: SensorProfile = dataclasses.field(default_factory=load_sensors)
+    sensor_seed: int = 0
+    estimator: str = "truth"
+    ekf: EkfParams = dataclasses.field(default_factory=_default_ekf)
+    ekf_name: str = DEFAULT_EKF
+
+    @classmethod
+    def load(cls, sensors: str = "ideal", sensor_seed: int = 0, estimator: str = "truth",
+             ekf: str = DEFAULT_EKF) -> Sensing:
+        """The sensing of a profile and a filter tuning given by name or file;
+        ``ConfigError`` naming the bad flag (or file and key) and what it accepts."""
+        if sensor_seed < 0:
+            raise ConfigError(f"--sensor-seed must be >= 0, got {sensor_seed}")
+        if estimator not in ESTIMATORS:
+            raise ConfigError(f"--estimator must be one of {', '.join(ESTIMATORS)}, "
+                              f"got {estimator!r}")
+        return cls(load_sensors(sensors), sensor_seed, estimator, load_ekf_params(ekf), ekf)
+
+    @property
+    def default(self) -> bool:
+        """True for the sensing every flight had before sensors existed (ideal, the truth)."""
+        return self == Sensing()
+
+    def describe(self) -> str:
+        """One line for reports: the profile and its seed, what the autopilot flies."""
+        flown = (f"its filter (tuning {self.ekf_name})" if self.estimator == "ekf"
+                 else "the truth")
+        return (f"sensors {self.sensors.name} (seed {self.sensor_seed}), the autopilot flying "
+                f"{flown}")
+
+    def apply(self, setup: FlightSetup) -> FlightSetup:
+        """``setup`` sensing as this says (its other fields kept)."""
+        return dataclasses.replace(setup, sensors=self.sensors, sensor_seed=self.sensor_seed,
+                                   estimator=self.estimator, ekf=self.ekf)

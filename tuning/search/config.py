@@ -11,10 +11,12 @@ import yaml
 
 from autopilot.control.gains import CONTROLLERS, Gains, Options, default_preset, load_gains
 from autopilot.model import DEFAULT_MODEL, VehicleModel
+from autopilot.sitl import ESTIMATORS
 from link.config import ConfigError, build, limits
 from link.shaping import Impairment
 from plant.airframe import DEFAULT_AIRFRAME, Airframe
 from tuning.analysis.objective import Weights
+from tuning.flights.setup import DEFAULT_EKF, Sensing
 from tuning.scenarios import Scenario, load_scenario
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.ga import GaOptions, GeneticAlgorithm
@@ -50,7 +52,9 @@ class TuneConfig:
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
     ``validate_objective``: what they are judged by (default: the tuning ``objective``;
-    ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure).
+    ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure). ``sensors``,
+    ``sensor_seed``, ``estimator``, ``ekf``: what every flight of the run senses and flies on
+    (``tuning.flights.setup.Sensing``; names or files, as ``--sensors`` ... ``--ekf``).
     """
 
     controller: str = field(metadata=limits(choices=CONTROLLERS))
@@ -81,6 +85,10 @@ class TuneConfig:
     validate: tuple[str, ...] = ()
     validate_links: int = field(default=1, metadata=limits(ge=1))
     validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
+    sensors: str = "ideal"
+    sensor_seed: int = field(default=0, metadata=limits(ge=0))
+    estimator: str = field(default="truth", metadata=limits(choices=ESTIMATORS))
+    ekf: str = DEFAULT_EKF
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
@@ -88,6 +96,11 @@ class TuneConfig:
             load_scenario(name)
         if not self.delays_s or not self.losses:
             raise ValueError("delays_s and losses need at least one value each")
+        self.sensing()  # so does a bad sensor profile or filter tuning
+
+    def sensing(self) -> Sensing:
+        """What every flight of the run senses and flies on."""
+        return Sensing.load(self.sensors, self.sensor_seed, self.estimator, self.ekf)
 
     @property
     def stages(self) -> tuple[str, ...]:
@@ -129,11 +142,14 @@ class TuneConfig:
                  "search-span": f"{self.search_span:g}" if self.search_span else "",
                  "objective": self.objective, "validate": ",".join(self.validate),
                  "validate-links": str(self.validate_links),
-                 "validate-objective": str(self.validate_objective)}
+                 "validate-objective": str(self.validate_objective), "sensors": self.sensors,
+                 "sensor-seed": str(self.sensor_seed), "estimator": self.estimator,
+                 "ekf": self.ekf}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span",
-                 "validate-links": "validate_links", "validate-objective": "validate_objective"}
+                 "validate-links": "validate_links", "validate-objective": "validate_objective",
+                 "sensor-seed": "sensor_seed"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
         for flag, text in flags.items():
@@ -150,7 +166,8 @@ class TuneConfig:
     def problem(self, base: Gains, loop: str, airframe: Airframe,
                 model: VehicleModel) -> TuningProblem:
         """The tuning problem of ``loop`` from ``base``: its scenario (replaced or standard,
-        with this run's actuator), the link conditions and the weights of this run."""
+        with this run's actuator), the link conditions, the weights and the sensing of this
+        run."""
         scenarios = (self.scenario_overrides().get(loop)
                      or (load_scenario(LOOP_SCENARIOS[loop]),))
         if self.actuator != "scenario":
@@ -158,7 +175,8 @@ class TuneConfig:
         return TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
                              conditions=self.conditions, link_seed=self.seed,
                              combine=self.combine, more_scenarios=scenarios[1:],
-                             span=self.search_span, objective=self.objective)
+                             span=self.search_span, objective=self.objective,
+                             sensing=self.sensing())
 
     def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
                            model: VehicleModel) -> TuningProblem:

@@ -64,12 +64,13 @@ def default_timeout_s(problem: TuningProblem) -> float:
 
 def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation:
     """J of every candidate, flown together as one vectorized in-process flight per case
-    (scenario and link condition; with the odometry rounded to float32 as the wire does when a
-    condition is impaired, so that J is the one a SITL pair gives)."""
+    (scenario and link condition; with the odometry and commands rounded to float32 as the wire
+    does when a condition is impaired or the autopilot flies its filter, so that J is the one a
+    SITL pair gives: ``TuningProblem.wire_float32``)."""
     t0 = time.perf_counter()
     candidates = np.atleast_2d(candidates)
     matrix = problem.gain_matrix(candidates)
-    wire = problem.impaired
+    wire = problem.wire_float32
     costs = [problem.cost(simulate(problem.setup(case=c), n_vehicles=matrix.shape[0],
                                    gain_matrix=matrix, wire_float32=wire))
              for c in range(problem.n_cases)]

@@ -51,7 +51,7 @@ from tuning.analysis.metrics import tracking_metrics
 from tuning.analysis.objective import Weights, flight_objective
 from tuning.analysis.scoring import diverged
 from tuning.flights.log import FlightLog
-from tuning.flights.setup import FlightSetup
+from tuning.flights.setup import FlightSetup, Sensing
 from tuning.scenarios import Scenario, load_scenario
 
 INNER = ("roll", "pitch", "yaw", "altitude")
@@ -75,7 +75,8 @@ class TuningProblem:
 
     Bounds are the paper's [0, 100] per gain (``GAIN_MIN``, ``GAIN_MAX``, which also bound the
     gain parameters); with ``span`` each gain searches [base / span, base * span] within them
-    instead (a base gain of 0 keeps [0, upper]).
+    instead (a base gain of 0 keeps [0, upper]). Every flight senses as ``sensing`` says (the
+    default: ideal sensors, the truth), whichever evaluator flies it.
     """
 
     base: Gains
@@ -92,6 +93,7 @@ class TuningProblem:
     more_scenarios: tuple[Scenario, ...] = ()
     span: float | None = None
     objective: str = "loop"
+    sensing: Sensing = dataclasses.field(default_factory=Sensing)
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
@@ -175,18 +177,25 @@ class TuningProblem:
     def setup(self, gains: Gains | None = None, case: int = 0) -> FlightSetup:
         """The flight of ``gains`` (default: the base gains) in case number ``case``: scenario
         ``case // len(conditions)`` under link condition ``case % len(conditions)``; case 0
-        is the first scenario on the first condition."""
+        is the first scenario on the first condition; sensing as ``sensing`` says."""
         gains = self.base if gains is None else gains
         scenario = self.scenarios[case // len(self.conditions)]
         link = self.conditions[case % len(self.conditions)]
-        return FlightSetup(scenario, gains, self.airframe, self.model,
-                           gains_name=gains.source, sensor_link=link, actuator_link=link,
-                           link_seed=self.link_seed)
+        return self.sensing.apply(FlightSetup(scenario, gains, self.airframe, self.model,
+                                              gains_name=gains.source, sensor_link=link,
+                                              actuator_link=link, link_seed=self.link_seed))
 
     @property
     def impaired(self) -> bool:
         """True when some link condition delays, jitters or loses messages."""
         return not all(c.perfect for c in self.conditions)
+
+    @property
+    def wire_float32(self) -> bool:
+        """Whether the batch flight needs the wire's float32 to be the SITL pair's flight bit
+        for bit: on an impaired link, and on the filter (new with it: the truth on a perfect
+        link keeps its float64 batch flight, 1e-3 from the pair's J, as before)."""
+        return self.impaired or self.sensing.estimator == "ekf"
 
     def combined(self, j: np.ndarray, lost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) per candidate from (cases, P) arrays of each case's."""
