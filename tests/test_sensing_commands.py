@@ -22,6 +22,7 @@ from tuning.analysis import latency_sweep as ls
 from tuning.analysis import robustness as rb
 from tuning.analysis.scoring import score
 from tuning.cli import _parser
+from tuning.cli import report as report_cli
 from tuning.cli.tune import _config
 from tuning.flights.inprocess import simulate
 from tuning.flights.setup import FlightSetup, Sensing
@@ -142,3 +143,9 @@ def test_robustness_flies_its_points_on_the_sensing_given(short_helix_file, airf
     assert (data["sensors"], data["sensor_seed"], data["estimator"]) == ("sitl", 0, "ekf")
     assert data["points"][0]["J"] == pytest.approx(point.objective, rel=1e-12)
 
+
+def test_report_paper_refuses_the_sensing_flags_of_report_vehicle():
+    args = _parser().parse_args(["report", "paper", "--estimator", "ekf"])
+    with pytest.raises(ConfigError, match="report paper: --sensors, --sensor-seed, --estimator "
+                                          "and --ekf apply to report vehicle only"):
+        report_cli.run(args)

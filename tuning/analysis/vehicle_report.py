@@ -12,7 +12,14 @@ gusty wind, the steps in its mean wind):
 * the largest delay survived on ``helix-esc`` (``latency_sweep``: goodness >= 90 % on every
   axis at it and every smaller delay);
 * the worst case of the autopilot's model against the truth (mass and inertia -30 %, 0, +30 %);
+* the six presets on the autopilot's filter with the ``sitl`` and the ``realistic`` sensor
+  profiles (``ESTIMATION_RUNS``, sensor seed ``SENSOR_SEED``) on both tracks: goodness against
+  the truth beside the flight on the truth, and the estimation errors
+  (``tuning.analysis.estimation``);
 * with a study directory, the tuning statistics per controller and algorithm.
+
+Every flight but the filter's columns senses as ``sensing`` says (the default: ideal sensors,
+the autopilot on the truth, as before sensors existed).
 """
 
 from __future__ import annotations
@@ -23,16 +30,19 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from autopilot.control.gains import Gains, load_gains, preset_names
+from autopilot.estimation.params import tuning_names
 from autopilot.model import VehicleModel
 from link.shaping import Impairment
 from plant.airframe import Airframe
+from tuning.analysis.estimation import EstimationErrors, estimation_errors
 from tuning.analysis.latency_sweep import largest_survived, plot_sweep, sweep
 from tuning.analysis.objective import Weights, flight_objective
 from tuning.analysis.plots import plot_flights
 from tuning.analysis.robustness import robustness
 from tuning.analysis.scoring import FlightScore, score
 from tuning.flights.inprocess import simulate
-from tuning.flights.setup import FlightSetup
+from tuning.flights.log import FlightLog
+from tuning.flights.setup import FlightSetup, Sensing
 from tuning.scenarios import load_scenario
 
 BASELINE = "pd-esc"
@@ -45,6 +55,13 @@ LINK = Impairment(0.01, 0.001, 0.05)
 LINK_SEED = 1
 SWEEP_DELAYS_S = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05)
 MISMATCH = (-0.3, 0.0, 0.3)
+SENSOR_SEED = 0  # the sensor errors of the filter's columns (fixed: the report is reproducible)
+# the filter tuning the realistic columns fly: the realistic tuning once
+# autopilot/estimation/tunings/realistic.yaml exists, the sitl tuning until then
+REALISTIC_EKF = "realistic" if "realistic" in tuning_names() else "sitl"
+ESTIMATION_RUNS = (("sitl", "sitl"), ("realistic", REALISTIC_EKF))  # (sensor profile, tuning)
+ESTIMATION_TRACKS = ("helix-esc", "triangle-esc")  # the headline's order
+ESTIMATION_AFTER_S = 5.0  # errors after the filter's first seconds (it starts from readings)
 
 
 def vehicle_presets() -> list[tuple[str, Gains]]:
@@ -54,10 +71,12 @@ def vehicle_presets() -> list[tuple[str, Gains]]:
 
 
 def fly(name: str, gains: Gains, scenario: str, airframe: Airframe, model: VehicleModel,
-        link: Impairment = Impairment()):
-    """The in-process flight of ``gains`` on ``scenario`` over ``link`` (both directions)."""
-    setup = FlightSetup(load_scenario(scenario), gains, airframe, model, gains_name=name,
-                        sensor_link=link, actuator_link=link, link_seed=LINK_SEED)
+        link: Impairment = Impairment(), sensing: Sensing | None = None) -> FlightLog:
+    """The in-process flight of ``gains`` on ``scenario`` over ``link`` (both directions),
+    sensing as ``sensing`` says (default: ideal sensors, the truth)."""
+    setup = (sensing or Sensing()).apply(FlightSetup(
+        load_scenario(scenario), gains, airframe, model, gains_name=name, sensor_link=link,
+        actuator_link=link, link_seed=LINK_SEED))
     return simulate(setup, wire_float32=not link.perfect)
 
 
@@ -79,14 +98,14 @@ def _goodness(result: FlightScore) -> str:
 
 
 def step_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
-               model: VehicleModel) -> str:
+               model: VehicleModel, sensing: Sensing | None = None) -> str:
     """Tables 6-9's columns on every ESC step scenario (the stepped axes only); J is the stepped
     loop's term of eq. (56) with the tuner's weights (``Weights()``)."""
     lines = ["| Preset | Scenario | Axis | Rise (s) | Overshoot % | Settling (s) | J |",
              "|---|---|---|---|---|---|---|"]
     for name, gains in presets:
         for scenario in STEPS:
-            log = fly(name, gains, scenario, airframe, model)
+            log = fly(name, gains, scenario, airframe, model, sensing=sensing)
             result = score(log)
             loop = scenario.split("-")[1]
             j = float(flight_objective(log, Weights(), (loop,))[loop][0])
@@ -100,7 +119,7 @@ def step_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
 
 
 def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
-                   model: VehicleModel) -> tuple[str, dict]:
+                   model: VehicleModel, sensing: Sensing | None = None) -> tuple[str, dict, dict]:
     """Tables 13-14's columns on both tracks, perfect link and ``LINK``; the table,
     {preset: {(track, delayed): FlightScore}} and {track: [perfect-link log per preset]}."""
     lines = ["| Preset | Track | Link | Axis | MSE (m^2) | NRMSE % | Goodness % |",
@@ -111,7 +130,7 @@ def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
         scores[name] = {}
         for track in TRACKS:
             for delayed, link in ((False, Impairment()), (True, LINK)):
-                log = fly(name, gains, track, airframe, model, link)
+                log = fly(name, gains, track, airframe, model, link, sensing)
                 if not delayed:
                     logs[track].append(log)
                 result = score(log)
@@ -123,6 +142,102 @@ def tracking_table(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
                                  f"{_fmt(m.nrmse_pct, 2)} | "
                                  f"{'diverged' if result.diverged else _fmt(m.goodness_pct, 2)} |")
     return "\n".join(lines), scores, logs
+
+
+def estimation_logs(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
+                    model: VehicleModel) -> dict[str, dict[tuple[str, str], FlightLog]]:
+    """{preset: {(track, sensor profile): log}}: each ``TUNED`` preset among ``presets`` on
+    each track, perfect link, on the filter with each profile of ``ESTIMATION_RUNS``."""
+    out: dict[str, dict[tuple[str, str], FlightLog]] = {}
+    for name, gains in presets:
+        if name not in TUNED:
+            continue
+        out[name] = {}
+        for sensors, ekf in ESTIMATION_RUNS:
+            sensing = Sensing.load(sensors, SENSOR_SEED, "ekf", ekf)
+            for track in ESTIMATION_TRACKS:
+                out[name][track, sensors] = fly(name, gains, track, airframe, model,
+                                                sensing=sensing)
+    return out
+
+
+def _drop(truth: FlightScore, sensed: FlightScore) -> float:
+    """The largest goodness lost on any axis from ``truth`` to ``sensed``, points (inf when
+    the sensed flight diverged, NaN when the flight on the truth did)."""
+    if truth.diverged:
+        return math.nan
+    if sensed.diverged:
+        return math.inf
+    return max(truth.metrics[a].goodness_pct - sensed.metrics[a].goodness_pct for a in "xyz")
+
+
+def _worst(drops: list[float]) -> float:
+    """The largest of ``drops``: inf (a diverged flight) before NaN (no reference) before any."""
+    if math.inf in drops:
+        return math.inf
+    return math.nan if any(math.isnan(d) for d in drops) else max(drops)
+
+
+def sensed_goodness_table(scores: dict[str, dict[tuple[str, str], FlightScore]],
+                          reference: str = "truth") -> str:
+    """Goodness x / y / z (%) per preset on each track: the ``reference`` flight (the report's,
+    on the truth by default) beside each profile of ``ESTIMATION_RUNS``; then per profile the
+    largest drop from the reference over both tracks and the three axes (points).
+    ``scores`` is {preset: {(track, reference or profile): score}}."""
+    profiles = [sensors for sensors, _ in ESTIMATION_RUNS]
+    header = [f"{track}, {column}" for track in ESTIMATION_TRACKS
+              for column in [reference] + profiles]
+    lines = ["| Preset | " + " | ".join(header) + " | Largest drop, "
+             + " / ".join(profiles) + " (points) |", "|---" * (len(header) + 2) + "|"]
+    for name, s in scores.items():
+        cells = [_goodness(s[track, column]) for track in ESTIMATION_TRACKS
+                 for column in [reference] + profiles]
+        drops = [_worst([_drop(s[track, reference], s[track, p]) for track in ESTIMATION_TRACKS])
+                 for p in profiles]
+        lines.append(f"| {name} | " + " | ".join(cells) + " | "
+                     + " / ".join("diverged" if d == math.inf else _fmt(d, 2) for d in drops)
+                     + " |")
+    return "\n".join(lines)
+
+
+def estimation_table(errors: dict[str, dict[tuple[str, str], EstimationErrors]]) -> str:
+    """The RMS estimation errors per preset, track and sensor profile: horizontal and vertical
+    position (m), velocity (m/s), tilt and yaw (deg). ``errors`` is {preset: {(track,
+    profile): errors}}."""
+    lines = [("| Preset | Track | Sensors | Horizontal (m) | Vertical (m) | Velocity (m/s) | "
+              "Tilt (deg) | Yaw (deg) |"), "|---|---|---|---|---|---|---|---|"]
+    for name, by_flight in errors.items():
+        for (track, sensors), e in by_flight.items():
+            lines.append(f"| {name} | {track} | {sensors} | {_fmt(e.horizontal_m)} | "
+                         f"{_fmt(e.vertical_m)} | {_fmt(e.velocity_m_s)} | "
+                         f"{_fmt(e.tilt_deg, 2)} | {_fmt(e.yaw_deg, 2)} |")
+    return "\n".join(lines)
+
+
+def estimation_section(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
+                       model: VehicleModel, scores: dict, reference: str) -> list[str]:
+    """The report's lines on the filter (none when no ``TUNED`` preset is flown); ``scores``
+    are ``tracking_table``'s, whose perfect-link flights are the ``reference`` columns."""
+    logs = estimation_logs(presets, airframe, model)
+    if not logs:
+        return []
+    goodness = {name: {**{(t, reference): scores[name][t, False] for t in ESTIMATION_TRACKS},
+                       **{key: score(log) for key, log in flights.items()}}
+                for name, flights in logs.items()}
+    errors = {name: {key: estimation_errors(log, ESTIMATION_AFTER_S)
+                     for key, log in flights.items()} for name, flights in logs.items()}
+    tunings = ", ".join(f"{sensors}: tuning {ekf}" for sensors, ekf in ESTIMATION_RUNS)
+    about = (f"The tuned presets with the autopilot on its filter (`--estimator ekf`) over the "
+             f"`sitl` and the `realistic` sensor profiles ({tunings}; sensor seed "
+             f"{SENSOR_SEED}), perfect link: goodness x / y / z in %, scored against the truth, "
+             f"beside the same flight on the {reference}; the largest drop is over both tracks "
+             f"and the three axes.")
+    errors_about = (f"Estimation error: RMS of the estimate against the truth after the first "
+                    f"{ESTIMATION_AFTER_S:g} s (the filter starts from the first readings): "
+                    f"horizontal and vertical position, velocity (the 3-D error), tilt (the "
+                    f"angle between the body z axes) and yaw.")
+    return ["## On the filter", "", about, "", sensed_goodness_table(goodness, reference), "",
+            errors_about, "", estimation_table(errors), ""]
 
 
 def study_table(study_dir: Path) -> str:
@@ -146,22 +261,26 @@ def study_table(study_dir: Path) -> str:
 
 def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Path | None = None,
                    plot_dir: str | Path | None = None,
-                   presets: Sequence[tuple[str, Gains]] | None = None) -> str:
+                   presets: Sequence[tuple[str, Gains]] | None = None,
+                   sensing: Sensing | None = None) -> str:
     """The whole report as markdown; with ``plot_dir`` also its plots (PNG), linked from it.
-    ``presets`` (name, gains) replaces ``vehicle_presets()``."""
+    ``presets`` (name, gains) replaces ``vehicle_presets()``; ``sensing`` is what every flight
+    but the filter's columns senses and flies on (default: ideal sensors, the truth)."""
     presets = vehicle_presets() if presets is None else list(presets)
+    sensing = sensing or Sensing()
     missing = [n for n in TUNED if n not in dict(presets)]
-    tracks, scores, logs = tracking_table(presets, airframe, model)
+    tracks, scores, logs = tracking_table(presets, airframe, model, sensing)
     points = sweep(load_scenario("helix-esc"), presets, SWEEP_DELAYS_S, LINK.jitter_s,
-                   [LINK.loss], airframe, model, seed=LINK_SEED, inprocess=True)
+                   [LINK.loss], airframe, model, seed=LINK_SEED, inprocess=True, sensing=sensing)
     survived = largest_survived(points)
     mismatch = robustness(load_scenario("helix-esc"), presets, airframe, model, MISMATCH,
-                          MISMATCH)
+                          MISMATCH, sensing=sensing)
     out = ["# The benchmark on the ST-450 as built", "",
            "Made by `quadsitl report vehicle` (tuning/analysis/vehicle_report.py): every flight "
            "in process through the ESCs and BLDC motors with the airframe's limits, the tracks "
            "in the paper's gusty wind (seed 1), the steps in its mean wind; link impairments "
-           "with seed 1.", ""]
+           "with seed 1." + ("" if sensing.default else f" Flown with {sensing.describe()} "
+                             "(but the section on the filter)."), ""]
     if missing:
         out += [f"Not yet made by the study (bench/vehicle_study.py --presets): "
                 f"{', '.join(missing)}.", ""]
@@ -186,8 +305,10 @@ def vehicle_report(airframe: Airframe, model: VehicleModel, study_dir: str | Pat
     out += ["", "## Steps (the columns of Tables 6-9)", "",
             "Settling: the 2 % band, as the paper's tables; '-' where the response has not "
             "entered it for good by the end of the scenario.", "",
-            step_table(presets, airframe, model), "",
+            step_table(presets, airframe, model, sensing), "",
             "## Tracking (the columns of Tables 13-14)", "", tracks, ""]
+    reference = "truth" if sensing.estimator == "truth" else f"ekf on {sensing.sensors.name}"
+    out += estimation_section(presets, airframe, model, scores, reference)
     if study_dir is not None:
         out += ["## Tuning statistics", "",
                 "J of the tuning flights (the trajectory starts); the picked trial is the one "

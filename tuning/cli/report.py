@@ -8,7 +8,7 @@ from pathlib import Path
 from autopilot.model import load_model
 from link.config import ConfigError
 from plant.airframe import load_airframe
-from tuning.cli.options import add_vehicle_options
+from tuning.cli.options import add_sensing_options, add_vehicle_options, sensing_of
 
 
 def add_parser(sub) -> None:
@@ -26,10 +26,16 @@ def add_parser(sub) -> None:
     report.add_argument("--plots", metavar="DIR",
                         help="vehicle: write the plots (PNG) here, linked from the report")
     add_vehicle_options(report)
+    add_sensing_options(report, title="sensors and estimation (report vehicle only; its "
+                                      "section on the filter flies its own)")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``quadsitl report``; returns the exit code."""
+    sensing = sensing_of(args)
+    if args.what != "vehicle" and not sensing.default:
+        raise ConfigError(f"report {args.what}: --sensors, --sensor-seed, --estimator and --ekf "
+                          "apply to report vehicle only")
     if args.what == "tuning":
         from tuning.analysis.tuning_report import report_tuning
         if not args.run_dir:
@@ -41,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.what == "vehicle":
         from tuning.analysis.vehicle_report import vehicle_report
         text = vehicle_report(load_airframe(args.airframe), load_model(args.model), args.study,
-                              args.plots) + "\n"
+                              args.plots, sensing=sensing) + "\n"
     else:
         from tuning.analysis.paper_report import paper_report
         text = paper_report(load_airframe(args.airframe), load_model(args.model))
