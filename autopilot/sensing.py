@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from autopilot.estimation.ekf import ekf_tick
+from autopilot.estimation.ekf import ekf_tick, new_memory
 from autopilot.estimation.inputs import inputs_from_wire
-from autopilot.failures import apply_sensor_failures, schedule_failures
+from autopilot.estimation.layout import I_COUNT, K_COUNT, ST_COUNT
+from autopilot.failures import apply_sensor_failures, new_failure_state, schedule_failures
+from link.hil_sensors import W_COUNT
 from link.jit import kernel
 
 
@@ -31,3 +33,13 @@ def sense_and_estimate(tick: int, time_s: float, wire: np.ndarray, origin: np.nd
         inputs_from_wire(time_s, wire[v], origin, inputs[v])
         apply_sensor_failures(failures[v], inputs[v])
     ekf_tick(inputs, params, memory, estimate, status)
+
+
+def warm_sensing(failure_table: np.ndarray | None = None, params: np.ndarray | None = None) -> None:
+    """Load (or compile: about 35 s cold) ``sense_and_estimate`` with the argument types the
+    autopilot process and the in-process flight give it, on scratch arrays."""
+    table = np.zeros((0, 4), dtype=np.int64) if failure_table is None else failure_table
+    sense_and_estimate(0, 0.0, np.zeros((1, W_COUNT)), np.zeros(3), table,
+                       new_failure_state()[None], np.zeros((1, I_COUNT)),
+                       np.zeros(K_COUNT) if params is None else params, new_memory(1),
+                       np.zeros((1, 13)), np.zeros((1, ST_COUNT)))

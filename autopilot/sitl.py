@@ -53,14 +53,14 @@ import numpy as np
 
 from autopilot.control.flight_controller import FlightController
 from autopilot.estimation.ekf import new_memory
-from autopilot.estimation.layout import I_COUNT, K_COUNT, ST_COUNT
+from autopilot.estimation.layout import I_COUNT, ST_COUNT
 from autopilot.failures import (F_TYPE, OFF, SLOT_GPS, apply_motor_failures, new_failure_state,
                                 schedule_failures, set_failure)
 from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
-from autopilot.sensing import sense_and_estimate
+from autopilot.sensing import sense_and_estimate, warm_sensing
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
@@ -264,14 +264,11 @@ class AutopilotProcess:
         odom = np.zeros((1, 13))
         odom[0, 6] = 1.0
         scratch.update(0, odom, np.zeros(18), True)
-        # the filter and its input stage too (a cold ekf_tick compiles for about 35 s)
+        # the failure kernels, the filter and its input stage too
         failures, command = new_failure_state(), np.zeros(4)
         schedule_failures(0, self.failure_table, failures)
         apply_motor_failures(failures, command)
-        params = self.ekf_params if self.ekf_params is not None else np.zeros(K_COUNT)
-        sense_and_estimate(0, 0.0, np.zeros((1, W_COUNT)), self.origin, self.failure_table,
-                           failures[None], np.zeros((1, I_COUNT)), params, new_memory(1),
-                           np.zeros((1, 13)), np.zeros((1, ST_COUNT)))
+        warm_sensing(self.failure_table, self.ekf_params)
         self.plant.hot.warm_up()
 
     def run(self) -> dict:

@@ -14,8 +14,11 @@ compiles everything once (about a minute on two cores).
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from numba import config, njit
@@ -39,6 +42,22 @@ def cache_dir() -> Path:
     base = os.environ.get("NUMBA_CACHE_DIR") or Path(
         os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "quadsitl" / "numba"
     return Path(base) / sources_digest()
+
+
+@contextmanager
+def compile_lock(part: str) -> Iterator[None]:
+    """Hold the lock of ``part`` of the kernels in the cache folder while compiling it: a
+    second process that wants the same part meanwhile (a test worker, a Dask worker, the next
+    vehicle of ``quadsitl sitl --count``) waits, then loads what the first wrote instead of
+    compiling it a second time beside it."""
+    folder = cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / f"{part}.lock", "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 config.CACHE_DIR = str(cache_dir())  # before any kernel is decorated: each takes it then

@@ -29,12 +29,15 @@ def short_helix_file(tmp_path) -> Path:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def compiled_kernels():
+def compiled_kernels(request):
     """Every kernel a plant or autopilot runs, compiled into numba's on-disk cache before the
     first test: on a fresh clone the first processes would otherwise each compile for seconds,
-    and tests waiting for their first lines would measure the compiler, not the vehicle."""
+    and tests waiting for their first lines would measure the compiler, not the vehicle.
+    Under pytest-xdist each worker starts at another part of the compiling (a cold cache:
+    two workers compile half each, then load the other half)."""
     import gc
 
     from tuning.flights.template import warm_template
-    warm_template()
+    worker = getattr(request.config, "workerinput", {}).get("workerid", "gw0")
+    warm_template(first=int(worker[2:]) if worker[2:].isdigit() else 0)
     gc.unfreeze()  # the template freezes its objects for forked children; tests fork no template

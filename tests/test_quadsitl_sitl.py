@@ -3,7 +3,8 @@
 * With no vehicle flags (the EKF on simulated sensors, as PX4 SITL), the README's MAVSDK script
   (examples/mavsdk_flight.py) flies it: arm, take off, an offboard move that arrives within
   0.15 m overshoot and then holds within 0.10 m, a two-waypoint mission, a landing; Ctrl-C then
-  stops both processes and exits 0. The same script flies the truth on ideal sensors.
+  stops both processes and exits 0 (the truth on ideal sensors is flown in the pymavlink
+  ground-station tests, test_gcs_pymavlink.py).
 * GPS off in a 5 m hover (MAVSDK's Failure plugin, refused until SYS_FAILURE_EN is 1): the
   local position is reported invalid within EKF2_NOAID_TOUT, the vehicle lands level on its
   height, disarms and says why (examples/mavsdk_gps_loss.py).
@@ -193,16 +194,6 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
     assert landings.size == 1 and landings[0] < 1.0, landings
 
 
-def test_the_readme_mavsdk_script_flies_the_truth_on_ideal_sensors():
-    with Sitl("--instance", "36", "--speed", "4", "--estimator", "truth", "--sensors",
-              "ideal") as sitl:
-        sitl.wait_for("MAVSDK udpin://0.0.0.0:14576")
-        stages = run_example(14576)
-        assert sitl.stop(signal.SIGINT) == 0, sitl.output
-    check_flight(stages)
-    assert "ideal sensors (seeds from 0), the autopilots fly the truth" in sitl.output
-
-
 class GroundStation:
     """A pymavlink ground station listening on ``port`` in a thread: every STATUSTEXT and
     ESTIMATOR_STATUS with the vehicle's time (ms) of the latest stamped message before it."""
@@ -241,7 +232,7 @@ class GroundStation:
 
 def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
     truth = tmp_path / "truth.npz"
-    with Sitl("--instance", "37", "--speed", "4", "--truth-log", str(truth)) as sitl:
+    with Sitl("--instance", "37", "--speed", "10", "--truth-log", str(truth)) as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14577")
         gcs = GroundStation(14587)
         try:

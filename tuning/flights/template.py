@@ -13,20 +13,39 @@ import gc
 
 import numpy as np
 
+from autopilot.control.flight_controller import FlightController
 from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
 from autopilot.model import load_model
 from autopilot.references import StepsReference
+from autopilot.sensing import warm_sensing
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
+from link.jit import compile_lock
 from link.mavlink import UdpEndpoint
 from plant.airframe import Airframe, load_airframe
 from plant.sitl import PlantConfig, PlantProcess
 
 
-def warm_template(airframe: Airframe | None = None) -> None:
+def _warm_plants_and_controllers(airframe: Airframe, endpoint: UdpEndpoint) -> None:
+    """The codec, both plants' kernels and the three controllers' (about half the compiling)."""
+    endpoint.hot.warm_up()
+    for actuator in ("esc", "ideal"):
+        PlantProcess(PlantConfig(airframe=airframe, actuator=actuator), endpoint).warm_up()
+    for controller in CONTROLLERS:
+        gains = load_gains(default_preset(controller))
+        odometry = np.zeros((1, 13))
+        odometry[0, 6] = 1.0
+        FlightController(gains, load_model(), 1000.0).update(0, odometry, np.zeros(18), True)
+
+
+def warm_template(airframe: Airframe | None = None, first: int = 0) -> None:
     """Import the process entry points and compile every kernel a plant or autopilot runs.
 
     Each process's own ``warm_up`` is called on a scratch instance (both actuators, the three
-    controllers), so forked children find the machine code in memory.
+    controllers), so forked children find the machine code in memory. The compiling comes in
+    two parts of about equal cost, the filter and the rest, each under its lock
+    (``link.jit.compile_lock``) and started at part ``first``: two processes warming at once
+    from a cold cache (two test workers, ``first`` 0 and 1) compile one part each and load the
+    other's, in about half the time one takes alone.
     """
     import autopilot.__main__  # noqa: F401  (the forked children run these mains)
     import plant.__main__  # noqa: F401
@@ -35,10 +54,14 @@ def warm_template(airframe: Airframe | None = None) -> None:
     model = load_model()
     endpoint = UdpEndpoint(("127.0.0.1", 0))
     try:
-        for actuator in ("esc", "ideal"):
-            PlantProcess(PlantConfig(airframe=airframe, actuator=actuator), endpoint).warm_up()
+        parts = (("estimator", warm_sensing),
+                 ("plants-controllers", lambda: _warm_plants_and_controllers(airframe, endpoint)))
+        for k in range(len(parts)):
+            name, warm = parts[(first + k) % len(parts)]
+            with compile_lock(name):
+                warm()
         reference = StepsReference(axis="roll", times_s=(0.0,), values=(5.0,))
-        for controller in CONTROLLERS:
+        for controller in CONTROLLERS:  # every kernel is compiled by now: these load them
             gains = load_gains(default_preset(controller))
             commander = ReferenceCommander(reference, 1.0 / gains.options.inner_rate_hz)
             AutopilotProcess(gains, model, endpoint, commander).warm_up()
