@@ -58,6 +58,17 @@ async def watch_arrival(telemetry, start, target, hold_s: float, timeout_s: floa
     return overshoot, held, (math.nan if arrived is None else arrived - began)
 
 
+async def take_off(action, telemetry, altitude_m: float) -> None:
+    """Arm and take off to ``altitude_m`` above home; returns once in the air there."""
+    await action.set_takeoff_altitude(altitude_m)
+    await action.arm()
+    await action.takeoff()
+    position = await wait_for(telemetry.position,
+                              lambda p: p.relative_altitude_m > altitude_m - 0.1, 60.0)
+    print(f"took off: relative altitude {position.relative_altitude_m:.2f} m")
+    await wait_for(telemetry.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
+
+
 def waypoint(home, north_m: float, east_m: float, height_m: float) -> MissionItem:
     """A mission item at ``north_m``, ``east_m`` of home, ``height_m`` above it."""
     lat = home.latitude_deg + math.degrees(north_m / EARTH_RADIUS_M)
@@ -83,13 +94,7 @@ async def fly(port: int, altitude_m: float, north_m: float, east_m: float, hold_
         await param.set_param_int("AP_CONTROLLER", controller)
     print(f"controller: AP_CONTROLLER {await param.get_param_int('AP_CONTROLLER')}")
 
-    await action.set_takeoff_altitude(altitude_m)
-    await action.arm()
-    await action.takeoff()
-    position = await wait_for(telemetry.position,
-                              lambda p: p.relative_altitude_m > altitude_m - 0.1, 60.0)
-    print(f"took off: relative altitude {position.relative_altitude_m:.2f} m")
-    await wait_for(telemetry.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
+    await take_off(action, telemetry, altitude_m)
 
     start = (await telemetry.position_velocity_ned()).position
     await offboard.set_position_ned(PositionNedYaw(north_m, east_m, -altitude_m, 0.0))

@@ -21,7 +21,7 @@ from mavsdk.asyncio.plugins.failure import FailureAsync, FailureError, FailureTy
 from mavsdk.asyncio.plugins.param import ParamAsync
 from mavsdk.asyncio.plugins.telemetry import LandedState, TelemetryAsync
 
-from mavsdk_flight import wait_for
+from mavsdk_flight import take_off, wait_for
 
 
 async def collect_texts(telemetry, texts: list[str]) -> None:
@@ -47,13 +47,7 @@ async def fly(port: int, altitude_m: float) -> None:
         print(f"refused while SYS_FAILURE_EN is 0: True ({exc.result.name})")
     await param.set_param_int("SYS_FAILURE_EN", 1)
 
-    await action.set_takeoff_altitude(altitude_m)
-    await action.arm()
-    await action.takeoff()
-    position = await wait_for(telemetry.position,
-                              lambda p: p.relative_altitude_m > altitude_m - 0.1, 60.0)
-    print(f"took off: relative altitude {position.relative_altitude_m:.2f} m")
-    await wait_for(telemetry.landed_state, lambda s: s == LandedState.IN_AIR, 10.0)
+    await take_off(action, telemetry, altitude_m)
 
     failure = FailureAsync(system)  # created after the parameter was set
     await failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)

@@ -180,6 +180,42 @@ def timed_out(m: np.ndarray, t: float, position: bool) -> bool:
 
 
 @kernel
+def gps_model(m: np.ndarray, g: int, position: bool,
+              k: int) -> tuple[float, float, int, float, float, float]:
+    """(predicted h, measured z, and H as ``fusion``'s models give it: i0, h0, h1, h2) of GPS
+    position (N, E) or velocity (N, E, D) axis ``k`` of the entry at ``m[g]``."""
+    if position:
+        h, i0, h0, h1, h2 = position_model(m, k)
+        return h, m[g + G_POS + k], i0, h0, h1, h2
+    h, i0, h0, h1, h2 = velocity_model(m, k)
+    return h, m[g + G_VEL + k], i0, h0, h1, h2
+
+
+@kernel
+def gate_and_fuse_gps(m: np.ndarray, g: int, position: bool, var: float, gate2: float,
+                      scratch: np.ndarray) -> bool:
+    """Gate the GPS position N, E (``position``) or velocity N, E, D of the entry at ``m[g]``
+    together, then, when every axis passes, fuse them one at a time (each innovation from the
+    state the previous one left); True when fused. ``var`` is the N, E variance (D: 1.5^2
+    times it); the innovations, their variances and test ratios are kept for the status."""
+    n, innov, ivar, ratio = (2, M_INNOV_POS, M_IVAR_POS, M_TR_POS) if position else (
+        3, M_INNOV_VEL, M_IVAR_VEL, M_TR_VEL)
+    passed = True
+    for k in range(n):
+        h, z, i0, h0, h1, h2 = gps_model(m, g, position, k)
+        y = h - z
+        s = innovation_variance(m, i0, h0, h1, h2, var * (2.25 if k == 2 else 1.0))
+        m[innov + k], m[ivar + k] = y, s
+        m[ratio + k] = y * y / (gate2 * s)
+        passed = passed and m[ratio + k] <= 1.0
+    if passed:
+        for k in range(n):
+            h, z, i0, h0, h1, h2 = gps_model(m, g, position, k)
+            fuse_scalar(m, i0, h0, h1, h2, h - z, var * (2.25 if k == 2 else 1.0), scratch)
+    return passed
+
+
+@kernel
 def control_gps(m: np.ndarray, g: int, params: np.ndarray, scratch: np.ndarray) -> None:
     """Gate and fuse (or start with, or reset to) the GPS entry at ``m[g]`` at the horizon."""
     if m[M_YAW_ALIGNED] == 0.0:
@@ -190,22 +226,7 @@ def control_gps(m: np.ndarray, g: int, params: np.ndarray, scratch: np.ndarray) 
     t = m[M_T_HORIZON]
     m[M_UPDATED] = float(int(m[M_UPDATED]) | UPD_GPS_VEL | UPD_GPS_POS)
     vel_var, pos_var = gps_variances(m, g, params)
-    # velocity N, E, D: gated together
-    gate2 = params[K_GPS_V_GATE] ** 2
-    passed = True
-    for k in range(3):
-        r = vel_var * (2.25 if k == 2 else 1.0)
-        h, i0, h0, h1, h2 = velocity_model(m, k)
-        y = h - m[g + G_VEL + k]
-        s = innovation_variance(m, i0, h0, h1, h2, r)
-        m[M_INNOV_VEL + k], m[M_IVAR_VEL + k] = y, s
-        m[M_TR_VEL + k] = y * y / (gate2 * s)
-        passed = passed and m[M_TR_VEL + k] <= 1.0
-    if passed:
-        for k in range(3):
-            r = vel_var * (2.25 if k == 2 else 1.0)
-            h, i0, h0, h1, h2 = velocity_model(m, k)
-            fuse_scalar(m, i0, h0, h1, h2, h - m[g + G_VEL + k], r, scratch)
+    if gate_and_fuse_gps(m, g, False, vel_var, params[K_GPS_V_GATE] ** 2, scratch):
         m[M_N_VEL_FUSED] += 1.0
         m[M_T_GPS_VEL_FUSED] = t
         m[M_T_HOR_AID] = t
@@ -216,20 +237,7 @@ def control_gps(m: np.ndarray, g: int, params: np.ndarray, scratch: np.ndarray) 
             m[M_N_VEL_RESETS] += 1.0
             m[M_T_GPS_VEL_FUSED] = t
             m[M_T_HOR_AID] = t
-    # position N, E: gated together
-    gate2 = params[K_GPS_P_GATE] ** 2
-    passed = True
-    for k in range(2):
-        h, i0, h0, h1, h2 = position_model(m, k)
-        y = h - m[g + G_POS + k]
-        s = innovation_variance(m, i0, h0, h1, h2, pos_var)
-        m[M_INNOV_POS + k], m[M_IVAR_POS + k] = y, s
-        m[M_TR_POS + k] = y * y / (gate2 * s)
-        passed = passed and m[M_TR_POS + k] <= 1.0
-    if passed:
-        for k in range(2):
-            h, i0, h0, h1, h2 = position_model(m, k)
-            fuse_scalar(m, i0, h0, h1, h2, h - m[g + G_POS + k], pos_var, scratch)
+    if gate_and_fuse_gps(m, g, True, pos_var, params[K_GPS_P_GATE] ** 2, scratch):
         m[M_N_POS_FUSED] += 1.0
         m[M_T_GPS_POS_FUSED] = t
         m[M_T_HOR_AID] = t

@@ -220,35 +220,40 @@ def buffer_readings(m: np.ndarray, row: np.ndarray, params: np.ndarray) -> None:
     oldest = m[M_T_HORIZON] - TIME_EPS_S
     if row[I_BARO_NEW] > 0.5:
         tm = t - params[K_BARO_DELAY_S]
-        if tm < oldest:
-            m[M_N_DROPPED] += 1.0
-        else:
-            b, dropped = ring_push(m, M_BARO_HEAD, BARO_CAP, B_STRIDE)
-            m[M_N_DROPPED] += 1.0 if dropped else 0.0
+        b = stamped_entry(m, tm, oldest, M_BARO_HEAD, BARO_CAP, B_STRIDE)
+        if b >= 0:
             m[b + B_T], m[b + B_ALT] = tm, row[I_BARO_ALT_M]
     if row[I_MAG_NEW] > 0.5:
         tm = t - params[K_MAG_DELAY_S]
-        if tm < oldest:
-            m[M_N_DROPPED] += 1.0
-        else:
-            e, dropped = ring_push(m, M_MAG_HEAD, MAG_CAP, MG_STRIDE)
-            m[M_N_DROPPED] += 1.0 if dropped else 0.0
+        e = stamped_entry(m, tm, oldest, M_MAG_HEAD, MAG_CAP, MG_STRIDE)
+        if e >= 0:
             m[e + MG_T] = tm
             for k in range(3):
                 m[e + MG_FIELD + k] = row[I_MAG + k]
     if row[I_GPS_NEW] > 0.5:
         tm = t - params[K_GPS_DELAY_S]
-        if tm < oldest:
-            m[M_N_DROPPED] += 1.0
-        else:
-            g, dropped = ring_push(m, M_GPS_HEAD, GPS_CAP, G_STRIDE)
-            m[M_N_DROPPED] += 1.0 if dropped else 0.0
+        g = stamped_entry(m, tm, oldest, M_GPS_HEAD, GPS_CAP, G_STRIDE)
+        if g >= 0:
             m[g + G_T] = tm
             for k in range(3):
                 m[g + G_POS + k] = row[I_GPS_POS + k]
                 m[g + G_VEL + k] = row[I_GPS_VEL + k]
             m[g + G_EPH], m[g + G_EPV], m[g + G_SACC] = (
                 row[I_GPS_EPH_M], row[I_GPS_EPV_M], row[I_GPS_SACC_M_S])
+
+
+@kernel
+def stamped_entry(m: np.ndarray, tm: float, oldest: float, head: int, cap: int,
+                  stride: int) -> int:
+    """The ring entry (``buffers.ring_push``) for a reading measured at ``tm``, or -1 when it
+    is older than the horizon (``oldest``) and dropped; a drop or an overwrite in a full ring
+    counts in ``M_N_DROPPED``."""
+    if tm < oldest:
+        m[M_N_DROPPED] += 1.0
+        return -1
+    entry, dropped = ring_push(m, head, cap, stride)
+    m[M_N_DROPPED] += 1.0 if dropped else 0.0
+    return entry
 
 
 @kernel
