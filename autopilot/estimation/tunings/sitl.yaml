@@ -23,3 +23,9 @@ baro_delay_ms: 0.0             # SensorBaroSim stamps the sample with the state'
 mag_delay_ms: 0.0              # SensorMagSim uses the attitude's timestamp
 mag_declination_deg: 0.0       # overwritten by the autopilot from its WMM lookup at home
 gravity_m_s2: 9.81             # the autopilot's vehicle model (autopilot/models/st450.yaml)
+# Output predictor: EKF2's 0.25 s lets the output lag the horizon's corrections (triangle-esc,
+# pd-esc-pso, sensor seed 0: output position error 0.0177 m RMS on y against the horizon's own
+# 0.0147 m, and the position error, not velocity or attitude, is what costs the y goodness).
+# The SIH-grade fusion steps are centimetres, so tight tracking passes little noise.
+tau_pos_s: 0.1                 # EKF2_TAU_POS minimum (module.yaml: @min 0.1); y error 0.0177 -> 0.0163 m
+tau_vel_s: 0.1                 # EKF2_TAU_VEL (no minimum in PX4), as EKF2_TAU_POS
