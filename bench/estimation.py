@@ -1,15 +1,21 @@
 """The estimator on the vehicle: accuracy and consistency on hover-esc, the presets on the
 estimate, and what the filter costs.
 
-    python bench/estimation.py [--seeds 20] [--skip-presets] [--skip-cost]
+    python bench/estimation.py [--seeds 20] [--sensors sitl] [--ekf sitl] [--nees-states 8]
+                               [--skip-presets] [--skip-cost]
 
 1. hover-esc (60 s at 2 m in the paper's gusty wind), pd-esc-pso, ``--estimator ekf --sensors
-   sitl``, one flight per sensor seed: RMS errors of the estimate against the truth after the
+   sitl --ekf sitl`` (``--sensors``, ``--ekf`` choose others), one flight per sensor seed: RMS errors of the estimate against the truth after the
    first 5 s (the issue's bounds: horizontal 0.05 m, vertical 0.10 m, velocity 0.05 m/s, tilt
    0.5 deg, yaw 2 deg). Consistency: the flight is flown tick by tick here with the same kernels
    as the in-process loop (checked: the same flight bit for bit), so the filter's own state and
    covariance at its horizon can be read each tick and compared with the truth at that time.
-   NEES over the 8 kinematic error states (attitude, velocity, horizontal position). Left out:
+   NEES over the 8 kinematic error states (attitude, velocity, horizontal position; with
+   ``--nees-states 6`` attitude and velocity only: on ``realistic`` the GPS's metre-level
+   correlated error is an absolute position error no GPS-aided filter can observe, so the
+   position's NEES measures the receiver, not the filter; it is then printed on its own; with
+   ``5`` tilt and velocity: the realistic compass's hard iron is a heading error the filter has
+   no states for, so the yaw's NEES measures the compass). Left out:
    the vertical position, which lives in the baro frame the filter fixed at its start
    (``-p_D = baro altitude - offset``; the offset's error is not a state), and the biases: the
    sitl sensors have none, so their truth is a constant 0 that the filter's random-walk belief
@@ -43,6 +49,7 @@ from autopilot.estimation.ekf import covariance, ekf_tick, horizon_state, new_me
 from autopilot.estimation.inputs import inputs_from_wire
 from autopilot.estimation.layout import (I_COUNT, ST_COUNT, ST_HGT_TEST_RATIO, ST_MAG_TEST_RATIO,
                                          ST_POS_TEST_RATIO, ST_VEL_TEST_RATIO)
+from autopilot.estimation.params import load_ekf_params
 from plant.sensors.profile import load_sensors
 from plant.vehicle import Plant
 from tuning.analysis.estimation import estimation_errors
@@ -55,6 +62,8 @@ from tuning.scenarios import load_scenario
 
 PRESETS = ("pd-esc-ga", "pd-esc-pso", "smc-esc-ga", "smc-esc-pso", "bsc-esc-ga", "bsc-esc-pso")
 KEPT = np.r_[0:8]  # attitude, velocity, horizontal position (see the module docstring)
+POSITION = np.r_[6:8]  # horizontal position alone
+NEES_STATES = {8: KEPT, 6: np.r_[0:6], 5: np.r_[0:2, 3:6]}  # --nees-states
 RATIOS = {"velocity": ST_VEL_TEST_RATIO, "position": ST_POS_TEST_RATIO,
           "height": ST_HGT_TEST_RATIO, "heading": ST_MAG_TEST_RATIO}
 
@@ -65,7 +74,7 @@ def on_filter(scenario: str, preset: str, sensors: str = "sitl", seed: int = 0) 
                                sensor_seed=seed)
 
 
-def fly_tick_by_tick(setup: FlightSetup, every: int = 25):
+def fly_tick_by_tick(setup: FlightSetup, every: int = 25, kept: np.ndarray = KEPT):
     """The in-process flight of ``setup`` (no link, no failures) unrolled in Python: returns
     (truth (n, 13), estimate (n, 13), NEES samples, test ratios (n, 4))."""
     config = setup.plant_config()
@@ -88,29 +97,34 @@ def fly_tick_by_tick(setup: FlightSetup, every: int = 25):
         est.append(estimate[0].copy())
         ratios.append(status[0, list(RATIOS.values())].copy())
         if k % every == 0 and t_s[k] >= 5.0:
-            nees.append(_nees(memory[0], truth, config.tick_us / 1e6))
+            nees.append([_nees(memory[0], truth, config.tick_us / 1e6, states)
+                         for states in (kept, POSITION)])
         command = controller.update(k, estimate, reference[k], True)
         plant.step(command, controller.substeps)
     return np.array(truth), np.array(est), np.array(nees), np.array(ratios)
 
 
-def _nees(memory_row: np.ndarray, truth: list, tick_s: float) -> float:
-    """e^T P^-1 e of the horizon state against the truth at the horizon time (``KEPT``)."""
+def _nees(memory_row: np.ndarray, truth: list, tick_s: float, kept: np.ndarray = KEPT) -> float:
+    """e^T P^-1 e of the horizon state against the truth at the horizon time (``kept`` error
+    states)."""
     h = horizon_state(memory_row)
     x = truth[int(round(h.time_s / tick_s))]
     q_true, q_est = x[[7, 8, 9, 6]], np.r_[h.q[1:], h.q[0]]  # scipy: x y z w
     theta = (Rotation.from_quat(q_true) * Rotation.from_quat(q_est).inv()).as_rotvec()
-    error = np.r_[theta, x[3:6] - h.v, x[0:3] - h.p, -h.gyro_bias, -h.accel_bias][KEPT]
-    p = covariance(memory_row)[np.ix_(KEPT, KEPT)]
+    error = np.r_[theta, x[3:6] - h.v, x[0:3] - h.p, -h.gyro_bias, -h.accel_bias][kept]
+    p = covariance(memory_row)[np.ix_(kept, kept)]
     return float(error @ np.linalg.solve(p, error))
 
 
-def hover(seeds: int) -> None:
-    print(f"hover-esc, pd-esc-pso, ekf on sitl sensors, {seeds} sensor seeds (errors after 5 s)")
+def hover(seeds: int, sensors: str = "sitl", ekf: str = "sitl", n_states: int = 8) -> None:
+    print(f"hover-esc, pd-esc-pso, ekf ({ekf} tuning) on {sensors} sensors, {seeds} sensor seeds "
+          "(errors after 5 s)")
+    kept = NEES_STATES[n_states]
     rows, nees, ratios = [], [], []
     for seed in range(seeds):
-        setup = on_filter("hover-esc", "pd-esc-pso", seed=seed)
-        truth, est, n, r = fly_tick_by_tick(setup)
+        setup = dataclasses.replace(on_filter("hover-esc", "pd-esc-pso", sensors, seed),
+                                    ekf=load_ekf_params(ekf))
+        truth, est, n, r = fly_tick_by_tick(setup, kept=kept)
         if seed == 0:  # the unrolled flight is the in-process one
             log = simulate(setup)
             assert np.array_equal(log.odometry[:, 0], truth) and np.array_equal(log.estimate[:, 0], est)
@@ -125,28 +139,34 @@ def hover(seeds: int) -> None:
     for name, values in (("mean", rows.mean(0)), ("worst", rows.max(0)),
                          ("bound", (0.05, 0.10, 0.05, 0.5, 2.0))):
         print(f"  {name:<8}" + "".join(f"{v:>{w}.3f}" for v, w in zip(values, (14, 12, 14, 10, 9))))
-    nees = np.array(nees)  # (seeds, samples)
-    averaged = nees.mean(axis=0)
-    dof = len(KEPT)
-    low, high = chi2.ppf(0.025, seeds * dof) / seeds, chi2.ppf(0.975, seeds * dof) / seeds
-    inside = np.mean((averaged >= low) & (averaged <= high))
-    print(f"  NEES ({dof} states, {nees.shape[1]} times from 5 s): time average "
-          f"{averaged.mean():.2f} (expected {dof}); run-averaged within [{low:.2f}, {high:.2f}] "
-          f"at {100 * inside:.1f} % of times (consistent: about 95 %)")
+    nees = np.array(nees)  # (seeds, samples, kept / position)
+    for i, (what, dof) in enumerate(((f"{len(kept)} states", len(kept)),
+                                     ("horizontal position alone", 2))):
+        if i == 1 and len(kept) == 8:
+            break
+        averaged = nees[:, :, i].mean(axis=0)
+        low, high = chi2.ppf(0.025, seeds * dof) / seeds, chi2.ppf(0.975, seeds * dof) / seeds
+        inside = np.mean((averaged >= low) & (averaged <= high))
+        print(f"  NEES ({what}, {nees.shape[1]} times from 5 s): time average "
+              f"{averaged.mean():.2f} (expected {dof}); run-averaged within [{low:.2f}, "
+              f"{high:.2f}] at {100 * inside:.1f} % of times (consistent: about 95 %)")
     r = np.concatenate(ratios)
     print("  test ratios (EKF2's; 1 rejects), median / 95th percentile: " + ", ".join(
         f"{name} {np.median(r[:, i][r[:, i] > 0]):.2f} / "
         f"{np.percentile(r[:, i][r[:, i] > 0], 95):.2f}" for i, name in enumerate(RATIOS)))
 
 
-def presets() -> None:
-    print("\nsix ESC presets, goodness % x/y/z on the truth | ekf on sitl | ekf on realistic")
+def presets(realistic_ekf: str = "sitl") -> None:
+    print("\nsix ESC presets, goodness % x/y/z on the truth | ekf on sitl | ekf "
+          f"({realistic_ekf} tuning) on realistic")
     for preset in PRESETS:
         for scenario in ("helix-esc", "triangle-esc"):
             cells = []
             for sensors in (None, "sitl", "realistic"):
                 setup = (FlightSetup.of(load_scenario(scenario), load_gains(preset))
                          if sensors is None else on_filter(scenario, preset, sensors))
+                if sensors == "realistic":
+                    setup = dataclasses.replace(setup, ekf=load_ekf_params(realistic_ekf))
                 result = score(simulate(setup))
                 cells.append("/".join(f"{result.metrics[a].goodness_pct:.2f}" for a in "xyz"))
             print(f"  {preset:<12}{scenario:<14}" + " | ".join(cells))
@@ -186,14 +206,21 @@ def cost() -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--sensors", default="sitl", help="the hover's sensor profile")
+    p.add_argument("--ekf", default="sitl", help="the hover's filter tuning (name or file)")
+    p.add_argument("--nees-states", type=int, choices=sorted(NEES_STATES), default=8,
+                   help="8: attitude, velocity, horizontal position; 6: attitude, velocity; "
+                        "5: tilt, velocity")
+    p.add_argument("--realistic-ekf", default="sitl",
+                   help="the tuning the presets fly on the realistic profile")
     p.add_argument("--skip-presets", action="store_true")
     p.add_argument("--skip-cost", action="store_true")
     args = p.parse_args()
     warm_template()
     began = time.perf_counter()
-    hover(args.seeds)
+    hover(args.seeds, args.sensors, args.ekf, args.nees_states)
     if not args.skip_presets:
-        presets()
+        presets(args.realistic_ekf)
     if not args.skip_cost:
         cost()
     print(f"\n({time.perf_counter() - began:.0f} s)")

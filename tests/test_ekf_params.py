@@ -68,12 +68,25 @@ def test_defaults_are_ekf2s():
 
 
 def test_every_number_in_a_tuning_file_says_where_it_comes_from():
-    assert tuning_names() == ["default", "sitl"]
+    assert tuning_names() == ["default", "realistic", "sitl"]
     for path in sorted(TUNING_DIR.glob("*.yaml")):
         for line in path.read_text().splitlines():
             if line and not line.startswith("#"):
                 assert "#" in line, f"{path.name}: {line!r}"
         load_ekf_params(path)
+
+
+@pytest.mark.parametrize("name", tuning_names())
+def test_every_built_in_tuning_is_within_ekf2s_bounds(name):
+    params = load_ekf_params(name)
+    for f in dataclasses.fields(EkfParams):
+        value, meta = getattr(params, f.name), f.metadata
+        assert math.isfinite(value), (name, f.name)
+        if meta["minimum"] is not None:
+            assert value >= meta["minimum"], (name, f.name, value)
+        if meta["maximum"] is not None:
+            assert value <= meta["maximum"], (name, f.name, value)
+    assert pack_ekf_params(params)[L.K_HORIZON_S] == pytest.approx(params.gps_delay_ms * 1e-3)
 
 
 def test_the_sitl_tuning_matches_the_sitl_sensors():
@@ -83,6 +96,23 @@ def test_the_sitl_tuning_matches_the_sitl_sensors():
     assert sitl.gravity_m_s2 == 9.81
     # heading noise: 0.02 gauss per axis over the 0.216 gauss horizontal field
     assert abs(sitl.heading_noise_rad - 0.02 / 0.216) < 0.01
+
+
+def test_the_realistic_tuning_matches_the_realistic_datasheets():
+    real = load_ekf_params("realistic")
+    root_hz, dt = math.sqrt(500.0), 1.0 / 500.0  # one IMU reading per 500 Hz prediction
+    # ICM-42688-P noise densities: gyro 0.0028 dps/sqrt(Hz), accel 70 ug/sqrt(Hz)
+    assert real.gyro_noise_rad_s == pytest.approx(math.radians(0.0028) * root_hz, rel=0.02)
+    assert real.accel_noise_m_s2 == pytest.approx(70e-6 * 9.80665 * root_hz, rel=0.02)
+    # bias random walks (rad/s/sqrt(s), m/s^2/sqrt(s)) as EKF2's per-prediction process noise
+    assert real.gyro_bias_noise_rad_s2 * math.sqrt(dt) == pytest.approx(1.78e-5, rel=0.02)
+    assert real.accel_bias_noise_m_s3 * math.sqrt(dt) == pytest.approx(3.0e-4, rel=0.02)
+    assert real.gps_vel_noise_m_s == 0.05 and real.gps_delay_ms == 110.0  # NEO-M8N, EKF2's u-blox delay
+    assert real.baro_delay_ms == real.mag_delay_ms == 0.0
+    # EKF2's defaults where a white-noise belief cannot hold a slow error (baro wander, hard iron)
+    assert real.baro_noise_m == EkfParams().baro_noise_m
+    assert real.heading_noise_rad == EkfParams().heading_noise_rad
+    assert real.gravity_m_s2 == 9.81
 
 
 def test_packing_converts_to_si():
@@ -133,7 +163,7 @@ def test_bad_tuning_files_get_one_line_naming_file_key_and_range(tmp_path, key, 
 
 def test_a_missing_key_takes_ekf2s_default_and_unknown_names_are_refused(tmp_path):
     assert load_ekf_params(bad_file(tmp_path, "tau_pos_s", ...)).tau_pos_s == 0.25
-    with pytest.raises(ConfigError, match="unknown estimator tuning 'fast'.*default, sitl"):
+    with pytest.raises(ConfigError, match="unknown estimator tuning 'fast'.*default, realistic, sitl"):
         load_ekf_params("fast")
     with pytest.raises(ConfigError, match="cannot read file"):
         load_ekf_params(tmp_path / "none.yaml")

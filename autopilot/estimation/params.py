@@ -13,8 +13,10 @@ One field has no EKF2 parameter: ``gravity_m_s2`` (EKF2 uses the constant CONSTA
 ``EKF2_HDG_GATE`` (default 2.6 SD); ``EKF2_MAG_GATE`` (3 SD) gates 3-axis magnetometer fusion,
 which this filter does not do.
 
-Built-in tunings (``TUNING_DIR``): ``default`` (EKF2's defaults) and ``sitl`` (the PX4 SIH-grade
-sensors of the SITL plant); every number there says where it comes from.
+Built-in tunings (``TUNING_DIR``): ``default`` (EKF2's defaults), ``sitl`` (the PX4 SIH-grade
+sensors of the SITL plant) and ``realistic`` (a Pixhawk 6C class vehicle's datasheets: the
+plant's realistic profile as an EKF2 user would set it); every number there says where it comes
+from.
 """
 
 from __future__ import annotations
@@ -199,7 +201,7 @@ def tuning_names() -> list[str]:
 
 
 def load_ekf_params(name_or_path: str | Path = "default") -> EkfParams:
-    """A built-in tuning by name (``default``, ``sitl``) or a tuning file: every key checked
+    """A built-in tuning by name (``tuning_names``) or a tuning file: every key checked
     against its range (``link.config.ConfigError`` naming the file, the key and the range)."""
     return load(EkfParams, resolve(name_or_path, TUNING_DIR, "estimator tuning",
                                    "built-in tunings"))
