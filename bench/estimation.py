@@ -29,8 +29,10 @@ estimate, and what the filter costs.
    ``realistic`` (the autopilot believing its sitl tuning): goodness per axis, scored on the
    truth.
 3. Cost: the in-process helix-esc on the truth and on the filter (real-time factors and their
-   ratio), a forked lockstep pair's wall time per tick on both, and the batch throughput of 100
-   vehicles on both.
+   ratio), a forked lockstep pair's wall time per tick on both (its round trip swings by tens
+   of us from run to run on a shared host, more than the filter costs: so also the parts of a
+   tick that differ, each timed alone: the autopilot's decode and filter, the plant's
+   sensors), and the batch throughput of 100 vehicles on both.
 """
 
 from __future__ import annotations
@@ -44,6 +46,10 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from autopilot.control.flight_controller import FlightController
+from autopilot.failures import new_failure_state
+from autopilot.sensing import sense_and_estimate
+from link.hil_sensors import W_COUNT, W_FIELDS, W_SENSOR
+from link.mavlink import UdpEndpoint
 from autopilot.control.gains import load_gains, pack_gains
 from autopilot.estimation.ekf import covariance, ekf_tick, horizon_state, new_memory
 from autopilot.estimation.inputs import inputs_from_wire
@@ -172,15 +178,74 @@ def presets(realistic_ekf: str = "sitl") -> None:
             print(f"  {preset:<12}{scenario:<14}" + " | ".join(cells))
 
 
+def _per_call_us(call, n: int = 2000) -> float:
+    """The best of three mean times of ``call(k)`` over ``n`` calls, us."""
+    best = np.inf
+    for _ in range(3):
+        began = time.perf_counter()
+        for k in range(n):
+            call(k)
+        best = min(best, (time.perf_counter() - began) / n * 1e6)
+    return best
+
+
+def tick_parts(truth: FlightSetup, filt: FlightSetup) -> None:
+    """What a lockstep tick does differently on the filter, each part timed alone on a hover's
+    readings (the rest of the tick, the controller and the physics, is the same code)."""
+    x = filt.plant_config().initial_state()
+    readings = {name: setup.plant_config().sensor_suite(x) for name, setup in
+                (("ideal", truth), ("sitl", filt))}
+    wind = np.zeros(6)
+    rows = {name: np.array([suite.row(k, x, wind) for k in range(6000)])
+            for name, suite in readings.items()}
+    endpoint = UdpEndpoint(("127.0.0.1", 0))
+    hot = endpoint.hot
+    hot.warm_up()
+    datagrams = [hot.sensor_datagram(k * 2000, r[W_SENSOR:W_SENSOR + 13], x[:13], int(r[W_FIELDS]))
+                 for k, r in enumerate(rows["sitl"][:2000])]
+    wire = np.zeros(W_COUNT)
+    o = filt.origin
+    origin, params = np.array([o.lat_deg, o.lon_deg, o.alt_m]), filt.ekf_parameters()
+    table, failures = np.zeros((0, 4), dtype=np.int64), new_failure_state()[None]
+    memory, inputs = new_memory(1), np.zeros((1, I_COUNT))
+    estimate, status = np.zeros((1, 13)), np.zeros((1, ST_COUNT))
+    for k in range(4000):  # the filter aligned and running, as in flight
+        sense_and_estimate(k, k * 0.002, rows["sitl"][k][None], origin, table, failures, inputs,
+                           params, memory, estimate, status)
+    odometry = _per_call_us(lambda k: hot.odometry(datagrams[k]))
+    sensor_row = _per_call_us(lambda k: hot.sensor_row(datagrams[k], wire))
+    tail = rows["sitl"][4000:]
+    filter_us = _per_call_us(lambda k: sense_and_estimate(
+        4000 + k, (4000 + k) * 0.002, tail[k][None], origin, table, failures, inputs, params,
+        memory, estimate, status))
+    endpoint.close()
+    suites = {}
+    for name, setup in (("ideal", truth), ("sitl", filt)):
+        suite = setup.plant_config().sensor_suite(x)
+        suites[name] = _per_call_us(lambda k, s=suite: s.row(s.tick, x, wind), n=1000)
+    ekf_side = sensor_row + filter_us
+    print(f"  a lockstep tick's parts alone (us): autopilot on the truth decodes ODOMETRY "
+          f"{odometry:.1f}; on the filter it decodes HIL_SENSOR {sensor_row:.1f} and runs "
+          f"sense_and_estimate {filter_us:.1f} (+{ekf_side - odometry:.1f}); plant sensors ideal "
+          f"{suites['ideal']:.1f}, sitl {suites['sitl']:.1f} "
+          f"({suites['sitl'] - suites['ideal']:+.1f}); HIL_GPS (8 Hz) adds its pymavlink "
+          f"encode and decode on one tick in 62")
+    print(f"  so a lockstep tick on the filter costs "
+          f"{ekf_side - odometry + suites['sitl'] - suites['ideal']:+.1f} us of computing")
+
+
 def cost() -> None:
     print("\ncost")
     truth = FlightSetup.of(load_scenario("helix-esc"), load_gains("pd-esc-pso"))
     filt = on_filter("helix-esc", "pd-esc-pso")
-    walls = {}
-    for name, setup in (("truth", truth), ("ekf", filt)):
+    walls = {"truth": [], "ekf": []}
+    for setup in (truth, filt):
         simulate(dataclasses.replace(setup, scenario=dataclasses.replace(setup.scenario,
                                                                          duration_s=0.1)))
-        walls[name] = min(simulate(setup).wall_s for _ in range(3))
+    for _ in range(5):  # interleaved, the best of each
+        for name, setup in (("truth", truth), ("ekf", filt)):
+            walls[name].append(simulate(setup).wall_s)
+    walls = {name: min(values) for name, values in walls.items()}
     d = truth.scenario.duration_s
     print(f"  in-process helix-esc ({d:g} s): truth {d / walls['truth']:.0f}x real time, ekf "
           f"{d / walls['ekf']:.0f}x real time (ekf / truth wall {walls['ekf'] / walls['truth']:.2f})")
@@ -190,15 +255,20 @@ def cost() -> None:
         for name, setup in (("truth", truth), ("ekf", filt)):
             stats = fly_over_link(dataclasses.replace(setup, scenario=short), fork=True)[1]
             per_tick[name].append(stats["round_trip_p50_s"] * 1e6)
-    per_tick = {name: min(values) for name, values in per_tick.items()}
-    print(f"  lockstep pair (forked), round trip per tick p50: truth {per_tick['truth']:.0f} us, "
-          f"ekf {per_tick['ekf']:.0f} us (+{per_tick['ekf'] - per_tick['truth']:.0f} us)")
+    best = {name: min(values) for name, values in per_tick.items()}
+    middle = {name: float(np.median(values)) for name, values in per_tick.items()}
+    print(f"  lockstep pair (forked), round trip per tick p50, best / median of 5: truth "
+          f"{best['truth']:.0f} / {middle['truth']:.0f} us, ekf {best['ekf']:.0f} / "
+          f"{middle['ekf']:.0f} us ({best['ekf'] - best['truth']:+.0f} / "
+          f"{middle['ekf'] - middle['truth']:+.0f} us)")
+    tick_parts(truth, filt)
     matrix = np.tile(pack_gains(truth.gains), (100, 1))
-    rate = {}
-    for name, setup in (("truth", truth), ("ekf", filt)):
-        setup = dataclasses.replace(setup, scenario=short)
-        log = simulate(setup, n_vehicles=100, gain_matrix=matrix)
-        rate[name] = 100 * log.t_s.size / log.wall_s
+    rate = {"truth": 0.0, "ekf": 0.0}
+    for _ in range(3):  # interleaved, the best of each
+        for name, setup in (("truth", truth), ("ekf", filt)):
+            log = simulate(dataclasses.replace(setup, scenario=short), n_vehicles=100,
+                           gain_matrix=matrix)
+            rate[name] = max(rate[name], 100 * log.t_s.size / log.wall_s)
     print(f"  batch of 100 vehicles, 10 s helix-esc: truth {rate['truth'] / 1e3:.0f} k "
           f"vehicle-ticks/s, ekf {rate['ekf'] / 1e3:.0f} k (ratio {rate['ekf'] / rate['truth']:.2f})")
 

@@ -106,24 +106,27 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
     cols = ((1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy + w * qz), 2 * (qx * qz - w * qy)),
             (2 * (qx * qy - w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz + w * qx)),
             (2 * (qx * qz + w * qy), 2 * (qy * qz - w * qx), 1 - 2 * (qx * qx + qy * qy)))
-    readings = np.empty(13)
+    for j in range(4):
+        out[H_SAMPLED + j] = 1.0 if sampled(k, s[S_PER_TICK + j]) else 0.0
+    # only what is sampled is computed: a reading not sampled is never delivered (``deliver``)
+    readings = np.zeros(13)
     a0, a1, a2 = dx[3], dx[4], dx[5] - p[P_G]
+    mag = out[H_SAMPLED + MAG] != 0.0
     for i in range(3):  # R^T v = (col_i . v)
         c = cols[i]
         readings[i] = _clip(c[0] * a0 + c[1] * a1 + c[2] * a2 + err[E_ACCEL + i],
                             s[S_ACCEL_RANGE])
         readings[3 + i] = _clip(x[10 + i] + err[E_GYRO + i], s[S_GYRO_RANGE])
-        field = c[0] * s[S_FIELD] + c[1] * s[S_FIELD + 1] + c[2] * s[S_FIELD + 2]
-        readings[6 + i] = _clip(field + err[E_MAG + i], s[S_MAG_RANGE])
-    altitude = s[S_HOME_ALT] - x[2]
-    pressure = isa_pressure_pa(min(max(altitude, -2000.0), 32000.0)) + err[E_BARO]
-    readings[9] = pressure / 100.0
-    readings[10] = 0.0
-    readings[11] = (1.0 - (max(pressure, 1.0) / SEA_LEVEL_PA) ** (1.0 / 5.25588)) / 2.25577e-5
-    readings[12] = 15.0 - 6.5e-3 * altitude
+        if mag:
+            field = c[0] * s[S_FIELD] + c[1] * s[S_FIELD + 1] + c[2] * s[S_FIELD + 2]
+            readings[6 + i] = _clip(field + err[E_MAG + i], s[S_MAG_RANGE])
+    if out[H_SAMPLED + BARO] != 0.0:
+        altitude = s[S_HOME_ALT] - x[2]
+        pressure = isa_pressure_pa(min(max(altitude, -2000.0), 32000.0)) + err[E_BARO]
+        readings[9] = pressure / 100.0
+        readings[11] = (1.0 - (max(pressure, 1.0) / SEA_LEVEL_PA) ** (1.0 / 5.25588)) / 2.25577e-5
+        readings[12] = 15.0 - 6.5e-3 * altitude
     sensor_to_wire(readings, IMU_FIELDS | MAG_FIELDS | BARO_FIELDS, out)
-    for j in range(4):
-        out[H_SAMPLED + j] = 1.0 if sampled(k, s[S_PER_TICK + j]) else 0.0
     if out[H_SAMPLED + GPS] != 0.0:
         pos, vel = np.empty(3), np.empty(3)
         for i in range(3):
