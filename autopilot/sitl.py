@@ -121,6 +121,7 @@ class AutopilotProcess:
         self.estimate = np.zeros((1, 13))
         self.estimator_status = np.zeros((1, ST_COUNT))
         self.wire = np.zeros((1, W_COUNT))  # the latest sensor readings (HIL_SENSOR, HIL_GPS)
+        self.decoded = np.zeros(W_COUNT)  # a datagram's HIL_SENSOR, before it is found valid
         self.sensor_stamp_us = self.gps_stamp_us = -1  # of the latest of each (-1: none yet)
         self.failures = new_failure_state()[None]  # one vehicle's, with the batch axis
         self.failure_table = (np.zeros((0, 4), dtype=np.int64) if failure_table is None
@@ -206,12 +207,14 @@ class AutopilotProcess:
         """The stamp of a datagram's valid HIL_SENSOR, its readings (and those of a valid
         HIL_GPS in it) written to ``self.wire``; None when it has none (invalid ones counted)."""
         wire = self.wire[0]
-        fast = self.plant.hot.sensor_row(data, wire)
+        # decoded aside: an invalid message's values never reach the readings
+        fast = self.plant.hot.sensor_row(data, self.decoded)
         if fast is None:
             for msg in self.plant.parse(data):
                 if msg.get_type() == "HIL_SENSOR":
                     self._refuse("HIL_SENSOR", problem(msg))
             return None
+        wire[:W_GPS_NEW] = self.decoded[:W_GPS_NEW]
         stamp, start, end = fast
         self.sensor_stamp_us = stamp
         wire[W_GPS_NEW] = 0.0

@@ -41,3 +41,17 @@ def compiled_kernels(request):
     worker = getattr(request.config, "workerinput", {}).get("workerid", "gw0")
     warm_template(first=int(worker[2:]) if worker[2:].isdigit() else 0)
     gc.unfreeze()  # the template freezes its objects for forked children; tests fork no template
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist's ``--dist loadgroup`` (pyproject.toml): the tests of a file that
+    share a module- or class-scoped fixture (one vehicle flown by tests in order, a flight
+    computed once) run on one worker, in order; every other test goes to whichever worker is
+    free, so the long files do not leave the other worker idle at the end of the run."""
+    for item in items:
+        fixtures = getattr(item, "_fixtureinfo", None)
+        if fixtures is None:
+            continue
+        if any(defs[-1].scope in ("module", "class")
+               for defs in fixtures.name2fixturedefs.values() if defs):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

@@ -41,10 +41,10 @@ def first_line_after(vehicle: Vehicle, name: str, text: str, timeout_s: float) -
     return None
 
 
-def healthy(conn, keep) -> None:
+def healthy(conn, keep, vehicle: Vehicle) -> None:
     status = recv(conn, "SYS_STATUS", 20.0,
                   lambda m: m.onboard_control_sensors_health & SENSOR_BITS == SENSOR_BITS, keep)
-    assert status is not None, "no odometry reached the ground station"
+    assert status is not None, f"no healthy sensors reached the ground station:\n{vehicle.output()}"
 
 
 def take_off(conn, keep) -> None:
@@ -57,7 +57,7 @@ def test_a_plant_paused_5_s_in_lockstep_passes_no_time_and_fires_no_failsafe(tmp
     with Vehicle(pace=2.0, actuator="esc") as vehicle:
         conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
-        healthy(conn, keep)
+        healthy(conn, keep, vehicle)
         take_off(conn, keep)
         plant = vehicle.procs["plant"]
         plant.send_signal(signal.SIGSTOP)
@@ -88,7 +88,7 @@ def test_a_plant_paused_past_the_timeout_is_given_up_and_both_end_with_their_log
                  autopilot_args=("--tlog", str(tlog), "--plant-timeout-s", "2")) as vehicle:
         conn = connect(vehicle.gcs_port, vehicle)
         keep = lambda: heartbeat(conn)  # noqa: E731
-        healthy(conn, keep)
+        healthy(conn, keep, vehicle)
         plant, autopilot = vehicle.procs["plant"], vehicle.procs["autopilot"]
         plant.send_signal(signal.SIGSTOP)
         assert autopilot.wait(10) == 1, vehicle.output()
@@ -116,7 +116,7 @@ def test_a_killed_process_is_reported_within_1_5_s_and_nothing_is_left(tmp_path,
         conn.message_hooks.append(lambda c, m: m.get_srcSystem() == 1 and heard.append(
             (time.time_ns() // 1000, m.get_msgbuf())))
         keep = lambda: heartbeat(conn)  # noqa: E731
-        healthy(conn, keep)
+        healthy(conn, keep, vehicle)
         recv(conn, "HEARTBEAT", rng.uniform(0.1, 1.5), lambda m: False, keep)  # a random moment
         survivor = "autopilot" if victim == "plant" else "plant"
         os.kill(vehicle.procs[victim].pid, signal.SIGKILL)

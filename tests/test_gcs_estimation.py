@@ -131,3 +131,36 @@ def test_arming_waits_for_the_filter(failure, reason):
             assert text == f"Arming denied: {reason}", vehicle.output()
         finally:
             conn.close()
+
+
+def test_an_invalid_hil_sensor_never_reaches_the_readings():
+    """A HIL_SENSOR with a value out of ``link.hil``'s ranges is counted and dropped: the
+    readings the ground stations are told (and the filter reads) keep the last valid ones."""
+    import numpy as np
+
+    from autopilot.control.gains import load_gains
+    from autopilot.model import load_model
+    from autopilot.references import StepsReference
+    from autopilot.sitl import AutopilotProcess, ReferenceCommander
+    from link.mavlink import UdpEndpoint
+
+    plant = UdpEndpoint(("127.0.0.1", 0))
+    try:
+        gains = load_gains("pd-esc-pso")
+        process = AutopilotProcess(gains, load_model(), plant, ReferenceCommander(
+            StepsReference(axis="roll", times_s=(0.0,), values=(0.0,)), 0.002))
+
+        def datagram(stamp_us: int, temperature_c: float) -> bytes:
+            return mavlink.MAVLink_hil_sensor_message(
+                stamp_us, 0.0, 0.0, -G, 0.0, 0.0, 0.0, 0.2, 0.0, 0.4, 956.0, 0.0, 488.0,
+                temperature_c, 0x1FFF).pack(plant.mav)
+
+        assert process._sensors(datagram(2000, 12.0)) == 2000
+        valid = process.wire.copy()
+        assert valid[0, 12] == pytest.approx(12.0)
+        assert process._sensors(datagram(4000, 1e4)) is None  # 10000 deg C: out of range
+        assert process._sensors(datagram(6000, math.nan)) is None
+        np.testing.assert_array_equal(process.wire, valid)
+        assert process.stats["invalid_sensor"] == 2 and process.sensor_stamp_us == 2000
+    finally:
+        plant.close()

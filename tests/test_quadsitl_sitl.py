@@ -232,11 +232,11 @@ class GroundStation:
 
 def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
     truth = tmp_path / "truth.npz"
-    with Sitl("--instance", "37", "--speed", "10", "--truth-log", str(truth)) as sitl:
-        sitl.wait_for("MAVSDK udpin://0.0.0.0:14577")
-        gcs = GroundStation(14587)
+    with Sitl("--instance", "39", "--speed", "10", "--truth-log", str(truth)) as sitl:
+        sitl.wait_for("MAVSDK udpin://0.0.0.0:14579")
+        gcs = GroundStation(14589)
         try:
-            stages = run_example(14577, script=GPS_LOSS)
+            stages = run_example(14579, script=GPS_LOSS)
         finally:
             gcs.close()
         assert sitl.stop(signal.SIGINT) == 0, sitl.output
@@ -259,7 +259,9 @@ def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
 
 
 def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():
-    with Sitl("--count", "2", "--instance", "33", "--speed", "4") as sitl:
+    # the truth on ideal sensors: the filter is the default test's; this one is about two vehicles
+    with Sitl("--count", "2", "--instance", "33", "--speed", "4", "--estimator", "truth",
+              "--sensors", "ideal") as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14574")
         results: dict[int, dict] = {}
         # holds watched 1.5 s of wall clock: 6 s of flight at 4x

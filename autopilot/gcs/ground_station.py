@@ -161,6 +161,7 @@ class GroundStations:
         self.home_version = 0
         self.announced = (commander.armed, commander.mode)
         self.view: VehicleView | None = None
+        self.failed_streams: set[int] = set()  # said once on stderr
 
     def close(self) -> None:
         for link in self.links:
@@ -207,9 +208,15 @@ class GroundStations:
             self._broadcast_built(M.MAVLINK_MSG_ID_HOME_POSITION, now_s)
         for link in self.links:
             for msg_id in link.due(now_s):
-                msg = telemetry.build(msg_id, self._view(now_s))
-                if msg is not None:
-                    link.send(msg)
+                try:
+                    msg = telemetry.build(msg_id, self._view(now_s))
+                    if msg is not None:
+                        link.send(msg)
+                except Exception as exc:  # a stream that cannot be built must not end the vehicle
+                    if msg_id not in self.failed_streams:
+                        self.failed_streams.add(msg_id)
+                        print(f"autopilot: {link.config.name} link: message {msg_id} not sent: "
+                              f"{exc!r}", file=sys.stderr, flush=True)
 
     def notify(self, text: str) -> None:
         """A failsafe event of the autopilot loop (e.g. the sensor stream lost): STATUSTEXT."""
