@@ -220,6 +220,8 @@ class AutopilotProcess:
         wire[W_GPS_NEW] = 0.0
         if start >= 0:
             for msg in self.plant.parse(data[start:end]):
+                if msg.get_type() != "HIL_GPS":  # a frame with HIL_GPS's id that is not one
+                    continue
                 code = problem(msg)
                 if code == VALID:
                     wire_from_hil_gps(msg, wire)

@@ -142,6 +142,7 @@ def test_an_invalid_hil_sensor_never_reaches_the_readings():
     from autopilot.model import load_model
     from autopilot.references import StepsReference
     from autopilot.sitl import AutopilotProcess, ReferenceCommander
+    from link.hil_sensors import W_GPS_FIX
     from link.mavlink import UdpEndpoint
 
     plant = UdpEndpoint(("127.0.0.1", 0))
@@ -162,5 +163,11 @@ def test_an_invalid_hil_sensor_never_reaches_the_readings():
         assert process._sensors(datagram(6000, math.nan)) is None
         np.testing.assert_array_equal(process.wire, valid)
         assert process.stats["invalid_sensor"] == 2 and process.sensor_stamp_us == 2000
+        # a frame with HIL_GPS's id that does not parse as one (a bad checksum) is no fix
+        gps = bytearray(mavlink.MAVLink_hil_gps_message(
+            8000, 3, 473977420, 85455940, 488000, 80, 120, 0, 0, 0, 0, 65535, 12).pack(plant.mav))
+        gps[-1] ^= 0xFF
+        assert process._sensors(datagram(8000, 12.0) + bytes(gps)) == 8000
+        assert process.gps_stamp_us == -1 and process.wire[0, W_GPS_FIX] == 0.0
     finally:
         plant.close()
