@@ -172,17 +172,18 @@ _NUMBER = r"([0-9]*\.?[0-9]+(?:[eE][+-]?[0-9]+)?)"
 _FAIL = re.compile(rf"^(\w+):(\w+)@{_NUMBER}s?(?:\+{_NUMBER}s?)?$")
 
 
-def parse_failure(text: str) -> ScheduledFailure:
-    """``UNIT:TYPE@TIME[+DURATION]`` (``gps:off@30s``, ``gps:glitch@20s+3s``, ``motor2:off@10``)."""
+def parse_failure(text: str, where: str = "--fail") -> ScheduledFailure:
+    """``UNIT:TYPE@TIME[+DURATION]`` (``gps:off@30s``, ``gps:glitch@20s+3s``, ``motor2:off@10``);
+    a bad one is refused with ``where`` (the flag or key it came from) in the message."""
     match = _FAIL.match(text.strip())
     if match is None:
-        raise ValueError(f"--fail: expected UNIT:TYPE@TIME[+DURATION] (e.g. gps:off@30s, units "
+        raise ValueError(f"{where}: expected UNIT:TYPE@TIME[+DURATION] (e.g. gps:off@30s, units "
                          f"{', '.join(UNIT_SLOTS)}; types off, stuck, glitch), got {text!r}")
     unit, kind, at, duration = match.groups()
     try:
         return ScheduledFailure(unit, kind, float(at), None if duration is None else float(duration))
     except ValueError as exc:
-        raise ValueError(f"--fail {text}: {exc}") from None
+        raise ValueError(f"{where} {text}: {exc}") from None
 
 
 def failure_table(failures: tuple[ScheduledFailure, ...], tick_s: float) -> np.ndarray:

@@ -30,7 +30,9 @@ the loop earlier without counting it as a failure (a scenario flight ends when i
 Ground stations are objects with ``poll(now_s, odometry)``, called on every pass of the loop
 (at least every 10 ms) with the wall-clock time and the latest odometry (None before the
 first), and optionally ``notify(text)`` on failsafe events; they own their sockets and talk
-to the commander themselves.
+to the commander themselves. They read the sensors and the filter through ``sensing_view``:
+with ground stations the readings are decoded on the truth too (for GPS_RAW_INT and the
+others), never flown.
 
 Input checks: an ODOMETRY, HIL_SENSOR or HIL_GPS whose values are outside ``link.hil``'s ranges
 (non-finite or out-of-range values, a quaternion not of unit norm, wrong frames, undefined

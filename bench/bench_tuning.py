@@ -74,7 +74,7 @@ def main() -> int:
     if not args.skip_sitl:
         cost = start_costs(args.pairs)
         fork, spawn = cost["fork_ms"], cost["spawn_ms"]
-        print(f"\npair start cost (build both loops, start both processes):")
+        print("\npair start cost (build both loops, start both processes):")
         print(f"  forked from the warm template: mean {fork.mean():.1f} ms, p50 "
               f"{np.median(fork):.1f} ms, max {fork.max():.1f} ms over {fork.size} pairs")
         print(f"  two fresh interpreters:        mean {spawn.mean():.0f} ms over {spawn.size} pairs"

@@ -42,6 +42,31 @@ def test_a_gps_glitch_is_refused_and_the_hover_holds(capsys, tmp_path):
     assert tilt[during].max() < 2.0 + tilt[(t >= 5.0) & (t < 20.0)].max()
 
 
+def test_a_scenario_files_failures_fly_as_the_fail_flag(capsys, tmp_path):
+    """``failures:`` in a scenario file schedules what ``--fail`` does: the same flight."""
+    import yaml
+
+    from tuning.scenarios import SCENARIO_DIR
+    data = yaml.safe_load((SCENARIO_DIR / "hover-esc.yaml").read_text())
+    path = tmp_path / "hover-glitch.yaml"
+    path.write_text(yaml.safe_dump({**data, "duration_s": 25.0, "failures": ["gps:glitch@20s"]}))
+    common = ("--gains", "pd-esc-pso", "--inprocess", "--estimator", "ekf", "--sensors", "sitl")
+    from_file = fly_json(capsys, str(path), *common)
+    plain = dict(data, duration_s=25.0)
+    plain_path = tmp_path / "hover.yaml"
+    plain_path.write_text(yaml.safe_dump(plain))
+    from_flag = fly_json(capsys, str(plain_path), *common, "--fail", "gps:glitch@20s")
+    clean = fly_json(capsys, str(plain_path), *common)
+    for out in (from_file, from_flag, clean):
+        out.pop("wall_s"), out.pop("scenario")
+    assert from_file == from_flag and from_file["metrics"] != clean["metrics"]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**data, "failures": ["gps:melt@2s"]}))
+    assert main(["fly", str(bad), "--inprocess"]) == 2
+    assert "key 'failures' gps:melt@2s: failure type must be off, stuck or glitch" in \
+        capsys.readouterr().err
+
+
 def test_the_truth_flight_has_no_estimate(capsys):
     out = fly_json(capsys, "step-roll", "--inprocess")
     assert "estimation" not in out

@@ -155,10 +155,14 @@ def test_land_descends_at_mpc_land_speed_and_touches_down(params):
     assert flight.nav.mode is Mode.LAND and flight.nav.phase is Phase.DESCEND
     flight.run(1.5)
     assert flight.nav.shaper.v[2] == pytest.approx(params.value("MPC_LAND_SPEED"))
+    # the last MPC_LAND_ALT3 (1 m) above home: down to MPC_LAND_CRWL
+    flight.run(10.0, until=lambda: flight.position[2] > -0.15)  # after the jerk-limited slow-down
+    assert flight.nav.shaper.v[2] == pytest.approx(params.value("MPC_LAND_CRWL"))
     flight.run(10.0, until=lambda: bool(flight.touchdowns))
     assert flight.touchdowns and flight.detector.landed
     on_ground_s = flight.detector.stalled_since_s
-    assert flight.touchdowns[0] - on_ground_s == pytest.approx(1.0, abs=TICK_S)
+    # the first tick at or after 1 s (the clocks are sums of ticks: within one tick and rounding)
+    assert flight.touchdowns[0] - on_ground_s == pytest.approx(1.0, abs=TICK_S + 1e-9)
     np.testing.assert_allclose(flight.position[:2], (1.0, 2.0), atol=1e-9)
 
 

@@ -136,13 +136,15 @@ def check_flight(stages: dict[str, str]) -> None:
     assert stages["landed"] == "landed and disarmed: True | landed state: ON_GROUND"
 
 
-def touchdown_speeds(truth_log: Path) -> np.ndarray:
-    """The true down speeds (m/s) of the vehicle's landings in a truth log (the ticks at which
-    it reached the ground; the parked vehicle's rest excluded)."""
+def check_landing(truth_log: Path) -> None:
+    """The vehicle's landings in a truth log: every touch of the ground (a tick at which it
+    reached z = 0) slower than 1 m/s, at most one faster than 0.05 m/s (no hops), and at rest
+    on the ground at the end."""
     state = np.load(truth_log)["state"]
     down = np.flatnonzero((state[:-1, 2] < 0.0) & (state[1:, 2] >= 0.0))
     speeds = state[down, 5]  # the down speed at the last tick in the air
-    return speeds[speeds > 0.05]
+    assert down.size and speeds.max() < 1.0 and (speeds > 0.05).sum() <= 1, speeds
+    assert state[-1, 2] >= 0.0 and np.abs(state[-1, 3:6]).max() < 1e-6, state[-1, :6]
 
 
 def truth_arrival(truth_log: Path, start_ne: tuple[float, float],
@@ -169,7 +171,7 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
     """The default vehicle flies its EKF on the sitl sensors; the script's flight holds (on
     what the vehicle reports), and so does the truth: issue 10's bounds, 0.15 m of overshoot
     and a hold within 0.10 m, measured in the truth log, where the vehicle also touched down
-    once, slower than 1 m/s (a touchdown its accelerometer felt)."""
+    once, slower than 1 m/s, with no hop (a touchdown its accelerometer felt)."""
     truth = tmp_path / "truth.npz"
     with Sitl("--instance", "31", "--truth-log", str(truth)) as sitl:
         sitl.wait_for("MAVSDK udpin://0.0.0.0:14571")
@@ -190,8 +192,7 @@ def test_the_readme_mavsdk_script_flies_quadsitl_sitl_with_no_flags(tmp_path):
                           ((0.0, 0.0), (-2.0, 2.0, -3.0))):
         overshoot, held = truth_arrival(truth, start, target)
         assert overshoot <= 0.15 and held <= 0.10, (target, overshoot, held)
-    landings = touchdown_speeds(truth)
-    assert landings.size == 1 and landings[0] < 1.0, landings
+    check_landing(truth)
 
 
 class GroundStation:
@@ -254,8 +255,7 @@ def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
     assert 4.0 <= (invalid - injected) / 1000 <= 5.5, gcs.texts
     flags = [f for t, f in gcs.estimator if t >= invalid + 500]
     assert flags and not any(f & POS_HORIZ_REL for f in flags), gcs.estimator
-    landings = touchdown_speeds(truth)
-    assert landings.size == 1 and landings[0] < 1.0, landings
+    check_landing(truth)
 
 
 def test_two_vehicles_fly_at_four_times_real_time_one_mavsdk_script_each():

@@ -5,7 +5,7 @@ Hold modes (POSCTL, ALTCTL, AUTO.LOITER) hold a target (where braking ends when 
 AUTO.TAKEOFF climbs to the takeoff height above home, then holds (AUTO.LOITER) once within
 ``TAKEOFF_DONE_M`` and slower than ``TAKEOFF_DONE_VZ_M_S`` vertically; AUTO.LAND and AUTO.RTL
 fly to the landing point at the current altitude (``Phase.GO``), then descend at
-``MPC_LAND_SPEED`` (``Phase.DESCEND``) until the land detector declares touchdown; without a
+``MPC_LAND_SPEED``, the last ``MPC_LAND_ALT3`` at ``MPC_LAND_CRWL`` (``Phase.DESCEND``), until the land detector declares touchdown; without a
 valid horizontal position AUTO.LAND descends level at the same speed on the height alone
 (``Phase.BLIND_DESCEND``, PX4's Descend: no position control); OFFBOARD
 follows the last offboard setpoint (position or velocity); AUTO.MISSION flies the legs of the
@@ -277,6 +277,16 @@ class Navigator:
         self.phase = Phase.GO if far and not self.detector.landed else Phase.DESCEND
         self.detector.start_descent()
 
+    def landing_speed(self, down_m: float) -> float:
+        """The descent speed of a landing at ``down_m`` (NED): MPC_LAND_SPEED, and at most
+        MPC_LAND_CRWL below MPC_LAND_ALT3 above home (PX4's crawl before touchdown, here on
+        the height above home), so the touchdown is slow enough for the accelerometer to feel
+        the whole stop within its range, and the filter to learn it."""
+        speed = self.settings.value("MPC_LAND_SPEED")
+        if self.home.position_ned[2] - down_m < self.settings.value("MPC_LAND_ALT3"):
+            speed = min(speed, self.settings.value("MPC_LAND_CRWL"))
+        return speed
+
     def land_step(self, t_s: float, dt_s: float, xy_max=None) -> bool:
         """Approach ``land_xy`` at ``go_z``, then descend; True once touched down."""
         odometry = self.odometry
@@ -286,5 +296,5 @@ class Navigator:
                 self.phase = Phase.DESCEND
             return False
         target = np.array([*self.land_xy, odometry[2] + LAND_LEAD_M])
-        self.move_point(dt_s, target, down_max=self.settings.value("MPC_LAND_SPEED"))
+        self.move_point(dt_s, target, down_max=self.landing_speed(odometry[2]))
         return self.detector.check_touchdown(t_s, self.shaper.p[2] - odometry[2], odometry[5])

@@ -158,6 +158,9 @@ SETTINGS = (
     ParamSpec("MPC_JERK_MAX", 4.0, 0.5, 50.0, "m/s^3",
               "jerk of the commanded point toward a velocity"),
     ParamSpec("MPC_LAND_SPEED", 0.7, 0.1, 3.0, "m/s", "landing descent speed"),
+    ParamSpec("MPC_LAND_CRWL", 0.3, 0.1, 3.0, "m/s", "landing descent speed below MPC_LAND_ALT3"),
+    ParamSpec("MPC_LAND_ALT3", 1.0, 0.0, 10.0, "m", "height above home below which a landing "
+              "crawls at MPC_LAND_CRWL (0: never)"),
     ParamSpec("NAV_ACC_RAD", 0.5, 0.05, 50.0, "m", "waypoint acceptance radius"),
     ParamSpec("COM_OF_LOSS_T", 0.5, 0.05, 60.0, "s", "offboard setpoint loss timeout (then hold)"),
     ParamSpec("COM_DL_LOSS_T", 5.0, 0.5, 300.0, "s", "ground-station heartbeat loss timeout"),

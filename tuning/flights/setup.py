@@ -47,7 +47,8 @@ class FlightSetup:
     ``gains_name`` is how reports name the gains (a preset name or a file). ``sensors`` is the
     plant's sensor profile (seeded by ``sensor_seed``), ``estimator`` what the autopilot flies
     (``truth``: ODOMETRY; ``ekf``: its filter over the sensors, believing ``ekf``), and
-    ``failures`` the injected failures of the flight.
+    ``failures`` the injected failures of the flight beside the scenario's own
+    (``all_failures``).
     """
 
     scenario: Scenario
@@ -109,9 +110,14 @@ class FlightSetup:
         o = self.origin
         return ekf_parameters(self.ekf, o.lat_deg, o.lon_deg, o.alt_m)
 
+    @property
+    def all_failures(self) -> tuple[ScheduledFailure, ...]:
+        """The scenario's failures, then this flight's."""
+        return self.scenario.scheduled_failures() + self.failures
+
     def failure_table(self) -> np.ndarray:
         """The scheduled failures as the kernels read them."""
-        return failure_table(self.failures, self.tick_s)
+        return failure_table(self.all_failures, self.tick_s)
 
     def autopilot(self, plant: UdpEndpoint, *, spin_s: float = 0.0005,
                   log_path: Path | None = None) -> AutopilotProcess:
@@ -134,7 +140,7 @@ class FlightSetup:
             if ekf_path is None:
                 raise ValueError("the ekf estimator's parameters need a file to be passed on")
             args += ["--ekf", str(ekf_path)]
-        for f in self.failures:
+        for f in self.all_failures:
             duration = "" if f.duration_s is None else f"+{f.duration_s!r}"
             args += ["--fail", f"{f.unit}:{f.kind}@{f.at_s!r}{duration}"]
         return args
