@@ -57,7 +57,10 @@ async def fly(port: int, altitude_m: float) -> None:
     armed = await wait_for(telemetry.armed, lambda armed: not armed, 120.0)
     state = await wait_for(telemetry.landed_state, lambda s: s == LandedState.ON_GROUND, 10.0)
     print(f"landed and disarmed: {not armed} | landed state: {getattr(state, 'name', state)}")
-    await asyncio.sleep(0.5)  # the last texts
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + 10.0
+    while not any(t.startswith("Disarmed") for t in texts) and loop.time() < deadline:
+        await asyncio.sleep(0.05)  # the disarm's text, sent with the disarm
     listener.cancel()
     print("said:", " | ".join(texts))
     sdk.destroy()
