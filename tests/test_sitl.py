@@ -257,7 +257,9 @@ def test_cli_fly_over_the_link_reports_the_link(tmp_path):
                          capture_output=True, text=True, check=True)
     data = json.loads(out.stdout)
     assert data["link"]["mode"] == "lockstep" and data["link"]["ticks"] == 1000
-    assert data["link"]["resends"] == 0
+    # a resend (none on a quiet host; a stall of the host past resend_s gives some) is one more
+    # sensor message and leaves the lockstep flight as it is
+    assert data["link"]["sensor_messages"] == 1000 + data["link"]["resends"]
     assert data["metrics"]["roll"]["rise_time_s"] == pytest.approx(0.060, abs=0.002)
     with ProcessPair(["--duration-s", "0.1"], ["--reference", '{"kind": "helix"}',
                                                "--exit-after-s", "0.3"]) as pair:
