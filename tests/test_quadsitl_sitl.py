@@ -138,12 +138,14 @@ def check_flight(stages: dict[str, str]) -> None:
 
 def check_landing(truth_log: Path) -> None:
     """The vehicle's landings in a truth log: every touch of the ground (a tick at which it
-    reached z = 0) slower than 1 m/s, at most one faster than 0.05 m/s (no hops), and at rest
-    on the ground at the end."""
+    reached z = 0) slower than 1 m/s, no hop after the first (never 2 cm up again), and at
+    rest on the ground at the end."""
     state = np.load(truth_log)["state"]
     down = np.flatnonzero((state[:-1, 2] < 0.0) & (state[1:, 2] >= 0.0))
     speeds = state[down, 5]  # the down speed at the last tick in the air
-    assert down.size and speeds.max() < 1.0 and (speeds > 0.05).sum() <= 1, speeds
+    assert down.size and speeds.max() < 1.0, speeds
+    hop_m = -state[down[0]:, 2].min()  # how high it rose again after the first touch
+    assert hop_m < 0.02, (hop_m, speeds)
     assert state[-1, 2] >= 0.0 and np.abs(state[-1, 3:6]).max() < 1e-6, state[-1, :6]
 
 

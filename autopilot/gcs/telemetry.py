@@ -8,7 +8,8 @@ plant's (simulated) time.
 
 The odometry is what the controllers fly: the filter's estimate on ``--estimator ekf``, so
 ATTITUDE, LOCAL_POSITION_NED and GLOBAL_POSITION_INT say what the vehicle believes, as PX4's
-do. GPS_RAW_INT, SCALED_PRESSURE and HIGHRES_IMU give the readings as the plant's sensors sent
+do, and the two positions are not sent while the estimate has no horizontal position (PX4's
+streams send only a valid one; MAVSDK would otherwise take each as a valid position). GPS_RAW_INT, SCALED_PRESSURE and HIGHRES_IMU give the readings as the plant's sensors sent
 them (an injected failure shows in the health bits, and a GPS that is off or silent for
 ``autopilot.sitl.GPS_STALE_S`` reports no fix); ESTIMATOR_STATUS gives the filter's flags, test ratios and
 accuracies (on the truth: everything valid, ratios 0).
@@ -291,6 +292,8 @@ BUILDERS = MappingProxyType({
 NEEDS_ODOMETRY = frozenset({mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
                   mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                   mavlink.MAVLINK_MSG_ID_VFR_HUD, mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS})
+NEEDS_POSITION = frozenset({mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+                            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT})
 NEEDS_READINGS = frozenset({mavlink.MAVLINK_MSG_ID_GPS_RAW_INT, mavlink.MAVLINK_MSG_ID_SCALED_PRESSURE,
                             mavlink.MAVLINK_MSG_ID_HIGHRES_IMU})
 
@@ -303,6 +306,9 @@ def build(msg_id: int, view: VehicleView):
         return None
     if msg_id in NEEDS_READINGS and view.readings is None:
         return None
+    if (msg_id in NEEDS_POSITION and view.estimator is not None
+            and view.estimator[ST_POS_HORIZ_VALID] == 0.0):
+        return None  # as PX4: no local or global position while the estimate has none
     if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION and view.home_ned is None:
         return None
     return builder(view)
