@@ -39,8 +39,11 @@ def test_lockstep_flight_matches_the_in_process_flight(airframe, helix):
     ours, theirs = score(log), score(reference)
     for axis in "xyz":
         assert abs(ours.metrics[axis].goodness_pct - theirs.metrics[axis].goodness_pct) < 0.1
-    assert link["ticks"] == 4000 and link["sensor_messages"] == 4000
-    assert link["actuator_messages"] == 4000 and link["loop_latency_max_s"] == 0.0
+    # a host stall past the plant's resend_s resends a step's sensors (counted, not an error)
+    # and the autopilot answers a resent sample again (the plant counts that answer as stale)
+    assert link["ticks"] == 4000 and link["sensor_messages"] == 4000 + link["resends"]
+    assert 4000 <= link["actuator_messages"] <= 4000 + link["repeats"]
+    assert link["loop_latency_max_s"] == 0.0
 
 
 class LossyRelay(Relay):
