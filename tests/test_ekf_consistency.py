@@ -319,12 +319,14 @@ def test_repeated_and_older_stamps_propagate_nothing_and_gaps_are_clamped():
 
 
 def test_a_full_imu_ring_moves_the_horizon_early():
-    # 2 kHz readings with a 300 ms delay need 600 entries: the ring holds IMU_CAP readings
-    # ahead of the horizon, so it runs IMU_CAP readings behind, and readings older are dropped
-    s = stream(1.0, 14, imu_hz=2000.0, gps_delay_s=0.3)
+    # 1250 Hz readings, each its own prediction at EKF2_PREDICT_US's minimum (1 ms: a reading of
+    # 0.8 ms completes it, being over 1 ms less half a reading), with a 300 ms delay need 375
+    # entries: the ring holds IMU_CAP ahead of the horizon, so it runs IMU_CAP readings
+    # behind, and readings older are dropped
+    s = stream(1.0, 14, imu_hz=1250.0, gps_delay_s=0.3)
     memory, estimate = new_memory(1), np.zeros((1, L.E_COUNT))
     status = np.zeros((1, L.ST_COUNT))
-    packed = pack_ekf_params(matched(300.0))
+    packed = pack_ekf_params(dataclasses.replace(matched(300.0), predict_us=1000))
     for k in range(len(s.inputs)):
         ekf_tick(s.inputs[k:k + 1], packed, memory, estimate, status)
     lag = s.inputs[-1, L.I_TIME_S] - status[0, L.ST_HORIZON_TIME_S]

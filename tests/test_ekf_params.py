@@ -46,6 +46,7 @@ EKF2 = {
     "EKF2_TAU_VEL": (0.25, None, 1.0), "EKF2_TAU_POS": (0.25, 0.1, 1.0),
     "EKF2_ANGERR_INIT": (0.1, 0.0, 0.5), "EKF2_GBIAS_INIT": (0.1, 0.0, 0.2),
     "EKF2_ABIAS_INIT": (0.2, 0.0, 0.5), "EKF2_MAG_DECL": (0.0, None, None),
+    "EKF2_PREDICT_US": (10_000, 1000, 20_000),
 }
 FIELDS = {f.name: f for f in dataclasses.fields(EkfParams)}
 

@@ -1,14 +1,19 @@
 """The compiled estimator against an independent reference written here from the equations:
 plain numpy, dense 15 x 15 matrices, its transition matrix written out block by block, no code
 shared with the kernel. On a synthetic stream without sensor delays (every EKF2_*_DELAY 0, so
-the horizon is the current reading) the two agree step by step: the horizon state, the
-covariance and the output predictor's estimate, to ~1e-9 relative.
+the horizon is the end of the latest prediction period) the two agree step by step: the horizon
+state, the covariance and the output predictor's estimate, to ~1e-9 relative, with one reading
+per prediction and with EKF2's default of 10 ms (five 500 Hz readings) per prediction.
 
 The reference's equations (EKF2's, as the estimator documents them):
 
-* prediction: q' = q Exp((w - b_g) dt), v' = v + R(q') (f - b_a) dt + g e3 dt, p' = p +
-  (v + v') dt / 2; P' = F P F^T + Q, Q = diag((dt s_g)^2 I, (dt s_a)^2 I, 0, (dt s_bg)^2 I,
-  (dt s_ba)^2 I), variances bounded per block;
+* the down-sampler: a period's readings accumulated (rotation quaternion, delta velocity in the
+  latest body frame) until it lasts EKF2_PREDICT_US less half a reading; its mean rates are
+  scipy's rotation vector of the rotation and the delta velocity, over its length T;
+* prediction over T: q' = q Exp((w - b_g) T), v' = v + R(q') (f - b_a) T + g e3 T, p' = p +
+  (v + v') T / 2; P' = F P F^T + Q, Q = T2 diag(s_g^2 I, s_a^2 I, 0, s_bg^2 I, s_ba^2 I)
+  (T2 the sum of the readings' squared intervals), variances bounded per block; the aiding
+  readings of the period are fused after it (each kind's newest);
 * scalar updates y = h(x) - z, S = H P H^T + R, K = P H^T / S, x <- x (+) (-K y), P <- P - K S
   K^T; gates y^2 / (gate^2 S) <= 1 (GPS velocity's three and position's two together); order
   magnetometer heading, GPS velocity N E D, GPS position N E, baro;
@@ -23,11 +28,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from ekf_synthetic import FIELD_NED, Noise, stream
 
 from autopilot.estimation import layout as L
 from autopilot.estimation.ekf import covariance, ekf_tick, horizon_state, new_memory
 from autopilot.estimation.params import EkfParams, pack_ekf_params
+from scipy.spatial.transform import Rotation
 
 VAR_MIN = np.repeat([1e-12, 1e-6, 1e-6, 1e-14, 1e-12], 3)
 VAR_MAX = np.repeat([1.0, 1e6, 1e6, 1.0, 0.0961], 3)
@@ -118,6 +125,9 @@ class Reference:
         self.qo, self.vo, self.po = self.q.copy(), self.v.copy(), self.pos.copy()
         self.dang, self.vint, self.pint = np.zeros(3), np.zeros(3), np.zeros(3)
         self.dt_imu = self.dt_hor = 0.0
+        self.t_h = self.t
+        self.ds_q, self.ds_v, self.ds_t, self.ds_t2 = np.array([1.0, 0, 0, 0]), np.zeros(3), 0, 0
+        self.pending: dict[str, np.ndarray] = {}
         self.counts = np.zeros(8)
 
     def fix(self) -> None:
@@ -168,8 +178,9 @@ class Reference:
         self.inject(-K * y)
         self.P = self.P - np.outer(K, K) * S
 
-    def predict(self, w: np.ndarray, f: np.ndarray, dt: float) -> None:
-        """Nominal propagation and P = F P F^T + Q."""
+    def predict(self, w: np.ndarray, f: np.ndarray, dt: float, dt2: float) -> None:
+        """Nominal propagation over a period dt with mean rates (w, f) and P = F P F^T + Q, Q
+        the readings' noise (dt2 the sum of their squared intervals)."""
         phi = (w - self.bg) * dt
         q1 = q_mul(self.q, q_exp(phi))
         q1 /= np.linalg.norm(q1)
@@ -187,22 +198,22 @@ class Reference:
         F[6:9, 9:12] = 0.5 * dt * S @ A
         F[6:9, 12:15] = -0.5 * dt * dt * R1
         p = self.p
-        Q = np.diag(np.repeat([(dt * p.gyro_noise_rad_s) ** 2, (dt * p.accel_noise_m_s2) ** 2,
-                               0.0, (dt * p.gyro_bias_noise_rad_s2) ** 2,
-                               (dt * p.accel_bias_noise_m_s3) ** 2], 3))
+        Q = dt2 * np.diag(np.repeat([p.gyro_noise_rad_s, p.accel_noise_m_s2, 0.0,
+                                     p.gyro_bias_noise_rad_s2, p.accel_bias_noise_m_s3], 3) ** 2)
         self.P = F @ self.P @ F.T + Q
         self.fix()
         v1 = self.v + dv + np.array([0.0, 0.0, self.g * dt])
         self.pos = self.pos + (self.v + v1) * dt / 2
         self.q, self.v = q1, v1
 
-    def step(self, row: np.ndarray) -> None:
-        """One later call: output propagation, prediction, fusion, output correction."""
+    def step(self, row: np.ndarray) -> bool:
+        """One later call: output propagation, the reading added to the prediction period
+        and, when that is complete, prediction, fusion of the readings that arrived in it and
+        output correction (whether it was)."""
         t = row[L.I_TIME_S]
         dt = t - self.t
         self.t = t
         self.dt_imu = averaged(self.dt_imu, dt)
-        self.dt_hor = averaged(self.dt_hor, dt)
         w, f = row[L.I_GYRO:L.I_GYRO + 3], row[L.I_ACCEL:L.I_ACCEL + 3]
         # output predictor
         self.qo = q_mul(self.qo, q_exp((w - self.bg) * dt + self.dang))
@@ -210,28 +221,46 @@ class Reference:
         vo = self.vo + rot(self.qo) @ (f - self.ba) * dt + np.array([0.0, 0.0, self.g * dt])
         self.po = self.po + (self.vo + vo) * dt / 2
         self.vo = vo
+        # the down-sampler: rotation, delta velocity in the latest body frame, time
+        dq = q_exp(w * dt)
+        self.ds_q = q_mul(self.ds_q, dq)
+        self.ds_q /= np.linalg.norm(self.ds_q)
+        self.ds_v = rot(dq).T @ self.ds_v + f * dt
+        self.ds_t += dt
+        self.ds_t2 += dt * dt
+        for kind in ("mag", "gps", "baro"):  # each kind's newest reading of the period
+            if row[{"mag": L.I_MAG_NEW, "gps": L.I_GPS_NEW, "baro": L.I_BARO_NEW}[kind]]:
+                self.pending[kind] = row
+        if self.ds_t < self.p.predict_us * 1e-6 - 0.5 * self.dt_imu:
+            return False
         stored = (self.qo.copy(), self.vo.copy(), self.po.copy())
-        self.predict(w, f, dt)
+        self.dt_hor = averaged(self.dt_hor, t - self.t_h)
+        self.t_h = t
+        w_dq = self.ds_q[[1, 2, 3, 0]] * (1.0 if self.ds_q[0] >= 0 else -1.0)
+        self.predict(Rotation.from_quat(w_dq).as_rotvec() / self.ds_t, self.ds_v / self.ds_t,
+                     self.ds_t, self.ds_t2)
+        self.ds_q, self.ds_v, self.ds_t, self.ds_t2 = np.array([1.0, 0, 0, 0]), np.zeros(3), 0, 0
+        mag, gps, baro = (self.pending.pop(kind, None) for kind in ("mag", "gps", "baro"))
         p = self.p
         fused = False
-        if row[L.I_MAG_NEW]:
-            y, H = self.heading(row[L.I_MAG:L.I_MAG + 3])
+        if mag is not None:
+            y, H = self.heading(mag[L.I_MAG:L.I_MAG + 3])
             r = p.heading_noise_rad ** 2
             if y * y / (p.heading_gate_sd ** 2 * (H @ self.P @ H + r)) <= 1:
                 self.update(H, y, r)
                 self.counts[6] += 1
             fused = True
-        if row[L.I_GPS_NEW]:
-            vel = max(row[L.I_GPS_SACC_M_S], p.gps_vel_noise_m_s, 0.01) ** 2
-            z = row[L.I_GPS_VEL:L.I_GPS_VEL + 3]
+        if gps is not None:
+            vel = max(gps[L.I_GPS_SACC_M_S], p.gps_vel_noise_m_s, 0.01) ** 2
+            z = gps[L.I_GPS_VEL:L.I_GPS_VEL + 3]
             r = vel * np.array([1.0, 1.0, 2.25])
             ratios = (self.v - z) ** 2 / (p.gps_vel_gate_sd ** 2 * (np.diag(self.P)[3:6] + r))
             if np.all(ratios <= 1):
                 for k in range(3):
                     self.update(np.eye(15)[3 + k], self.v[k] - z[k], r[k])
                 self.counts[0] += 1
-            pos = max(row[L.I_GPS_EPH_M], p.gps_pos_noise_m, 0.01) ** 2
-            z = row[L.I_GPS_POS:L.I_GPS_POS + 2]
+            pos = max(gps[L.I_GPS_EPH_M], p.gps_pos_noise_m, 0.01) ** 2
+            z = gps[L.I_GPS_POS:L.I_GPS_POS + 2]
             ratios = (self.pos[:2] - z) ** 2 / (p.gps_pos_gate_sd ** 2 * (np.diag(self.P)[6:8]
                                                                          + pos))
             if np.all(ratios <= 1):
@@ -239,12 +268,12 @@ class Reference:
                     self.update(np.eye(15)[6 + k], self.pos[k] - z[k], pos)
                 self.counts[2] += 1
             fused = True
-        if row[L.I_BARO_NEW] and self.baro_samples < 20:
+        if baro is not None and self.baro_samples < 20:
             self.baro_samples += 1
-            self.offset += (row[L.I_BARO_ALT_M] + self.pos[2] - self.offset) / self.baro_samples
+            self.offset += (baro[L.I_BARO_ALT_M] + self.pos[2] - self.offset) / self.baro_samples
             fused = True
-        elif row[L.I_BARO_NEW]:
-            y = self.offset - self.pos[2] - row[L.I_BARO_ALT_M]
+        elif baro is not None:
+            y = self.offset - self.pos[2] - baro[L.I_BARO_ALT_M]
             r = p.baro_noise_m ** 2
             H = -np.eye(15)[8]
             if y * y / (p.baro_gate_sd ** 2 * (H @ self.P @ H + r)) <= 1:
@@ -266,12 +295,14 @@ class Reference:
         self.pint += ep
         self.vo = self.vo + ev * kv + self.vint * kv * kv * 0.1
         self.po = self.po + ep * kp + self.pint * kp * kp * 0.1
+        return True
 
 
-def params_without_delays() -> EkfParams:
-    """The synthetic sensors' noises, every delay 0."""
+def params_without_delays(predict_us: int) -> EkfParams:
+    """The synthetic sensors' noises, every delay 0, EKF2_PREDICT_US ``predict_us``."""
     noise = Noise()
     return EkfParams(
+        predict_us=predict_us,
         gyro_noise_rad_s=noise.gyro, accel_noise_m_s2=noise.accel,
         gyro_bias_noise_rad_s2=noise.gyro_bias_walk, accel_bias_noise_m_s3=noise.accel_bias_walk,
         gyro_bias_init_rad_s=noise.gyro_bias_init, accel_bias_init_m_s2=noise.accel_bias_init,
@@ -282,19 +313,21 @@ def params_without_delays() -> EkfParams:
         gps_delay_ms=0.0, baro_delay_ms=0.0, mag_delay_ms=0.0, gravity_m_s2=9.81)
 
 
-def test_kernel_equals_the_dense_reference_step_by_step():
-    p = params_without_delays()
+@pytest.mark.parametrize("predict_us, readings_per_prediction", [(1000, 1), (10_000, 5)])
+def test_kernel_equals_the_dense_reference_step_by_step(predict_us, readings_per_prediction):
+    p = params_without_delays(predict_us)
     s = stream(8.0, 3, gps_delay_s=0.0)
     packed = pack_ekf_params(p)
     mem, est, st = new_memory(1), np.zeros((1, 13)), np.zeros((1, L.ST_COUNT))
     ekf_tick(s.inputs[:1], packed, mem, est, st)
     ref = Reference(p, s.inputs[0])
     worst_state = worst_cov = worst_out = 0.0
+    predictions = 0
     for k in range(1, len(s.inputs)):
         ekf_tick(s.inputs[k:k + 1], packed, mem, est, st)
-        ref.step(s.inputs[k])
+        predictions += ref.step(s.inputs[k])
         h = horizon_state(mem[0])
-        assert h.time_s == s.inputs[k, L.I_TIME_S]
+        assert h.time_s == ref.t_h
         mine = np.concatenate([h.q, h.v, h.p, h.gyro_bias, h.accel_bias])
         theirs = np.concatenate([ref.q, ref.v, ref.pos, ref.bg, ref.ba])
         scale = np.repeat([1.0, 1.0, 10.0, 0.01, 0.1], [4, 3, 3, 3, 3])
@@ -307,6 +340,7 @@ def test_kernel_equals_the_dense_reference_step_by_step():
                                                                                  0, 0, 0, 0]]))
     print(f"worst relative differences: state {worst_state:.1e}, covariance {worst_cov:.1e}, "
           f"estimate {worst_out:.1e}")
+    assert predictions == (len(s.inputs) - 1) // readings_per_prediction
     assert worst_state < 1e-9
     assert worst_cov < 1e-9
     assert worst_out < 1e-9

@@ -2,9 +2,10 @@
 
 * ``ekf``: ``ekf_tick`` (one call per vehicle and control tick), ``new_memory`` and the horizon
   accessors for tests (``horizon_state``, ``covariance``, ``horizon_time``);
-* ``predict``, ``fusion``, ``aiding``, ``output``, ``buffers``, ``status``: the IMU prediction,
-  scalar updates and measurement models, per-sensor control (gates, resets), the output
-  predictor, the ring buffers, the status row;
+* ``downsample``, ``predict``, ``fusion``, ``aiding``, ``output``, ``buffers``, ``status``: the
+  IMU down-sampler (EKF2_PREDICT_US), the horizon's prediction, scalar updates and measurement
+  models, per-sensor control (gates, resets), the output predictor, the ring buffers, the
+  status row;
 * ``params``: ``EkfParams`` (EKF2's parameters), ``pack_ekf_params``, ``load_ekf_params`` and
   the built-in tunings in ``tunings/``; ``layout``: the packed layouts ``I_*``, ``K_*``,
   ``M_*``, ``ST_*``; ``geo``: pressure altitude and magnetic declination lookups; ``inputs``:

@@ -13,9 +13,11 @@ Per vehicle and call (one IMU reading per call):
    first call is this initial state.
 2. Later calls buffer the new baro, magnetometer and GPS readings with their measurement times
    (arrival - EKF2_*_DELAY; a reading older than the horizon is dropped), propagate the output
-   predictor with the IMU reading and push it onto the IMU ring, then advance the horizon over
-   every buffered reading at or before t_now - max(EKF2_*_DELAY) (``horizon_step``: predict,
-   fuse the due magnetometer, GPS and baro readings, correct the output predictor). The IMU
+   predictor with the IMU reading and add it to the prediction period (``downsample``: EKF2's
+   down-sampler, EKF2_PREDICT_US), a complete period going onto the IMU ring, then advance the
+   horizon over every period that ends at or before t_now - max(EKF2_*_DELAY)
+   (``horizon_step``: predict, fuse the due magnetometer, GPS and baro readings, correct the
+   output predictor). The IMU
    interval is the difference of the stamps; a repeated or older stamp propagates nothing, an
    interval over ``DT_MAX_S`` is clamped (and counted in ``ST_N_IMU_GAPS``).
 3. The estimate is the output predictor's state at the reading's time (the plant's ODOMETRY
@@ -33,6 +35,7 @@ import numpy as np
 
 from autopilot.estimation.aiding import control_baro, control_gps, control_mag
 from autopilot.estimation.buffers import ring_drop_oldest, ring_due, ring_entry, ring_push
+from autopilot.estimation.downsample import accumulate, period_means, start_period
 from autopilot.estimation.fusion import reset_yaw
 from autopilot.estimation.layout import (
     B_ALT,
@@ -75,6 +78,7 @@ from autopilot.estimation.layout import (
     K_HORIZON_S,
     K_MAG_DECL_RAD,
     K_MAG_DELAY_S,
+    K_PREDICT_S,
     M_BA,
     M_BARO_HEAD,
     M_BARO_INIT,
@@ -83,6 +87,7 @@ from autopilot.estimation.layout import (
     M_BG,
     M_COUNT,
     M_COV,
+    M_DS_Q,
     M_DT_HOR_AVG,
     M_DT_IMU_AVG,
     M_GPS_HEAD,
@@ -118,6 +123,7 @@ from autopilot.estimation.layout import (
     N_ERR,
     R_ACCEL,
     R_DT,
+    R_DT2,
     R_GYRO,
     R_STRIDE,
     R_T,
@@ -208,6 +214,7 @@ def initialise(m: np.ndarray, row: np.ndarray, params: np.ndarray) -> None:
         m[M_OUT_V + k], m[M_OUT_P + k] = m[M_V + k], m[M_P + k]
     for base in (M_IMU_HEAD, M_GPS_HEAD, M_BARO_HEAD, M_MAG_HEAD):
         m[base], m[base + 1] = 0.0, 0.0
+    start_period(m)
     m[M_INITIALISED] = 1.0
 
 
@@ -258,15 +265,16 @@ def stamped_entry(m: np.ndarray, tm: float, oldest: float, head: int, cap: int,
 
 @kernel
 def horizon_step(m: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None:
-    """Advance the horizon over the oldest reading of the IMU ring: predict, fuse the
+    """Advance the horizon over the oldest prediction period of the IMU ring: predict, fuse the
     magnetometer, GPS and baro readings now due (EKF2's order), correct the output predictor
-    with the output state stored with that reading, and drop it from the ring."""
+    with the output state stored with that period, and drop it from the ring."""
     head = int(m[M_IMU_HEAD])
     e = M_IMU_RING + R_STRIDE * head
-    t_h, dt = m[e + R_T], m[e + R_DT]
+    t_h = m[e + R_T]
     m[M_DT_HOR_AVG] = _averaged(m[M_DT_HOR_AVG], t_h - m[M_T_HORIZON])
     predict(m, (m[e + R_GYRO], m[e + R_GYRO + 1], m[e + R_GYRO + 2]),
-            (m[e + R_ACCEL], m[e + R_ACCEL + 1], m[e + R_ACCEL + 2]), dt, params)
+            (m[e + R_ACCEL], m[e + R_ACCEL + 1], m[e + R_ACCEL + 2]), m[e + R_DT],
+            m[e + R_DT2], params)
     m[M_T_HORIZON] = t_h
     due = t_h + TIME_EPS_S
     mag = ring_due(m, M_MAG_HEAD, MAG_CAP, MG_STRIDE, due)
@@ -287,7 +295,8 @@ def horizon_step(m: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None
 @kernel
 def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None:
     """One later call for one vehicle: buffer the aiding readings, propagate the output with the
-    IMU reading, push it, and advance the horizon to t_now - max delay."""
+    IMU reading, add it to the prediction period (pushed when complete, ``downsample``), and
+    advance the horizon to t_now - max delay."""
     buffer_readings(m, row, params)
     t = row[I_TIME_S]
     dt = t - m[M_T_IMU]
@@ -301,13 +310,16 @@ def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray, scratch: np.nda
     gyro = (row[I_GYRO], row[I_GYRO + 1], row[I_GYRO + 2])
     accel = (row[I_ACCEL], row[I_ACCEL + 1], row[I_ACCEL + 2])
     propagate_output(m, gyro, accel, dt, params)
-    if int(m[M_IMU_COUNT]) == IMU_CAP:  # the ring is full: the horizon must move now
-        horizon_step(m, params, scratch)
-    e, _ = ring_push(m, M_IMU_HEAD, IMU_CAP, R_STRIDE)
-    m[e + R_T], m[e + R_DT] = t, dt
-    for k in range(3):
-        m[e + R_GYRO + k], m[e + R_ACCEL + k] = gyro[k], accel[k]
-    store_output(m, (e - M_IMU_RING) // R_STRIDE)
+    if accumulate(m, gyro, accel, dt, params[K_PREDICT_S]):
+        if int(m[M_IMU_COUNT]) == IMU_CAP:  # the ring is full: the horizon must move now
+            horizon_step(m, params, scratch)
+        e, _ = ring_push(m, M_IMU_HEAD, IMU_CAP, R_STRIDE)
+        mean_gyro, mean_accel, period, period2 = period_means(m)
+        m[e + R_T], m[e + R_DT], m[e + R_DT2] = t, period, period2
+        for k in range(3):
+            m[e + R_GYRO + k], m[e + R_ACCEL + k] = mean_gyro[k], mean_accel[k]
+        store_output(m, (e - M_IMU_RING) // R_STRIDE)
+        start_period(m)
     horizon = t - params[K_HORIZON_S] + TIME_EPS_S
     while (int(m[M_IMU_COUNT]) > 0
            and m[ring_entry(m, M_IMU_HEAD, IMU_CAP, R_STRIDE, 0)] <= horizon):
@@ -349,8 +361,7 @@ def new_memory(n_vehicles: int) -> np.ndarray:
     """Memory for ``n_vehicles`` filters, not initialised (the first call initialises): zeros,
     with identity quaternions."""
     memory = np.zeros((n_vehicles, M_COUNT))
-    memory[:, M_Q] = 1.0
-    memory[:, M_OUT_Q] = 1.0
+    memory[:, [M_Q, M_OUT_Q, M_DS_Q]] = 1.0
     return memory
 
 

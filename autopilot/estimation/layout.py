@@ -13,7 +13,7 @@ accel bias (m/s^2 FRD).
 
 Memory (one row per vehicle, ``M_COUNT`` floats): the horizon's nominal state and covariance,
 the output predictor, timers, flags, counters, the last innovations and the ring buffers: the
-IMU ring (``IMU_CAP`` readings, each with the output predictor's state after it, ``R_*`` within
+IMU ring (``IMU_CAP`` prediction periods, each with the output predictor's state after it, ``R_*`` within
 an entry) and one ring per aiding sensor (``GPS_CAP``, ``BARO_CAP``, ``MAG_CAP`` entries, ``G_*``,
 ``B_*``, ``MG_*`` within an entry). A ring holds ``head`` (index of its oldest entry) and
 ``count``; the entries follow.
@@ -47,19 +47,21 @@ I_COUNT = 23
  K_BARO_NOISE, K_HEAD_NOISE, K_GPS_P_GATE, K_GPS_V_GATE, K_BARO_GATE, K_HDG_GATE,
  K_GPS_DELAY_S, K_BARO_DELAY_S, K_MAG_DELAY_S, K_HORIZON_S, K_NOAID_TOUT_S, K_TAU_VEL_S,
  K_TAU_POS_S, K_ANGERR_INIT, K_GBIAS_INIT, K_ABIAS_INIT, K_MAG_DECL_RAD, K_GRAVITY,
- K_COUNT) = range(25)
+ K_PREDICT_S, K_COUNT) = range(26)
 
 # --- error state ------------------------------------------------------------------------------
 X_THETA, X_VEL, X_POS, X_GBIAS, X_ABIAS, N_ERR = 0, 3, 6, 9, 12, 15
 
 # --- ring buffers -----------------------------------------------------------------------------
-IMU_CAP = 320  # 300 ms of readings at 1 kHz (EKF2_*_DELAY's maximum) and a margin
+IMU_CAP = 320  # 300 ms of predictions at 1 kHz (EKF2_*_DELAY's and EKF2_PREDICT_US's extremes)
 GPS_CAP = 8    # 8 Hz for 300 ms is 3 readings in flight
 BARO_CAP = 32  # 100 Hz for 300 ms is 30
 MAG_CAP = 32
-# one IMU ring entry: stamp, interval, gyro, accel, then the output predictor's state after the
-# reading (quaternion, and velocity and position less the output's running corrections)
-R_T, R_DT, R_GYRO, R_ACCEL, R_Q, R_V, R_P, R_STRIDE = 0, 1, 2, 5, 8, 12, 15, 18
+# one IMU ring entry (one prediction period, ``downsample``): stamp of its last reading, its
+# length, the sum of its readings' squared intervals, mean gyro and accel, then the output
+# predictor's state after it (quaternion, and velocity and position less the output's running
+# corrections)
+R_T, R_DT, R_DT2, R_GYRO, R_ACCEL, R_Q, R_V, R_P, R_STRIDE = 0, 1, 2, 3, 6, 9, 13, 16, 19
 # one GPS entry: measurement time, position NED, velocity NED, eph, epv, speed accuracy
 G_T, G_POS, G_VEL, G_EPH, G_EPV, G_SACC, G_STRIDE = 0, 1, 4, 7, 8, 9, 10
 B_T, B_ALT, B_STRIDE = 0, 1, 2          # baro: measurement time, pressure altitude
@@ -95,12 +97,15 @@ M_Q, M_V, M_P, M_BG, M_BA, M_COV = _block(32, 4, 3, 3, 3, 3)
     M_COV, N_ERR * N_ERR, 3, 2, 1, 1, 3, 2, 1, 1, 3, 2, 1, 1)
 # output predictor: state at the current time (quaternion, velocity, position), the running
 # corrections the IMU ring's stored velocities and positions lack, the delta-angle correction
-# per IMU reading, the error integrals; then the rings
+# per IMU reading, the error integrals; the down-sampler's period so far (rotation quaternion,
+# delta velocity in the body frame at its last reading, length, sum of squared intervals);
+# then the rings
 (M_OUT_Q, M_OUT_V, M_OUT_P, M_OUT_OFF_V, M_OUT_OFF_P, M_OUT_DANG, M_OUT_VEL_INT, M_OUT_POS_INT,
+ M_DS_Q, M_DS_DV, M_DS_DT, M_DS_DT2,
  M_IMU_HEAD, M_IMU_COUNT, M_IMU_RING, M_GPS_HEAD, M_GPS_COUNT, M_GPS_RING,
  M_BARO_HEAD, M_BARO_COUNT, M_BARO_RING, M_MAG_HEAD, M_MAG_COUNT, M_MAG_RING, M_COUNT) = _block(
-    _OUT, 4, 3, 3, 3, 3, 3, 3, 3, 1, 1, IMU_CAP * R_STRIDE, 1, 1, GPS_CAP * G_STRIDE, 1, 1,
-    BARO_CAP * B_STRIDE, 1, 1, MAG_CAP * MG_STRIDE)
+    _OUT, 4, 3, 3, 3, 3, 3, 3, 3, 4, 3, 1, 1, 1, 1, IMU_CAP * R_STRIDE, 1, 1,
+    GPS_CAP * G_STRIDE, 1, 1, BARO_CAP * B_STRIDE, 1, 1, MAG_CAP * MG_STRIDE)
 
 # --- status -----------------------------------------------------------------------------------
 (ST_FLAGS, ST_ALIGNED, ST_TILT_ALIGNED, ST_YAW_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID,

@@ -8,8 +8,9 @@ correction c:
     q_o <- normalise(q_o (x) Exp((w - b_g) dt + c)),  dv = R(q_o) (f - b_a) dt + g e3 dt,
     v_o <- v_o + dv,  p_o <- p_o + (v_o,old + v_o) dt / 2
 
-Each entry of the IMU ring keeps the output state after its reading. When the horizon reaches
-that reading, with q_e = q_h^-1 (x) q_o(t_h) and the horizon's v_h, p_h:
+Each entry of the IMU ring (one prediction period, ``downsample``) keeps the output state after
+the period's last reading. When the horizon reaches that period's end t_h, with q_e = q_h^-1
+(x) q_o(t_h) and the horizon's v_h, p_h:
 
     dtheta = -2 sign(q_e,w) vec(q_e),  c = dtheta * 0.5 dt_imu / max(t_now - t_h, dt_imu)
     e_v = v_h - v_o(t_h),  I_v += e_v,  dv = e_v k_v + I_v k_v^2 / 10,  k_v = dt_h / tau_v
@@ -17,7 +18,8 @@ that reading, with q_e = q_h^-1 (x) q_o(t_h) and the horizon's v_h, p_h:
 
 and dv, dp are added to every stored output state and to the current one (tau clamped to
 [dt_h, 10] s; dt_imu, dt_h the averaged IMU and horizon-step intervals, as EKF2's
-_dt_update_states_avg, _dt_correct_states_avg). Adding one correction to every entry of the
+_dt_update_states_avg, _dt_correct_states_avg); c is added at every reading until the next
+correction, as EKF2's _delta_angle_corr. Adding one correction to every entry of the
 ring is done in O(1): the ring stores v_o - off_v and p_o - off_p, and the correction adds to
 the running offsets ``M_OUT_OFF_V``, ``M_OUT_OFF_P``. EKF2's separate vertical output buffer
 (a vertical position that is the integral of the vertical velocity) is not kept.

@@ -6,7 +6,7 @@ EKF2's default and bounds, as PX4-Autopilot's ``src/modules/ekf2/module.yaml`` a
 before it became ``SENS_GPS0_DELAY``); the field's metadata holds the PX4 name, unit and
 description, and its accepted range (``link.config.limits``), so a bad tuning file gets one
 line naming the file, the key and the range. Units are EKF2's (ms for delays, us for the
-no-aiding timeout, deg for the declination); ``pack_ekf_params`` converts to SI for the kernel.
+prediction period and the no-aiding timeout, deg for the declination); ``pack_ekf_params`` converts to SI for the kernel.
 
 One field has no EKF2 parameter: ``gravity_m_s2`` (EKF2 uses the constant CONSTANTS_ONE_G,
 9.80665 m/s^2; the autopilot sets its vehicle model's gravity). EKF2's heading fusion gate is
@@ -57,6 +57,7 @@ from autopilot.estimation.layout import (
     K_MAG_DECL_RAD,
     K_MAG_DELAY_S,
     K_NOAID_TOUT_S,
+    K_PREDICT_S,
     K_TAU_POS_S,
     K_TAU_VEL_S,
 )
@@ -117,6 +118,10 @@ class EkfParams:
     mag_delay_ms: float = ekf_param(
         "EKF2_MAG_DELAY", 0.0, 0.0, 300.0, "ms",
         "Magnetometer measurement delay relative to IMU measurements")
+    predict_us: int = ekf_param(
+        "EKF2_PREDICT_US", 10_000, 1_000, 20_000, "us",
+        "EKF prediction period (the IMU readings of a period are accumulated into one "
+        "prediction of the delayed state; the output predictor runs on every reading)")
     no_aid_timeout_us: int = ekf_param(
         "EKF2_NOAID_TOUT", 5_000_000, 500_000, 10_000_000, "us",
         "Maximum inertial dead-reckoning time (then the horizontal solution is invalid)")
@@ -175,6 +180,7 @@ def pack_ekf_params(params: EkfParams) -> np.ndarray:
     out[K_MAG_DELAY_S] = params.mag_delay_ms * 1e-3
     out[K_HORIZON_S] = horizon_delay_s(params)
     out[K_NOAID_TOUT_S] = params.no_aid_timeout_us * 1e-6
+    out[K_PREDICT_S] = params.predict_us * 1e-6
     out[K_TAU_VEL_S] = params.tau_vel_s
     out[K_TAU_POS_S] = params.tau_pos_s
     out[K_ANGERR_INIT] = params.tilt_error_init_rad

@@ -1,7 +1,7 @@
 """The horizon's IMU prediction: nominal state and error covariance, EKF2's discrete model.
 
-Nominal propagation over one IMU interval dt with the gyro reading w and specific force f
-(body FRD, each the mean over the interval, as PX4's delta angle / dt and delta velocity / dt):
+Nominal propagation over one prediction period dt with the gyro rate w and specific force f
+(body FRD, each the mean over the period, as PX4's delta angle / dt and delta velocity / dt):
 
     q' = q (x) Exp((w - b_g) dt)          (normalised)
     v' = v + R(q') (f - b_a) dt + g e3 dt   (NED, gravity down; flat, non-rotating earth)
@@ -21,10 +21,13 @@ phi = (w - b_g) dt, A = R' J_r(phi) dt, B = R' dt, S = [R' (f - b_a) dt]x, is
 propagation above, which ``tests/test_ekf_jacobians.py`` checks by finite differences.) The
 covariance is propagated as P' = F P F^T + Q with F applied as the product of its three block
 row operations (theta, then p with the old v, then v), each costing one 3 x 15 block product,
-never a dense 15 x 15 product. Q is EKF2's: (dt EKF2_GYR_NOISE)^2 on theta, (dt
-EKF2_ACC_NOISE)^2 on v, (dt EKF2_GYR_B_NOISE)^2 and (dt EKF2_ACC_B_NOISE)^2 on the biases
-(per reading, so the noise parameters are the readings' 1-sigma noise); the dt^2 couplings of
-the IMU noise into p and of the gyro noise into v are dropped, as EKF2 does.
+never a dense 15 x 15 product. Q is EKF2's with the sum of the readings' squared intervals
+T2 = sum dt_i^2 where EKF2 has dt^2 (``downsample``: one prediction may carry several readings):
+T2 EKF2_GYR_NOISE^2 on theta, T2 EKF2_ACC_NOISE^2 on v, T2 EKF2_GYR_B_NOISE^2 and T2
+EKF2_ACC_B_NOISE^2 on the biases. So the noise parameters are the readings' 1-sigma noise, as
+for EKF2 with one reading per prediction, whatever EKF2_PREDICT_US is (EKF2's dt^2 makes them
+noises per prediction period). The dt^2 couplings of the IMU noise into p and of the gyro noise
+into v are dropped, as EKF2 does.
 
 After every prediction and update ``fix_covariance`` symmetrises P (upper triangle copied down)
 and bounds its variances as EKF2's fixCovarianceErrors does (``VAR_MIN``, ``VAR_MAX`` per
@@ -177,10 +180,11 @@ def fix_covariance(P: np.ndarray) -> None:
 
 
 @kernel
-def predict(m: np.ndarray, gyro: tuple, accel: tuple, dt: float, params: np.ndarray) -> None:
-    """Propagate the horizon's nominal state and covariance in memory row ``m`` over one IMU
-    reading (``gyro`` rad/s, ``accel`` m/s^2, FRD; interval ``dt`` s); see the module docstring
-    for the equations."""
+def predict(m: np.ndarray, gyro: tuple, accel: tuple, dt: float, dt2: float,
+            params: np.ndarray) -> None:
+    """Propagate the horizon's nominal state and covariance in memory row ``m`` over one
+    prediction period (mean ``gyro`` rad/s, mean ``accel`` m/s^2, FRD; length ``dt`` s, the sum of
+    its readings' squared intervals ``dt2`` s^2); see the module docstring for the equations."""
     big_a, big_b, q, dv = transition_blocks(m, gyro, accel, dt)
     dvx, dvy, dvz = dv
     P = m[M_COV:M_COV + N_ERR * N_ERR].reshape((N_ERR, N_ERR))
@@ -205,11 +209,11 @@ def predict(m: np.ndarray, gyro: tuple, accel: tuple, dt: float, params: np.ndar
     _diag_op_skew(P, X_VEL, X_THETA, dvx, dvy, dvz, -1.0)
     _diag_op(P, X_VEL, X_ABIAS, big_b, -1.0)
     _mirror_rows(P, X_VEL)
-    # process noise, per reading
-    q_ang = (dt * params[K_GYR_NOISE]) ** 2
-    q_vel = (dt * params[K_ACC_NOISE]) ** 2
-    q_bg = (dt * params[K_GYR_B_NOISE]) ** 2
-    q_ba = (dt * params[K_ACC_B_NOISE]) ** 2
+    # process noise: the readings' (each dt_i^2 sigma^2)
+    q_ang = dt2 * params[K_GYR_NOISE] ** 2
+    q_vel = dt2 * params[K_ACC_NOISE] ** 2
+    q_bg = dt2 * params[K_GYR_B_NOISE] ** 2
+    q_ba = dt2 * params[K_ACC_B_NOISE] ** 2
     for k in range(3):
         P[X_THETA + k, X_THETA + k] += q_ang
         P[X_VEL + k, X_VEL + k] += q_vel
@@ -261,5 +265,6 @@ def transition_matrix(m: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: fl
 @kernel
 def predict_arrays(m: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float,
                    params: np.ndarray) -> None:
-    """``predict`` on memory row ``m`` with array arguments (for tests and references)."""
-    predict(m, (gyro[0], gyro[1], gyro[2]), (accel[0], accel[1], accel[2]), dt, params)
+    """``predict`` on memory row ``m`` over one reading (dt2 = dt^2), with array arguments (for
+    tests and references)."""
+    predict(m, (gyro[0], gyro[1], gyro[2]), (accel[0], accel[1], accel[2]), dt, dt * dt, params)

@@ -1,10 +1,11 @@
 # Matched to a Pixhawk 6C class vehicle (the plant's realistic profile): TDK ICM-42688-P IMU,
 # TE MS5611 baro, iSentek IST8310 compass, u-blox NEO-M8N GPS, set as an EKF2 user sets them
 # from the parts' datasheets and PX4's EKF2 documentation (the filter never reads the plant's
-# files). IMU read once per 500 Hz control tick, one reading per filter prediction (dt 2 ms):
-# EKF2's per-reading noises are a density N (unit/sqrt(Hz)) times sqrt(500 Hz), and a bias
-# random walk of density q (unit/sqrt(s)) is EKF2_*_B_NOISE = q / sqrt(dt) (EKF2's bias process
-# noise is (dt EKF2_*_B_NOISE)^2 per prediction). Everything not listed is EKF2's default.
+# files). IMU read once per 500 Hz control tick (dt 2 ms); the filter's noises are per reading
+# whatever EKF2_PREDICT_US is (autopilot/estimation/predict.py): a noise is a density N
+# (unit/sqrt(Hz)) times sqrt(500 Hz), and a bias random walk of density q (unit/sqrt(s)) is
+# EKF2_*_B_NOISE = q / sqrt(dt) (the bias process noise is (dt EKF2_*_B_NOISE)^2 per reading).
+# Everything not listed is EKF2's default.
 gyro_noise_rad_s: 0.0011       # ICM-42688-P gyro noise 0.0028 dps/sqrt(Hz) = 4.89e-5 rad/s/sqrt(Hz), x sqrt(500)
 accel_noise_m_s2: 0.0154       # ICM-42688-P accel noise 70 ug/sqrt(Hz) = 6.87e-4 m/s^2/sqrt(Hz), x sqrt(500)
 gyro_bias_noise_rad_s2: 0.0004 # ZRO tempco 0.005 dps/C x 5 C in a 600 s flight (heated IMU): 1.78e-5 rad/s/sqrt(s) / sqrt(0.002 s)

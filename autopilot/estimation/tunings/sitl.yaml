@@ -1,6 +1,7 @@
 # Matched to the SITL plant's PX4 SIH-grade sensors (plant/sensors/sitl.yaml: PX4-Autopilot's
 # sih.cpp, SensorBaroSim, SensorMagSim, SensorGpsSim): IMU read once per 500 Hz control tick,
-# one IMU reading per filter prediction, so EKF2's per-reading noises are the readings' own.
+# five readings per filter prediction (EKF2_PREDICT_US's default 10 ms); the filter's noises are
+# per reading (autopilot/estimation/predict.py), so they are the readings' own.
 # Everything not listed here is EKF2's default (tunings/default.yaml).
 gyro_noise_rad_s: 0.01         # sih.cpp gyro noise 0.01 rad/s per reading (white, no bias)
 accel_noise_m_s2: 0.1          # sih.cpp accel noise 0.1 m/s^2 per reading (white, no bias)
