@@ -256,7 +256,7 @@ def test_the_position_loss_is_told_once_and_only_after_a_first_valid_position(pa
     assert on_ground.action is FailsafeAction.NONE  # on the ground: only told
 
 
-def test_a_lost_position_lands_level_on_the_height_and_overrides_a_mode_asked_for(flight):
+def test_a_lost_position_lands_level_on_the_height_and_refuses_the_position_modes(flight):
     commander = flight.commander
     status = np.zeros(ST_COUNT)
     status[[ST_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID]] = 1.0
@@ -271,8 +271,15 @@ def test_a_lost_position_lands_level_on_the_height_and_overrides_a_mode_asked_fo
     assert commander.landed_state == mavlink.MAV_LANDED_STATE_LANDING
     reference, _ = commander.setpoint(flight.t_s + 2 * TICK_S, odometry(-2.0))
     assert reference[9] == 0.0 and reference[10] == 0.0  # level: no roll, no pitch
-    commander.hold(Mode.LOITER)  # a ground station asks for a position mode: overridden
+    # a ground station asks for what needs a position: refused, as PX4 does, and said why
+    for mode in (Mode.LOITER, Mode.POSCTL, Mode.RTL, Mode.MISSION, Mode.TAKEOFF):
+        verdict = commander.set_mode(mode, flight.t_s)
+        assert verdict.result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mode
+    assert commander.land((5.0, 5.0)).result == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+    assert commander.land().accepted and commander.set_mode(Mode.LAND, flight.t_s).accepted
+    assert texts(commander) == [f"{what} denied: no valid position estimate" for what in
+                                ("LOITER", "POSCTL", "Return", "Mission", "Takeoff",
+                                 "Reposition")]
     _, position_control = commander.setpoint(flight.t_s + 3 * TICK_S, odometry(-2.0))
     assert commander.mode is Mode.LAND and not position_control
-    assert texts(commander) == []
     assert commander.arming_problem() == "no valid position estimate"

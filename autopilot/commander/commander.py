@@ -250,34 +250,39 @@ class VehicleCommander:
         """Climb to ``height_m`` (default MIS_TAKEOFF_ALT) above home over ``xy`` (default here)."""
         if not self.armed:
             return self._refused(Verdict(DENIED, "Takeoff denied: disarmed"))
-        return self._answered(self._navigator.takeoff(height_m, xy))
+        return self._without_position("Takeoff") or self._answered(
+            self._navigator.takeoff(height_m, xy))
 
     def land(self, xy: tuple[float, float] | None = None) -> Verdict:
         """Land here (or fly to ``xy`` at this altitude first)."""
         if not self.armed:
             return self._refused(Verdict(DENIED, "Land denied: disarmed"))
+        if self._failsafes.position_lost and self._flying():
+            # already descending on the height; flying to xy first needs a position
+            return self._without_position("Reposition") if xy else Verdict(ACCEPTED)
         return self._navigator.land(xy)
 
     def return_to_launch(self) -> Verdict:
         """Fly to home at the current altitude, then land there."""
         if not self.armed:
             return self._refused(Verdict(DENIED, "Return denied: disarmed"))
-        return self._navigator.return_to_launch()
+        return self._without_position("Return") or self._navigator.return_to_launch()
 
     def hold(self, mode: Mode = Mode.LOITER, target: np.ndarray | None = None,
              yaw: float = math.nan) -> Verdict:
         """Hold ``target`` (NED m, NaN components: where braking ends) in a hold mode."""
-        return self._navigator.hold(mode, target, yaw)
+        return self._without_position(mode.name) or self._navigator.hold(mode, target, yaw)
 
     def start_offboard(self, now_s: float) -> Verdict:
         """OFFBOARD, only while setpoints stream (the last one younger than COM_OF_LOSS_T)."""
         if not self._failsafes.offboard_fresh(self._offboard_at, self._now(now_s)):
             return self._refused(Verdict(TEMPORARILY_REJECTED, "Offboard denied: no setpoints"))
-        return self._navigator.start_offboard()
+        return self._without_position("Offboard") or self._navigator.start_offboard()
 
     def start_mission(self, first: int | None = None) -> Verdict:
         """AUTO.MISSION from item ``first`` (default the current one; from 0 after a finish)."""
-        return self._answered(self._navigator.start_mission(first))
+        return self._without_position("Mission") or self._answered(
+            self._navigator.start_mission(first))
 
     def set_mode(self, mode: Mode, now_s: float) -> Verdict:
         """DO_SET_MODE: enter ``mode`` (the auto modes with their verbs' checks)."""
@@ -366,10 +371,19 @@ class VehicleCommander:
             self._navigator.descend_without_position()
         self._outbox.extend(decision.texts)
 
+    def _without_position(self, what: str) -> Verdict | None:
+        """The refusal of ``what`` (a mode or verb that flies to a position) while the estimate
+        has lost its horizontal position in the air, as PX4 refuses the modes that need one;
+        None when it may go ahead."""
+        if self._failsafes.position_lost and self._flying():
+            return self._refused(Verdict(TEMPORARILY_REJECTED,
+                                         f"{what} denied: no valid position estimate"))
+        return None
+
     def _check_position(self) -> None:
         """The position failsafe of this tick: descend when the estimate's horizontal
-        position is lost in the air, and keep descending while it stays lost (a mode asked
-        for meanwhile is overridden at the next tick)."""
+        position is lost in the air, and keep descending while it stays lost (the position
+        modes are refused meanwhile, ``_without_position``)."""
         valid = self._estimator[ST_POS_HORIZ_VALID] != 0.0
         self._apply(self._failsafes.check_position(valid, self._flying()))
         if (self._failsafes.position_lost and self._flying()

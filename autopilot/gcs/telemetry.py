@@ -17,7 +17,9 @@ accuracies (on the truth: everything valid, ratios 0).
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -57,9 +59,7 @@ SENSOR_BITS = MappingProxyType({SLOT_GYRO: M.MAV_SYS_STATUS_SENSOR_3D_GYRO,
                                 SLOT_MAG: M.MAV_SYS_STATUS_SENSOR_3D_MAG,
                                 SLOT_BARO: M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
                                 SLOT_GPS: M.MAV_SYS_STATUS_SENSOR_GPS})
-SENSORS = 0
-for _bit in SENSOR_BITS.values():
-    SENSORS |= _bit  # 0x2f: gyro, accel, mag, baro, GPS
+SENSORS = functools.reduce(operator.or_, SENSOR_BITS.values())  # 0x2f: gyro, accel, mag, baro, GPS
 AHRS = M.MAV_SYS_STATUS_AHRS
 PREARM = M.MAV_SYS_STATUS_PREARM_CHECK
 ALL_VALID = float(FLAG_ATTITUDE | FLAG_VELOCITY_HORIZ | FLAG_VELOCITY_VERT | FLAG_POS_HORIZ_REL
