@@ -124,16 +124,17 @@ def test_intruders_send_the_most_dangerous_valid_packets():
     assert problem(forged) == VALID and forged.y == 5.0
 
 
-def test_a_hovering_vehicle_survives_20000_hostile_datagrams_on_every_port(tmp_path):
+def test_a_hovering_vehicle_survives_6000_hostile_datagrams_on_every_port(tmp_path):
+    # (bench/fuzz.py sends a million per port; docs/reliability.md has its figures)
     rig = bench()
     # at most 800 datagrams/s to each port, and never more than 64 KB queued at a receiving
     # socket (on a busy host the fuzzer slows down instead of overloading the vehicle)
-    plan = rig.FuzzPlan(datagrams=20_000, foreign=3_000, seed=11, rate_hz=800.0, together=True,
+    plan = rig.FuzzPlan(datagrams=6_000, foreign=900, seed=11, rate_hz=800.0, together=True,
                         mix=Mix(tiled=0.0, most_packets=4), max_queued=65536)
     result = rig.run(plan, tmp_path)
     phase = result.phases[0]
     detail = rig.table(result) + "\n" + "\n".join(result.stderr.values())
-    assert phase.sent == 4 * 20_000 + 4 * 3_000, detail
+    assert phase.sent == 4 * 6_000 + 4 * 900, detail
     assert result.exit_codes == {"plant": 0, "autopilot": 0} and phase.crashes == 0, detail
     assert phase.tracebacks == 0 and all("Traceback" not in t for t in result.stderr.values()), detail
     # lockstep: every tick the plant flew was answered by its autopilot (one may be in flight)
@@ -148,4 +149,4 @@ def test_a_hovering_vehicle_survives_20000_hostile_datagrams_on_every_port(tmp_p
     foreign = {name: sum(int(n) for n in re.findall(r"(\d+) datagrams from other senders", out))
                for name, out in result.stdout.items()}
     # (counted when read: a few may have been dropped by the kernel with a full socket)
-    assert foreign["plant"] >= 2_400 and foreign["autopilot"] >= 2_400, (foreign, detail)
+    assert foreign["plant"] >= 720 and foreign["autopilot"] >= 720, (foreign, detail)

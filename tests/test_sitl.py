@@ -32,7 +32,10 @@ def helix():
 
 
 def test_lockstep_flight_matches_the_in_process_flight(airframe, helix):
-    log, link = fly_over_link(FlightSetup.of(helix, load_gains("pd-ga"), gains_name="pd-ga"))
+    # a pair forked from this warm process (tests/test_evaluators.py: the same flight as two
+    # fresh interpreters fly, bit for bit)
+    log, link = fly_over_link(FlightSetup.of(helix, load_gains("pd-ga"), gains_name="pd-ga"),
+                              fork=True)
     reference = simulate(FlightSetup.of(helix, load_gains("pd-ga"), airframe))
     # float32 message precision is the only difference
     assert np.abs(log.odometry[:, 0, :3] - reference.odometry[:, 0, :3]).max() < 0.01
@@ -194,14 +197,14 @@ def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
         # smc-ga's gains on the derived laws: the paper's reading does not fly 2 ms of delay
         return FlightSetup.of(short, with_derived_laws(load_gains("smc-ga")), sensor_link=link,
                               actuator_link=link, link_seed=seed)
-    a, link_a = fly_over_link(impaired(imp, 5))
-    b, _ = fly_over_link(impaired(imp, 5))
+    a, link_a = fly_over_link(impaired(imp, 5), fork=True)
+    b, _ = fly_over_link(impaired(imp, 5), fork=True)
     np.testing.assert_array_equal(a.odometry, b.odometry)
     # 2 ms on the sensor side (one 500 Hz tick) plus 2 ms on the actuator side (two 1 kHz steps)
     assert link_a["loop_latency_p50_s"] == pytest.approx(0.004, abs=1e-9)
     lossy = Impairment(delay_s=0.0, jitter_s=0.001, loss=0.1)
-    c, link_c = fly_over_link(impaired(lossy, 5))
-    d, _ = fly_over_link(impaired(lossy, 6))
+    c, link_c = fly_over_link(impaired(lossy, 5), fork=True)
+    d, _ = fly_over_link(impaired(lossy, 6), fork=True)
     assert 0.05 < link_c["sensor_lost"] / link_c["ticks"] < 0.15
     assert np.abs(c.odometry - d.odometry).max() > 0  # another seed, another flight
     assert not score(c).diverged
@@ -210,7 +213,8 @@ def test_impairments_are_deterministic_and_set_the_loop_latency(helix):
 
 def test_realtime_flight_keeps_its_rate_and_tracks(airframe, helix):
     short = dataclasses.replace(helix, duration_s=3.0)
-    log, link = fly_over_link(FlightSetup.of(short, load_gains("pd-ga"), gains_name="pd-ga"), realtime=True)
+    log, link = fly_over_link(FlightSetup.of(short, load_gains("pd-ga"), gains_name="pd-ga"),
+                              realtime=True, fork=True)
     inprocess = simulate(FlightSetup.of(short, load_gains("pd-ga"), airframe))
     assert link["mode"] == "realtime"
     # the plant keeps an absolute schedule: after a stall (a slow start included) it catches
@@ -277,7 +281,7 @@ def test_realtime_helix_through_a_bad_link_still_tracks():
     bad = Impairment(delay_s=0.0, jitter_s=0.005, loss=0.2)
     setup = FlightSetup.of(scenario, load_gains("pd-esc-pso"), gains_name="pd-esc-pso",
                            sensor_link=bad, actuator_link=bad, link_seed=1)
-    log, link = fly_over_link(setup, realtime=True)
+    log, link = fly_over_link(setup, realtime=True, fork=True)
     assert link["mode"] == "realtime"
     assert 0.15 < link["sensor_lost"] / link["ticks"] < 0.25
     assert not score(log).diverged
