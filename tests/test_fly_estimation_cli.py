@@ -12,6 +12,17 @@ import pytest
 from tuning.cli import main
 
 
+@pytest.mark.parametrize("args, gains", [
+    (("hover-esc",), "pd-esc-pso"),  # the issue's own command: pd-ga cannot fly the ESCs
+    (("hover-esc", "--controller", "smc"), "smc-esc-pso"),
+    (("step-roll", "--controller", "bsc"), "bsc-ga"),  # the paper's vehicle: the paper's gains
+    (("step-roll", "--actuator", "esc"), "pd-esc-pso"),
+])
+def test_the_default_gains_are_the_presets_of_the_scenarios_actuator(capsys, args, gains):
+    flown = fly_json(capsys, *args, "--inprocess")
+    assert flown["gains"] == gains and not flown["diverged"]
+
+
 def fly_json(capsys, *args: str) -> dict:
     assert main(["fly", *args, "--json"]) == 0
     (line,) = capsys.readouterr().out.splitlines()

@@ -33,7 +33,8 @@ def add_parser(sub) -> None:
     fly.add_argument("--controller", choices=CONTROLLERS,
                      help="inner-loop controller (default: the one of --gains, else pd)")
     fly.add_argument("--gains", help=f"preset ({', '.join(preset_names())}) or gain file; "
-                                     "default CONTROLLER-ga")
+                                     "default CONTROLLER-ga, on the esc actuator the "
+                                     "controller's tuned vehicle preset (pd-esc-pso ...)")
     add_vehicle_options(fly)
     fly.add_argument("--actuator", choices=("esc", "ideal"), help="override the scenario's actuator")
     fly.add_argument("--seed", type=int, help="override the scenario's wind seed")
@@ -115,10 +116,11 @@ def describe_link(conditions: tuple[Impairment, Impairment, int]) -> str:
     return f"link sensor: {side(sensor)}; actuator: {side(actuator)} (seed {seed})"
 
 
-def resolve_gains(controller: str | None, gains: str | None):
-    """(name, gains) of ``--gains`` (default: the controller's default preset), checked against
-    ``--controller``."""
-    name = gains or default_preset(controller)
+def resolve_gains(controller: str | None, gains: str | None, actuator: str = "ideal"):
+    """(name, gains) of ``--gains`` (default: the controller's default preset for the
+    scenario's ``actuator``: the paper's on the ideal one, the tuned vehicle preset on the ESCs),
+    checked against ``--controller``."""
+    name = gains or default_preset(controller, actuator)
     loaded = load_gains(name)
     if controller and loaded.controller != controller:
         raise ConfigError(f"--gains {name} holds {loaded.controller} gains, "
@@ -154,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         scenario = dataclasses.replace(scenario, actuator=args.actuator)
     if args.seed is not None:
         scenario = dataclasses.replace(scenario, seed=args.seed)
-    gains_name, gains = resolve_gains(args.controller, args.gains)
+    gains_name, gains = resolve_gains(args.controller, args.gains, scenario.actuator)
     model = load_model(args.model)
     conditions = link_conditions(args)
     setup = with_sensing(FlightSetup(scenario, gains, load_airframe(args.airframe), model,
