@@ -32,7 +32,8 @@ estimate, and what the filter costs.
    ratio), a forked lockstep pair's wall time per tick on both (its round trip swings by tens
    of us from run to run on a shared host, more than the filter costs: so also the parts of a
    tick that differ, each timed alone: the autopilot's decode and filter, the plant's
-   sensors), and the batch throughput of 100 vehicles on both.
+   sensors), and the batch throughput of 100 vehicles on both (in interleaved pairs of runs, the
+   ratio of each pair: a shared host's throughput swings by a third from run to run).
 """
 
 from __future__ import annotations
@@ -263,14 +264,18 @@ def cost() -> None:
           f"{middle['ekf'] - middle['truth']:+.0f} us)")
     tick_parts(truth, filt)
     matrix = np.tile(pack_gains(truth.gains), (100, 1))
-    rate = {"truth": 0.0, "ekf": 0.0}
-    for _ in range(3):  # interleaved, the best of each
+    rates = {"truth": [], "ekf": []}
+    for _ in range(9):  # interleaved pairs: each ratio is of two runs under the same host load
         for name, setup in (("truth", truth), ("ekf", filt)):
             log = simulate(dataclasses.replace(setup, scenario=short), n_vehicles=100,
                            gain_matrix=matrix)
-            rate[name] = max(rate[name], 100 * log.t_s.size / log.wall_s)
-    print(f"  batch of 100 vehicles, 10 s helix-esc: truth {rate['truth'] / 1e3:.0f} k "
-          f"vehicle-ticks/s, ekf {rate['ekf'] / 1e3:.0f} k (ratio {rate['ekf'] / rate['truth']:.2f})")
+            rates[name].append(100 * log.t_s.size / log.wall_s)
+    ratios = np.array(rates["ekf"]) / np.array(rates["truth"])
+    print(f"  batch of 100 vehicles, 10 s helix-esc, 9 interleaved pairs: truth "
+          f"{np.median(rates['truth']) / 1e3:.0f} k vehicle-ticks/s (best "
+          f"{max(rates['truth']) / 1e3:.0f} k), ekf {np.median(rates['ekf']) / 1e3:.0f} k (best "
+          f"{max(rates['ekf']) / 1e3:.0f} k); ekf / truth per pair: median {np.median(ratios):.2f}, "
+          f"range {ratios.min():.2f}-{ratios.max():.2f}")
 
 
 def main() -> None:

@@ -60,10 +60,15 @@ from plant.sensors.profile import SensorProfile
 IMU, BARO, MAG, GPS = range(4)
 ERROR_BLOCK = 1024  # error rows a plant process draws at a time (the rows do not depend on it)
 SEA_LEVEL_PA = 101325.0
-# a taken reading, per tick of the history ring: the wire row of what was read, then which
-# sensors sampled (1.0) in the order IMU, BARO, MAG, GPS
+# a taken reading, per tick of the history: the wire row of what was read, then which sensors
+# sampled (1.0) in the order IMU, BARO, MAG, GPS, and the true NED velocity at the reading (for
+# a ground impact). The history is two rings of such rows: the first ``fast_ticks`` rows for
+# the IMU, barometer and magnetometer (their longest delay and the tick before), then
+# ``gps_ticks`` rows for the GPS (its delay), where a row holds only the GPS fields and its
+# sampled flag: a row is written every tick, and the GPS's long delay would otherwise keep
+# every reading of the last 110 ms in a ring that a batch of vehicles cannot keep in cache.
 H_SAMPLED = W_COUNT
-H_VELOCITY = W_COUNT + 4  # and the true NED velocity at the reading (for a ground impact)
+H_VELOCITY = W_COUNT + 4
 H_WIDTH = W_COUNT + 7
 
 
@@ -88,10 +93,13 @@ def _clip(value: float, full_scale: float) -> float:
 
 @kernel
 def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
-         err: np.ndarray, previous: np.ndarray, tick_s: float, out: np.ndarray) -> None:
-    """The readings the sensors take at tick ``k`` of state ``x`` (``H_WIDTH`` values: a wire
-    row, the sampled flags and the true velocity); ``err`` is the tick's error row
-    (``plant.sensors.errors``), ``previous`` the row taken at the tick before."""
+         err: np.ndarray, previous: np.ndarray, tick_s: float, out: np.ndarray,
+         gps_out: np.ndarray) -> None:
+    """The readings the sensors take at tick ``k`` of state ``x``: ``out`` (``H_WIDTH`` values:
+    a wire row, the sampled flags and the true velocity) the IMU's, barometer's and
+    magnetometer's, ``gps_out`` the GPS's (its fields and sampled flag; the rest untouched);
+    ``err`` is the tick's error row (``plant.sensors.errors``), ``previous`` the row taken at
+    the tick before."""
     out[:] = 0.0
     dx = np.empty(13)
     body_derivative(x, x[13:17], wind, p, dx)
@@ -108,6 +116,7 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
             (2 * (qx * qz + w * qy), 2 * (qy * qz - w * qx), 1 - 2 * (qx * qx + qy * qy)))
     for j in range(4):
         out[H_SAMPLED + j] = 1.0 if sampled(k, s[S_PER_TICK + j]) else 0.0
+    gps_out[H_SAMPLED + GPS] = out[H_SAMPLED + GPS]
     # only what is sampled is computed: a reading not sampled is never delivered (``deliver``)
     readings = np.zeros(13)
     a0, a1, a2 = dx[3], dx[4], dx[5] - p[P_G]
@@ -133,8 +142,8 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
             pos[i] = x[i] + err[E_GPS_POS + i]
             vel[i] = x[3 + i] + err[E_GPS_VEL + i]
         gps_to_wire(pos, vel, s[S_HOME_LAT], s[S_HOME_LON], s[S_HOME_ALT], s[S_EPH], s[S_EPV],
-                    int(s[S_FIX]), int(s[S_SATS]), out)
-        out[W_GPS_NEW] = 0.0  # set on delivery
+                    int(s[S_FIX]), int(s[S_SATS]), gps_out)
+        gps_out[W_GPS_NEW] = 0.0  # set on delivery
 
 
 @kernel
@@ -145,7 +154,7 @@ def deliver(k: int, s: np.ndarray, history: np.ndarray, fresh: bool, out: np.nda
     ``fresh`` the row's "new" marks (``fields_updated`` bits, ``W_GPS_NEW``) start clear; without
     (the pre-roll) they accumulate, so the first row marks everything that arrived before it.
     """
-    n = history.shape[0]
+    n = fast_ticks(s)
     fields = int(out[W_FIELDS]) if not fresh else 0
     if fresh:
         out[W_GPS_NEW] = 0.0
@@ -157,7 +166,7 @@ def deliver(k: int, s: np.ndarray, history: np.ndarray, fresh: bool, out: np.nda
                 out[W_SENSOR + first + j] = taken[W_SENSOR + first + j]
             fields |= bits
     out[W_FIELDS] = fields
-    taken = history[(k - int(s[S_DELAY + GPS])) % n]
+    taken = history[n + (k - int(s[S_DELAY + GPS])) % gps_ticks(s)]
     if taken[H_SAMPLED + GPS] != 0.0:
         out[W_GPS_FIX:W_COUNT] = taken[W_GPS_FIX:W_COUNT]
         out[W_GPS_NEW] = 1.0
@@ -167,8 +176,9 @@ def deliver(k: int, s: np.ndarray, history: np.ndarray, fresh: bool, out: np.nda
 def sense_tick(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
                err: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray) -> None:
     """One tick of one vehicle's suite: take the readings of tick ``k``, deliver what arrives."""
-    n = history.shape[0]
-    take(k, x, wind, p, s, err, history[(k - 1) % n], s[S_TICK], history[k % n])
+    n = fast_ticks(s)
+    take(k, x, wind, p, s, err, history[(k - 1) % n], s[S_TICK], history[k % n],
+         history[n + k % gps_ticks(s)])
     deliver(k, s, history, fresh, out)
 
 
@@ -197,9 +207,22 @@ def preroll_ticks(s: np.ndarray) -> int:
                    for i in range(4))) + 1
 
 
+@kernel
+def fast_ticks(s: np.ndarray) -> int:
+    """Rows of the IMU, barometer and magnetometer ring: their longest delay, the tick before
+    and this one."""
+    return int(max(s[S_DELAY + IMU], s[S_DELAY + BARO], s[S_DELAY + MAG])) + 2
+
+
+@kernel
+def gps_ticks(s: np.ndarray) -> int:
+    """Rows of the GPS ring: its delay and this tick."""
+    return int(s[S_DELAY + GPS]) + 1
+
+
 def history_ticks(s: np.ndarray) -> int:
-    """Length of the ring of taken readings: the longest delay, the tick before and this one."""
-    return int(s[S_DELAY:S_DELAY + 4].max()) + 2
+    """Rows of a vehicle's history: the two rings (see ``H_SAMPLED``)."""
+    return fast_ticks(s) + gps_ticks(s)
 
 
 class SensorSuite:
