@@ -105,6 +105,7 @@ from autopilot.estimation.layout import (
     M_OUT_V,
     M_P,
     M_Q,
+    M_SCRATCH,
     M_T_BARO_FUSED,
     M_T_GPS_POS_FUSED,
     M_T_GPS_VEL_FUSED,
@@ -344,7 +345,6 @@ def ekf_tick(inputs: np.ndarray, params: np.ndarray, memory: np.ndarray, estimat
     position NED m, velocity NED m/s, quaternion wxyz body -> NED, body rates rad/s, at the
     reading's time) and ``status`` (n, ST_COUNT), updating ``memory`` (n, M_COUNT) in place;
     ``params`` (K_COUNT,) from ``pack_ekf_params``. See the module docstring."""
-    scratch = np.empty(2 * N_ERR)
     for n in range(inputs.shape[0]):
         m = memory[n]
         row = inputs[n]
@@ -352,7 +352,7 @@ def ekf_tick(inputs: np.ndarray, params: np.ndarray, memory: np.ndarray, estimat
         if m[M_INITIALISED] == 0.0:
             initialise(m, row, params)
         else:
-            imu_step(m, row, params, scratch)
+            imu_step(m, row, params, m[M_SCRATCH:M_SCRATCH + 2 * N_ERR])
         write_estimate(m, row, estimate[n])
         write_status(m, params, status[n])
 

@@ -98,13 +98,13 @@ M_Q, M_V, M_P, M_BG, M_BA, M_COV = _block(32, 4, 3, 3, 3, 3)
 # output predictor: state at the current time (quaternion, velocity, position), the running
 # corrections the IMU ring's stored velocities and positions lack, the delta-angle correction
 # per IMU reading, the error integrals; the down-sampler's period so far (rotation quaternion,
-# delta velocity in the body frame at its last reading, length, sum of squared intervals);
-# then the rings
+# delta velocity in the body frame at its last reading, length, sum of squared intervals); the
+# scalar updates' scratch (2 N_ERR: no allocation per call); then the rings
 (M_OUT_Q, M_OUT_V, M_OUT_P, M_OUT_OFF_V, M_OUT_OFF_P, M_OUT_DANG, M_OUT_VEL_INT, M_OUT_POS_INT,
- M_DS_Q, M_DS_DV, M_DS_DT, M_DS_DT2,
+ M_DS_Q, M_DS_DV, M_DS_DT, M_DS_DT2, M_SCRATCH,
  M_IMU_HEAD, M_IMU_COUNT, M_IMU_RING, M_GPS_HEAD, M_GPS_COUNT, M_GPS_RING,
  M_BARO_HEAD, M_BARO_COUNT, M_BARO_RING, M_MAG_HEAD, M_MAG_COUNT, M_MAG_RING, M_COUNT) = _block(
-    _OUT, 4, 3, 3, 3, 3, 3, 3, 3, 4, 3, 1, 1, 1, 1, IMU_CAP * R_STRIDE, 1, 1,
+    _OUT, 4, 3, 3, 3, 3, 3, 3, 3, 4, 3, 1, 1, 2 * N_ERR, 1, 1, IMU_CAP * R_STRIDE, 1, 1,
     GPS_CAP * G_STRIDE, 1, 1, BARO_CAP * B_STRIDE, 1, 1, MAG_CAP * MG_STRIDE)
 
 # --- status -----------------------------------------------------------------------------------

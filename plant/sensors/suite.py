@@ -66,7 +66,8 @@ SEA_LEVEL_PA = 101325.0
 # the IMU, barometer and magnetometer (their longest delay and the tick before), then
 # ``gps_ticks`` rows for the GPS (its delay), where a row holds only the GPS fields and its
 # sampled flag: a row is written every tick, and the GPS's long delay would otherwise keep
-# every reading of the last 110 ms in a ring that a batch of vehicles cannot keep in cache.
+# every reading of the last 110 ms in a ring that a batch of vehicles cannot keep in cache. A
+# last row is ``take``'s scratch (its arrays, without an allocation per tick).
 H_SAMPLED = W_COUNT
 H_VELOCITY = W_COUNT + 4
 H_WIDTH = W_COUNT + 7
@@ -94,14 +95,14 @@ def _clip(value: float, full_scale: float) -> float:
 @kernel
 def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
          err: np.ndarray, previous: np.ndarray, tick_s: float, out: np.ndarray,
-         gps_out: np.ndarray) -> None:
+         gps_out: np.ndarray, scratch: np.ndarray) -> None:
     """The readings the sensors take at tick ``k`` of state ``x``: ``out`` (``H_WIDTH`` values:
     a wire row, the sampled flags and the true velocity) the IMU's, barometer's and
     magnetometer's, ``gps_out`` the GPS's (its fields and sampled flag; the rest untouched);
     ``err`` is the tick's error row (``plant.sensors.errors``), ``previous`` the row taken at
-    the tick before."""
+    the tick before; ``scratch`` holds at least 32 values."""
     out[:] = 0.0
-    dx = np.empty(13)
+    dx = scratch[0:13]
     body_derivative(x, x[13:17], wind, p, dx)
     if x[2] >= s[S_GROUND_Z] and dx[5] >= 0.0:
         # on the ground, which holds the vehicle: at rest it feels no acceleration; if it hit
@@ -118,7 +119,8 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
         out[H_SAMPLED + j] = 1.0 if sampled(k, s[S_PER_TICK + j]) else 0.0
     gps_out[H_SAMPLED + GPS] = out[H_SAMPLED + GPS]
     # only what is sampled is computed: a reading not sampled is never delivered (``deliver``)
-    readings = np.zeros(13)
+    readings = scratch[13:26]
+    readings[:] = 0.0
     a0, a1, a2 = dx[3], dx[4], dx[5] - p[P_G]
     mag = out[H_SAMPLED + MAG] != 0.0
     for i in range(3):  # R^T v = (col_i . v)
@@ -137,7 +139,7 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
         readings[12] = 15.0 - 6.5e-3 * altitude
     sensor_to_wire(readings, IMU_FIELDS | MAG_FIELDS | BARO_FIELDS, out)
     if out[H_SAMPLED + GPS] != 0.0:
-        pos, vel = np.empty(3), np.empty(3)
+        pos, vel = scratch[26:29], scratch[29:32]
         for i in range(3):
             pos[i] = x[i] + err[E_GPS_POS + i]
             vel[i] = x[3 + i] + err[E_GPS_VEL + i]
@@ -178,7 +180,7 @@ def sense_tick(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.nda
     """One tick of one vehicle's suite: take the readings of tick ``k``, deliver what arrives."""
     n = fast_ticks(s)
     take(k, x, wind, p, s, err, history[(k - 1) % n], s[S_TICK], history[k % n],
-         history[n + k % gps_ticks(s)])
+         history[n + k % gps_ticks(s)], history[history.shape[0] - 1])
     deliver(k, s, history, fresh, out)
 
 
@@ -221,8 +223,8 @@ def gps_ticks(s: np.ndarray) -> int:
 
 
 def history_ticks(s: np.ndarray) -> int:
-    """Rows of a vehicle's history: the two rings (see ``H_SAMPLED``)."""
-    return fast_ticks(s) + gps_ticks(s)
+    """Rows of a vehicle's history: the two rings and the scratch row (see ``H_SAMPLED``)."""
+    return fast_ticks(s) + gps_ticks(s) + 1
 
 
 class SensorSuite:
