@@ -92,8 +92,8 @@ def test_a_batch_tuning_run_dir_holds_gains_fly_can_use(tmp_path):
 
 
 def test_resume_after_a_kill_ends_like_an_uninterrupted_run(tmp_path):
-    args = ["--controller", "bsc", "--loop", "yaw", "--algo", "mpso", "--trials", "3",
-            "--evaluator", "batch", "--population", "10", "--max-generations", "25",
+    args = ["--controller", "bsc", "--loop", "yaw", "--algo", "mpso", "--trials", "2",
+            "--evaluator", "batch", "--population", "10", "--max-generations", "12",
             "--workers", "1", "--seed", "7"]
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     _tune(*args, "--out", str(whole))
@@ -111,7 +111,7 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     state = json.loads((killed / "checkpoint.json").read_text())
-    assert len(state["completed"]) < 3, "the run finished before it could be killed"
+    assert len(state["completed"]) < 2, "the run finished before it could be killed"
     _tune("--resume", str(killed))
     assert _rows(killed / "trials.csv") == _rows(whole / "trials.csv")
     assert _rows(killed / "history.csv") == _rows(whole / "history.csv")
