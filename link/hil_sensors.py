@@ -26,7 +26,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from link.geo import EARTH_RADIUS_M
-from link.hil import SENSOR_HIGH, SENSOR_LOW
+from link.hil import SENSOR_HIGH_ARRAY, SENSOR_LOW_ARRAY
 from link.jit import kernel
 
 W_SENSOR = 0  # the 13 HIL_SENSOR readings in wire order
@@ -57,7 +57,7 @@ def sensor_to_wire(readings: np.ndarray, fields_updated: int, out: np.ndarray) -
     rounded to float32 (what the wire carries), and ``fields_updated``."""
     for j in range(13):
         r = readings[j]
-        r = min(SENSOR_HIGH[j], max(SENSOR_LOW[j], r)) if math.isfinite(r) else r
+        r = min(SENSOR_HIGH_ARRAY[j], max(SENSOR_LOW_ARRAY[j], r)) if math.isfinite(r) else r
         out[W_SENSOR + j] = np.float32(r)
     out[W_FIELDS] = fields_updated
 
