@@ -75,7 +75,7 @@ SENSOR_LOW = (-160.0, -160.0, -160.0, -35.0, -35.0, -35.0, -16.0, -16.0, -16.0, 
 SENSOR_HIGH = (160.0, 160.0, 160.0, 35.0, 35.0, 35.0, 16.0, 16.0, 16.0, 1200.0, 100.0,
                32000.0, 100.0)
 # the same as arrays for the kernels: an array constant indexed by a loop variable is a load, a
-# tuple is copied to the stack first (0.2 us a HIL_SENSOR row)
+# tuple is copied to the stack first
 SENSOR_LOW_ARRAY, SENSOR_HIGH_ARRAY = np.array(SENSOR_LOW), np.array(SENSOR_HIGH)
 
 # problem codes: why a HIL message is dropped (VALID: it is not)

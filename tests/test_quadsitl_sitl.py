@@ -145,6 +145,7 @@ def check_landing(truth_log: Path) -> None:
     speeds = state[down, 5]  # the down speed at the last tick in the air
     assert down.size and speeds.max() < 1.0, speeds
     hop_m = -state[down[0]:, 2].min()  # how high it rose again after the first touch
+    print(f"touchdowns at {np.round(speeds, 3)} m/s, then {hop_m:.3f} m up at most")
     assert hop_m < 0.02, (hop_m, speeds)
     assert state[-1, 2] >= 0.0 and np.abs(state[-1, 3:6]).max() < 1e-6, state[-1, :6]
 
@@ -254,6 +255,7 @@ def test_gps_off_in_a_hover_lands_the_vehicle_on_its_height(tmp_path):
     # dead reckoning, measured from the last GPS it fused (at the delayed horizon)
     injected = gcs.said_at_ms("Failure injected")
     invalid = gcs.said_at_ms("Local position estimate invalid")
+    print(f"position invalid {(invalid - injected) / 1000:.2f} s after the injection")
     assert 4.0 <= (invalid - injected) / 1000 <= 5.5, gcs.texts
     flags = [f for t, f in gcs.estimator if t >= invalid + 500]
     assert flags and not any(f & POS_HORIZ_REL for f in flags), gcs.estimator

@@ -17,9 +17,9 @@ Per vehicle and call (one IMU reading per call):
    down-sampler, EKF2_PREDICT_US), a complete period going onto the IMU ring, then advance the
    horizon over every period that ends at or before t_now - max(EKF2_*_DELAY)
    (``horizon_step``: predict, fuse the due magnetometer, GPS and baro readings, correct the
-   output predictor). The IMU
-   interval is the difference of the stamps; a repeated or older stamp propagates nothing, an
-   interval over ``DT_MAX_S`` is clamped (and counted in ``ST_N_IMU_GAPS``).
+   output predictor). The IMU interval is the difference of the stamps; a repeated or older
+   stamp propagates nothing, an interval over ``DT_MAX_S`` is clamped (and counted in
+   ``ST_N_IMU_GAPS``).
 3. The estimate is the output predictor's state at the reading's time (the plant's ODOMETRY
    layout, ``layout.E_*``), body rates = gyro - gyro bias; the status is rewritten.
 

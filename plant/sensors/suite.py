@@ -65,9 +65,9 @@ SEA_LEVEL_PA = 101325.0
 # a ground impact). The history is two rings of such rows: the first ``fast_ticks`` rows for
 # the IMU, barometer and magnetometer (their longest delay and the tick before), then
 # ``gps_ticks`` rows for the GPS (its delay), where a row holds only the GPS fields and its
-# sampled flag: a row is written every tick, and the GPS's long delay would otherwise keep
-# every reading of the last 110 ms in a ring that a batch of vehicles cannot keep in cache. A
-# last row is ``take``'s scratch (its arrays, without an allocation per tick).
+# sampled flag (one ring for all would hold every reading of the GPS's 110 ms: 15 KB a vehicle,
+# where the IMU, baro and magnetometer of sitl and realistic need two rows). A last row is
+# ``take``'s scratch (its arrays, without an allocation per tick).
 H_SAMPLED = W_COUNT
 H_VELOCITY = W_COUNT + 4
 H_WIDTH = W_COUNT + 7
@@ -101,7 +101,7 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
     magnetometer's, ``gps_out`` the GPS's (its fields and sampled flag; the rest untouched);
     ``err`` is the tick's error row (``plant.sensors.errors``), ``previous`` the row taken at
     the tick before; ``scratch`` holds at least 32 values."""
-    for j in range(out.shape[0]):  # element by element: numba's out[:] = 0 costs 8 ns a value
+    for j in range(out.shape[0]):
         out[j] = 0.0
     dx = scratch[0:13]
     body_derivative(x, x[13:17], wind, p, dx)
