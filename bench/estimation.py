@@ -252,16 +252,16 @@ def cost() -> None:
           f"{d / walls['ekf']:.0f}x real time (ekf / truth wall {walls['ekf'] / walls['truth']:.2f})")
     short = dataclasses.replace(truth.scenario, duration_s=10.0)
     per_tick = {"truth": [], "ekf": []}
-    for _ in range(5):  # interleaved, the best of each: the host's noise is tens of us
+    for _ in range(11):  # interleaved pairs: the host's noise is tens of us, so per-pair deltas
         for name, setup in (("truth", truth), ("ekf", filt)):
             stats = fly_over_link(dataclasses.replace(setup, scenario=short), fork=True)[1]
             per_tick[name].append(stats["round_trip_p50_s"] * 1e6)
-    best = {name: min(values) for name, values in per_tick.items()}
-    middle = {name: float(np.median(values)) for name, values in per_tick.items()}
-    print(f"  lockstep pair (forked), round trip per tick p50, best / median of 5: truth "
-          f"{best['truth']:.0f} / {middle['truth']:.0f} us, ekf {best['ekf']:.0f} / "
-          f"{middle['ekf']:.0f} us ({best['ekf'] - best['truth']:+.0f} / "
-          f"{middle['ekf'] - middle['truth']:+.0f} us)")
+    deltas = np.array(per_tick["ekf"]) - np.array(per_tick["truth"])
+    print(f"  lockstep pair (forked), round trip per tick p50 over 11 interleaved pairs: truth "
+          f"median {np.median(per_tick['truth']):.0f} us (best {min(per_tick['truth']):.0f}), "
+          f"ekf median {np.median(per_tick['ekf']):.0f} us (best {min(per_tick['ekf']):.0f}); "
+          f"ekf - truth per pair: median {np.median(deltas):+.0f} us, quartiles "
+          f"{np.percentile(deltas, 25):+.0f} / {np.percentile(deltas, 75):+.0f} us")
     tick_parts(truth, filt)
     matrix = np.tile(pack_gains(truth.gains), (100, 1))
     rates = {"truth": [], "ekf": []}
