@@ -74,9 +74,6 @@ SENSOR_LOW = (-160.0, -160.0, -160.0, -35.0, -35.0, -35.0, -16.0, -16.0, -16.0, 
               -2000.0, -60.0)
 SENSOR_HIGH = (160.0, 160.0, 160.0, 35.0, 35.0, 35.0, 16.0, 16.0, 16.0, 1200.0, 100.0,
                32000.0, 100.0)
-# the same as arrays for the kernels: an array constant indexed by a loop variable is a load, a
-# tuple is copied to the stack first
-SENSOR_LOW_ARRAY, SENSOR_HIGH_ARRAY = np.array(SENSOR_LOW), np.array(SENSOR_HIGH)
 
 # problem codes: why a HIL message is dropped (VALID: it is not)
 VALID, BAD_TIME, NOT_FINITE, OUT_OF_RANGE, UNDEFINED_BITS, WRONG_FRAME, NOT_UNIT, BAD_ENUM = range(8)
@@ -152,7 +149,7 @@ def sensor_problem(stamp: int, values: np.ndarray, fields_updated: int) -> int:
         if not math.isfinite(values[j]):
             return NOT_FINITE
     for j in range(13):
-        if not SENSOR_LOW_ARRAY[j] <= values[j] <= SENSOR_HIGH_ARRAY[j]:
+        if not SENSOR_LOW[j] <= values[j] <= SENSOR_HIGH[j]:
             return OUT_OF_RANGE
     if fields_updated & ~SENSOR_FIELDS_DEFINED:
         return UNDEFINED_BITS
@@ -164,7 +161,7 @@ def saturate_sensor(values: np.ndarray, out: np.ndarray) -> None:
     """``out`` = the 13 HIL_SENSOR readings clipped to their full scale, as a sensor reports a
     value beyond it (NaN stays NaN: only a non-finite state gives one, which is never sent)."""
     for j in range(13):
-        out[j] = (min(SENSOR_HIGH_ARRAY[j], max(SENSOR_LOW_ARRAY[j], values[j]))
+        out[j] = (min(SENSOR_HIGH[j], max(SENSOR_LOW[j], values[j]))
                   if math.isfinite(values[j]) else values[j])
 
 

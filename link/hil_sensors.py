@@ -26,7 +26,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from link.geo import EARTH_RADIUS_M
-from link.hil import SENSOR_HIGH_ARRAY, SENSOR_LOW_ARRAY
+from link.hil import saturate_sensor
 from link.jit import kernel
 
 W_SENSOR = 0  # the 13 HIL_SENSOR readings in wire order
@@ -55,10 +55,9 @@ def wire_int(value: float, scale: float, low: float, high: float) -> float:
 def sensor_to_wire(readings: np.ndarray, fields_updated: int, out: np.ndarray) -> None:
     """Write the 13 HIL_SENSOR readings to ``out[W_SENSOR:]`` saturated at their full scale and
     rounded to float32 (what the wire carries), and ``fields_updated``."""
+    saturate_sensor(readings, out[W_SENSOR:W_SENSOR + 13])
     for j in range(13):
-        r = readings[j]
-        r = min(SENSOR_HIGH_ARRAY[j], max(SENSOR_LOW_ARRAY[j], r)) if math.isfinite(r) else r
-        out[W_SENSOR + j] = np.float32(r)
+        out[W_SENSOR + j] = np.float32(out[W_SENSOR + j])
     out[W_FIELDS] = fields_updated
 
 

@@ -257,7 +257,7 @@ class VehicleCommander:
         """Land here (or fly to ``xy`` at this altitude first)."""
         if not self.armed:
             return self._refused(Verdict(DENIED, "Land denied: disarmed"))
-        if self._failsafes.position_lost and self._flying():
+        if self._position_lost_in_air:
             # already descending on the height; flying to xy first needs a position
             return self._without_position("Reposition") if xy else Verdict(ACCEPTED)
         return self._navigator.land(xy)
@@ -371,11 +371,15 @@ class VehicleCommander:
             self._navigator.descend_without_position()
         self._outbox.extend(decision.texts)
 
+    @property
+    def _position_lost_in_air(self) -> bool:
+        return self._failsafes.position_lost and self._flying()
+
     def _without_position(self, what: str) -> Verdict | None:
         """The refusal of ``what`` (a mode or verb that flies to a position) while the estimate
         has lost its horizontal position in the air, as PX4 refuses the modes that need one;
         None when it may go ahead."""
-        if self._failsafes.position_lost and self._flying():
+        if self._position_lost_in_air:
             return self._refused(Verdict(TEMPORARILY_REJECTED,
                                          f"{what} denied: no valid position estimate"))
         return None
@@ -386,8 +390,7 @@ class VehicleCommander:
         modes are refused meanwhile, ``_without_position``)."""
         valid = self._estimator[ST_POS_HORIZ_VALID] != 0.0
         self._apply(self._failsafes.check_position(valid, self._flying()))
-        if (self._failsafes.position_lost and self._flying()
-                and self._navigator.position_control):
+        if self._position_lost_in_air and self._navigator.position_control:
             self._navigator.descend_without_position()
 
     def _say(self, severity: int, text: str) -> None:

@@ -5,11 +5,11 @@ Hold modes (POSCTL, ALTCTL, AUTO.LOITER) hold a target (where braking ends when 
 AUTO.TAKEOFF climbs to the takeoff height above home, then holds (AUTO.LOITER) once within
 ``TAKEOFF_DONE_M`` and slower than ``TAKEOFF_DONE_VZ_M_S`` vertically; AUTO.LAND and AUTO.RTL
 fly to the landing point at the current altitude (``Phase.GO``), then descend at
-``MPC_LAND_SPEED``, the last ``MPC_LAND_ALT3`` at ``MPC_LAND_CRWL`` (``Phase.DESCEND``), until the land detector declares touchdown; without a
-valid horizontal position AUTO.LAND descends level at the same speed on the height alone
-(``Phase.BLIND_DESCEND``, PX4's Descend: no position control); OFFBOARD
-follows the last offboard setpoint (position or velocity); AUTO.MISSION flies the legs of the
-mission items in order (``mission_flight``).
+``MPC_LAND_SPEED``, the last ``MPC_LAND_ALT3`` at ``MPC_LAND_CRWL`` (``Phase.DESCEND``), until
+the land detector declares touchdown; without a valid horizontal position AUTO.LAND descends
+level at the same speed on the height alone (``Phase.BLIND_DESCEND``, PX4's Descend: no
+position control); OFFBOARD follows the last offboard setpoint (position or velocity);
+AUTO.MISSION flies the legs of the mission items in order (``mission_flight``).
 
 The commanded point is a jerk-limited ``SetpointShaper`` within ``MPC_XY_VEL_MAX``,
 ``MPC_Z_VEL_MAX_UP``/``_DN``, ``MPC_ACC_HOR``, ``MPC_ACC_UP_MAX``/``_DOWN_MAX`` and

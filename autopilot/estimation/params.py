@@ -6,7 +6,8 @@ EKF2's default and bounds, as PX4-Autopilot's ``src/modules/ekf2/module.yaml`` a
 before it became ``SENS_GPS0_DELAY``); the field's metadata holds the PX4 name, unit and
 description, and its accepted range (``link.config.limits``), so a bad tuning file gets one
 line naming the file, the key and the range. Units are EKF2's (ms for delays, us for the
-prediction period and the no-aiding timeout, deg for the declination); ``pack_ekf_params`` converts to SI for the kernel.
+prediction period and the no-aiding timeout, deg for the declination); ``pack_ekf_params``
+converts to SI for the kernel.
 
 One field has no EKF2 parameter: ``gravity_m_s2`` (EKF2 uses the constant CONSTANTS_ONE_G,
 9.80665 m/s^2; the autopilot sets its vehicle model's gravity). EKF2's heading fusion gate is

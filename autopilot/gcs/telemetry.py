@@ -9,7 +9,8 @@ plant's (simulated) time.
 The odometry is what the controllers fly: the filter's estimate on ``--estimator ekf``, so
 ATTITUDE, LOCAL_POSITION_NED and GLOBAL_POSITION_INT say what the vehicle believes, as PX4's
 do, and the two positions are not sent while the estimate has no horizontal position (PX4's
-streams send only a valid one; MAVSDK would otherwise take each as a valid position). GPS_RAW_INT, SCALED_PRESSURE and HIGHRES_IMU give the readings as the plant's sensors sent
+streams send only a valid one; MAVSDK would otherwise take each as a valid position).
+GPS_RAW_INT, SCALED_PRESSURE and HIGHRES_IMU give the readings as the plant's sensors sent
 them (an injected failure shows in the health bits, and a GPS that is off or silent for
 ``autopilot.sitl.GPS_STALE_S`` reports no fix); ESTIMATOR_STATUS gives the filter's flags, test ratios and
 accuracies (on the truth: everything valid, ratios 0).

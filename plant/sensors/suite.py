@@ -101,8 +101,7 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
     magnetometer's, ``gps_out`` the GPS's (its fields and sampled flag; the rest untouched);
     ``err`` is the tick's error row (``plant.sensors.errors``), ``previous`` the row taken at
     the tick before; ``scratch`` holds at least 32 values."""
-    for j in range(out.shape[0]):
-        out[j] = 0.0
+    out[:] = 0.0
     dx = scratch[0:13]
     body_derivative(x, x[13:17], wind, p, dx)
     if x[2] >= s[S_GROUND_Z] and dx[5] >= 0.0:
@@ -121,8 +120,7 @@ def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
     gps_out[H_SAMPLED + GPS] = out[H_SAMPLED + GPS]
     # only what is sampled is computed: a reading not sampled is never delivered (``deliver``)
     readings = scratch[13:26]
-    for j in range(13):
-        readings[j] = 0.0
+    readings[:] = 0.0
     a0, a1, a2 = dx[3], dx[4], dx[5] - p[P_G]
     mag = out[H_SAMPLED + MAG] != 0.0
     for i in range(3):  # R^T v = (col_i . v)
