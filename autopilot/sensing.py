@@ -24,14 +24,16 @@ from link.jit import kernel
 def sense_and_estimate(tick: int, time_s: float, wire: np.ndarray, origin: np.ndarray,
                        failure_table: np.ndarray, failures: np.ndarray, inputs: np.ndarray,
                        params: np.ndarray, memory: np.ndarray, estimate: np.ndarray,
-                       status: np.ndarray) -> None:
+                       status: np.ndarray | None) -> None:
     """One computed tick at autopilot time ``time_s`` (s) of control tick ``tick``: ``wire``
     (n, W_COUNT) the rows that arrived, ``failures`` (n, N_SLOTS, F_COUNT) each vehicle's
-    failure state; writes ``inputs`` (n, I_COUNT), ``estimate`` (n, 13) and ``status``."""
+    failure state; writes ``inputs`` (n, I_COUNT), ``estimate`` (n, 13) and ``status`` (None:
+    none, see ``ekf_tick``)."""
     for v in range(wire.shape[0]):
-        schedule_failures(tick, failure_table, failures[v])
-        inputs_from_wire(time_s, wire[v], origin, inputs[v])
-        apply_sensor_failures(failures[v], inputs[v])
+        state, row = failures[v], inputs[v]
+        schedule_failures(tick, failure_table, state)
+        inputs_from_wire(time_s, wire[v], origin, row)
+        apply_sensor_failures(state, row)
     ekf_tick(inputs, params, memory, estimate, status)
 
 

@@ -157,12 +157,17 @@ def sensor_problem(stamp: int, values: np.ndarray, fields_updated: int) -> int:
 
 
 @kernel
-def saturate_sensor(values: np.ndarray, out: np.ndarray) -> None:
-    """``out`` = the 13 HIL_SENSOR readings clipped to their full scale, as a sensor reports a
+def saturated_reading(j: int, value: float) -> float:
+    """HIL_SENSOR reading ``j`` (wire order) clipped to its full scale, as a sensor reports a
     value beyond it (NaN stays NaN: only a non-finite state gives one, which is never sent)."""
+    return min(SENSOR_HIGH[j], max(SENSOR_LOW[j], value)) if math.isfinite(value) else value
+
+
+@kernel
+def saturate_sensor(values: np.ndarray, out: np.ndarray) -> None:
+    """``out`` = the 13 HIL_SENSOR readings clipped to their full scale (``saturated_reading``)."""
     for j in range(13):
-        out[j] = (min(SENSOR_HIGH[j], max(SENSOR_LOW[j], values[j]))
-                  if math.isfinite(values[j]) else values[j])
+        out[j] = saturated_reading(j, values[j])
 
 
 @kernel

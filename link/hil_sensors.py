@@ -26,7 +26,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from link.geo import EARTH_RADIUS_M
-from link.hil import saturate_sensor
+from link.hil import saturated_reading
 from link.jit import kernel
 
 W_SENSOR = 0  # the 13 HIL_SENSOR readings in wire order
@@ -52,13 +52,10 @@ def wire_int(value: float, scale: float, low: float, high: float) -> float:
 
 
 @kernel
-def sensor_to_wire(readings: np.ndarray, fields_updated: int, out: np.ndarray) -> None:
-    """Write the 13 HIL_SENSOR readings to ``out[W_SENSOR:]`` saturated at their full scale and
-    rounded to float32 (what the wire carries), and ``fields_updated``."""
-    saturate_sensor(readings, out[W_SENSOR:W_SENSOR + 13])
-    for j in range(13):
-        out[W_SENSOR + j] = np.float32(out[W_SENSOR + j])
-    out[W_FIELDS] = fields_updated
+def wire_reading(j: int, value: float) -> float:
+    """HIL_SENSOR reading ``j`` (wire order) as the wire carries it: saturated at its full scale
+    (``link.hil.saturated_reading``) and rounded to float32."""
+    return float(np.float32(saturated_reading(j, value)))
 
 
 @kernel

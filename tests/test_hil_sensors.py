@@ -13,9 +13,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from link.fastcodec import HotPath
 from link.geo import Home, geodetic_to_ned, ned_to_geodetic
 from link.hil import SENSOR_HIGH, gps_message
-from link.hil_sensors import (W_COUNT, W_FIELDS, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_LAT_E7,
-                              W_GPS_LON_E7, W_GPS_NEW, W_GPS_VN_CMS, W_SENSOR, gps_from_wire,
-                              gps_to_wire, hil_gps, sensor_to_wire, wire_from_hil_gps)
+from link.hil_sensors import (W_COUNT, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_LAT_E7,
+                              W_GPS_LON_E7, W_GPS_VN_CMS, W_SENSOR, gps_from_wire,
+                              gps_to_wire, hil_gps, wire_from_hil_gps, wire_reading)
 
 HOME = Home(47.397742, 8.545594, 488.0)
 
@@ -95,11 +95,10 @@ def test_hil_sensor_readings_are_float32_and_saturated_as_on_the_wire():
     readings = np.array([1.1, -2.2, -9.81, 0.123456789, 40.0, -0.3, 0.21, 0.015, 0.43,
                          955.123456, 0.0, 488.0, 11.8])
     row = np.zeros(W_COUNT)
-    sensor_to_wire(readings, 0x1BFF, row)
+    row[W_SENSOR:W_SENSOR + 13] = [wire_reading(j, value) for j, value in enumerate(readings)]
     assert row[W_SENSOR + 4] == SENSOR_HIGH[4]  # 40 rad/s beyond the gyro's full scale
     expected = np.float32(np.minimum(readings, SENSOR_HIGH)).astype(float)
     np.testing.assert_array_equal(row[W_SENSOR:W_SENSOR + 13], expected)
-    assert row[W_FIELDS] == 0x1BFF and row[W_GPS_NEW] == 0.0
     # the compiled codec carries exactly these values and bits
     hot = HotPath(mav())
     odometry = np.r_[np.zeros(6), 1.0, np.zeros(6)]

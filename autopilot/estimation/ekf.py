@@ -265,10 +265,11 @@ def stamped_entry(m: np.ndarray, tm: float, oldest: float, head: int, cap: int,
 
 
 @kernel
-def horizon_step(m: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None:
+def horizon_step(m: np.ndarray, params: np.ndarray) -> None:
     """Advance the horizon over the oldest prediction period of the IMU ring: predict, fuse the
     magnetometer, GPS and baro readings now due (EKF2's order), correct the output predictor
     with the output state stored with that period, and drop it from the ring."""
+    scratch = m[M_SCRATCH:M_SCRATCH + 2 * N_ERR]  # the scalar updates' (see ``layout``)
     head = int(m[M_IMU_HEAD])
     e = M_IMU_RING + R_STRIDE * head
     t_h = m[e + R_T]
@@ -294,7 +295,7 @@ def horizon_step(m: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None
 
 
 @kernel
-def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray, scratch: np.ndarray) -> None:
+def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray) -> None:
     """One later call for one vehicle: buffer the aiding readings, propagate the output with the
     IMU reading, add it to the prediction period (pushed when complete, ``downsample``), and
     advance the horizon to t_now - max delay."""
@@ -313,7 +314,7 @@ def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray, scratch: np.nda
     propagate_output(m, gyro, accel, dt, params)
     if accumulate(m, gyro, accel, dt, params[K_PREDICT_S]):
         if int(m[M_IMU_COUNT]) == IMU_CAP:  # the ring is full: the horizon must move now
-            horizon_step(m, params, scratch)
+            horizon_step(m, params)
         e, _ = ring_push(m, M_IMU_HEAD, IMU_CAP, R_STRIDE)
         mean_gyro, mean_accel, period, period2 = period_means(m)
         m[e + R_T], m[e + R_DT], m[e + R_DT2] = t, period, period2
@@ -324,7 +325,7 @@ def imu_step(m: np.ndarray, row: np.ndarray, params: np.ndarray, scratch: np.nda
     horizon = t - params[K_HORIZON_S] + TIME_EPS_S
     while (int(m[M_IMU_COUNT]) > 0
            and m[ring_entry(m, M_IMU_HEAD, IMU_CAP, R_STRIDE, 0)] <= horizon):
-        horizon_step(m, params, scratch)
+        horizon_step(m, params)
 
 
 @kernel
@@ -340,11 +341,12 @@ def write_estimate(m: np.ndarray, row: np.ndarray, out: np.ndarray) -> None:
 
 @kernel
 def ekf_tick(inputs: np.ndarray, params: np.ndarray, memory: np.ndarray, estimate: np.ndarray,
-             status: np.ndarray) -> None:
+             status: np.ndarray | None) -> None:
     """One estimator call for every vehicle: ``inputs`` (n, I_COUNT) -> ``estimate`` (n, 13:
     position NED m, velocity NED m/s, quaternion wxyz body -> NED, body rates rad/s, at the
-    reading's time) and ``status`` (n, ST_COUNT), updating ``memory`` (n, M_COUNT) in place;
-    ``params`` (K_COUNT,) from ``pack_ekf_params``. See the module docstring."""
+    reading's time) and ``status`` (n, ST_COUNT; None writes none), updating ``memory``
+    (n, M_COUNT) in place; ``params`` (K_COUNT,) from ``pack_ekf_params``. See the module
+    docstring."""
     for n in range(inputs.shape[0]):
         m = memory[n]
         row = inputs[n]
@@ -352,9 +354,10 @@ def ekf_tick(inputs: np.ndarray, params: np.ndarray, memory: np.ndarray, estimat
         if m[M_INITIALISED] == 0.0:
             initialise(m, row, params)
         else:
-            imu_step(m, row, params, m[M_SCRATCH:M_SCRATCH + 2 * N_ERR])
+            imu_step(m, row, params)
         write_estimate(m, row, estimate[n])
-        write_status(m, params, status[n])
+        if status is not None:
+            write_status(m, params, status[n])
 
 
 def new_memory(n_vehicles: int) -> np.ndarray:

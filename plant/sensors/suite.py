@@ -44,7 +44,7 @@ import numpy as np
 
 from link.geo import Home
 from link.hil_sensors import (BARO_FIELDS, IMU_FIELDS, MAG_FIELDS, W_COUNT, W_FIELDS,
-                              W_GPS_FIX, W_GPS_NEW, W_SENSOR, gps_to_wire, sensor_to_wire)
+                              W_GPS_FIX, W_GPS_NEW, W_SENSOR, gps_to_wire, wire_reading)
 from link.jit import kernel
 from plant.airframe import P_G, Airframe, pack
 from plant.rigid_body import body_derivative
@@ -66,11 +66,15 @@ SEA_LEVEL_PA = 101325.0
 # the IMU, barometer and magnetometer (their longest delay and the tick before), then
 # ``gps_ticks`` rows for the GPS (its delay), where a row holds only the GPS fields and its
 # sampled flag (one ring for all would hold every reading of the GPS's 110 ms: 15 KB a vehicle,
-# where the IMU, baro and magnetometer of sitl and realistic need two rows). A last row is
-# ``take``'s scratch (its arrays, without an allocation per tick).
+# where the IMU, baro and magnetometer of sitl and realistic need two rows). The kernels index
+# rows and never slice them: a view costs two reference counts, paid per vehicle and tick.
 H_SAMPLED = W_COUNT
 H_VELOCITY = W_COUNT + 4
 H_WIDTH = W_COUNT + 7
+# a tick's plan (``tick_plan``): rows of the tick before, of this tick, of its GPS reading; then
+# the rows the arriving readings were taken into, and the sampled flags (IMU, BARO, MAG, GPS)
+PLAN_PREVIOUS, PLAN_ROW, PLAN_GPS_ROW, PLAN_FROM, PLAN_SAMPLED = 0, 1, 2, 3, 7
+WORK_SIZE = 19  # ``take``'s scratch: the state derivative (13), the GPS's position and velocity
 
 
 @kernel
@@ -93,95 +97,118 @@ def _clip(value: float, full_scale: float) -> float:
 
 
 @kernel
-def take(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
-         err: np.ndarray, previous: np.ndarray, tick_s: float, out: np.ndarray,
-         gps_out: np.ndarray, scratch: np.ndarray) -> None:
-    """The readings the sensors take at tick ``k`` of state ``x``: ``out`` (``H_WIDTH`` values:
-    a wire row, the sampled flags and the true velocity) the IMU's, barometer's and
-    magnetometer's, ``gps_out`` the GPS's (its fields and sampled flag; the rest untouched);
-    ``err`` is the tick's error row (``plant.sensors.errors``), ``previous`` the row taken at
-    the tick before; ``scratch`` holds at least 32 values."""
-    out[:] = 0.0
-    dx = scratch[0:13]
-    body_derivative(x, x[13:17], wind, p, dx)
-    if x[2] >= s[S_GROUND_Z] and dx[5] >= 0.0:
+def take(plan: tuple, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
+         err: np.ndarray, history: np.ndarray, work: np.ndarray) -> None:
+    """The readings the sensors take at the tick of ``plan`` (``tick_plan``) from state ``x``,
+    into one vehicle's ``history``: the IMU's, barometer's and magnetometer's into the plan's
+    row (wire fields, the sampled flags and the true velocity; the fields of a sensor not
+    sampled keep old values, which ``deliver`` never reads), the GPS's into its GPS row (its
+    fields and sampled flag); ``err`` is the tick's error row (``plant.sensors.errors``),
+    ``work`` a scratch of ``WORK_SIZE`` values."""
+    previous, row, gps_row = plan[PLAN_PREVIOUS], plan[PLAN_ROW], plan[PLAN_GPS_ROW]
+    body_derivative(x, x[13:17], wind, p, work)  # dx/dt into work[0:13]
+    if x[2] >= s[S_GROUND_Z] and work[5] >= 0.0:
         # on the ground, which holds the vehicle: at rest it feels no acceleration; if it hit
         # the ground during the tick, it feels the average of the impact that stopped it
         for i in range(3):
-            dx[3 + i] = (x[3 + i] - previous[H_VELOCITY + i]) / tick_s
+            work[3 + i] = (x[3 + i] - history[previous, H_VELOCITY + i]) / s[S_TICK]
     for i in range(3):
-        out[H_VELOCITY + i] = x[3 + i]
+        history[row, H_VELOCITY + i] = x[3 + i]
     w, qx, qy, qz = x[6], x[7], x[8], x[9]
     cols = ((1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy + w * qz), 2 * (qx * qz - w * qy)),
             (2 * (qx * qy - w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz + w * qx)),
             (2 * (qx * qz + w * qy), 2 * (qy * qz - w * qx), 1 - 2 * (qx * qx + qy * qy)))
     for j in range(4):
-        out[H_SAMPLED + j] = 1.0 if sampled(k, s[S_PER_TICK + j]) else 0.0
-    gps_out[H_SAMPLED + GPS] = out[H_SAMPLED + GPS]
-    # only what is sampled is computed: a reading not sampled is never delivered (``deliver``)
-    readings = scratch[13:26]
-    readings[:] = 0.0
-    a0, a1, a2 = dx[3], dx[4], dx[5] - p[P_G]
-    mag = out[H_SAMPLED + MAG] != 0.0
-    for i in range(3):  # R^T v = (col_i . v)
+        history[row, H_SAMPLED + j] = plan[PLAN_SAMPLED + j]
+    a0, a1, a2 = work[3], work[4], work[5] - p[P_G]
+    mag = history[row, H_SAMPLED + MAG] != 0.0
+    for i in range(3):  # R^T v = (col_i . v); saturated at the profile's range, then the wire's
         c = cols[i]
-        readings[i] = _clip(c[0] * a0 + c[1] * a1 + c[2] * a2 + err[E_ACCEL + i],
-                            s[S_ACCEL_RANGE])
-        readings[3 + i] = _clip(x[10 + i] + err[E_GYRO + i], s[S_GYRO_RANGE])
+        history[row, W_SENSOR + i] = wire_reading(i, _clip(
+            c[0] * a0 + c[1] * a1 + c[2] * a2 + err[E_ACCEL + i], s[S_ACCEL_RANGE]))
+        history[row, W_SENSOR + 3 + i] = wire_reading(3 + i, _clip(x[10 + i] + err[E_GYRO + i],
+                                                                    s[S_GYRO_RANGE]))
         if mag:
             field = c[0] * s[S_FIELD] + c[1] * s[S_FIELD + 1] + c[2] * s[S_FIELD + 2]
-            readings[6 + i] = _clip(field + err[E_MAG + i], s[S_MAG_RANGE])
-    if out[H_SAMPLED + BARO] != 0.0:
+            history[row, W_SENSOR + 6 + i] = wire_reading(6 + i, _clip(field + err[E_MAG + i],
+                                                                        s[S_MAG_RANGE]))
+    if history[row, H_SAMPLED + BARO] != 0.0:
         altitude = s[S_HOME_ALT] - x[2]
         pressure = isa_pressure_pa(min(max(altitude, -2000.0), 32000.0)) + err[E_BARO]
-        readings[9] = pressure / 100.0
-        readings[11] = (1.0 - (max(pressure, 1.0) / SEA_LEVEL_PA) ** (1.0 / 5.25588)) / 2.25577e-5
-        readings[12] = 15.0 - 6.5e-3 * altitude
-    sensor_to_wire(readings, IMU_FIELDS | MAG_FIELDS | BARO_FIELDS, out)
-    if out[H_SAMPLED + GPS] != 0.0:
-        pos, vel = scratch[26:29], scratch[29:32]
+        history[row, W_SENSOR + 9] = wire_reading(9, pressure / 100.0)
+        history[row, W_SENSOR + 10] = wire_reading(10, 0.0)
+        history[row, W_SENSOR + 11] = wire_reading(11, (
+            1.0 - (max(pressure, 1.0) / SEA_LEVEL_PA) ** (1.0 / 5.25588)) / 2.25577e-5)
+        history[row, W_SENSOR + 12] = wire_reading(12, 15.0 - 6.5e-3 * altitude)
+    history[gps_row, H_SAMPLED + GPS] = history[row, H_SAMPLED + GPS]
+    if history[gps_row, H_SAMPLED + GPS] != 0.0:
+        pos, vel = work[13:16], work[16:19]
         for i in range(3):
             pos[i] = x[i] + err[E_GPS_POS + i]
             vel[i] = x[3 + i] + err[E_GPS_VEL + i]
         gps_to_wire(pos, vel, s[S_HOME_LAT], s[S_HOME_LON], s[S_HOME_ALT], s[S_EPH], s[S_EPV],
-                    int(s[S_FIX]), int(s[S_SATS]), gps_out)
-        gps_out[W_GPS_NEW] = 0.0  # set on delivery
+                    int(s[S_FIX]), int(s[S_SATS]), history[gps_row])
+        history[gps_row, W_GPS_NEW] = 0.0  # set on delivery
 
 
 @kernel
-def deliver(k: int, s: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray) -> None:
-    """The wire row that arrives at tick ``k`` from the history ring of taken readings.
+def deliver(plan: tuple, history: np.ndarray, fresh: bool, out: np.ndarray) -> None:
+    """The wire row that arrives at the tick of ``plan`` (``tick_plan``) from one vehicle's
+    history of taken readings.
 
     ``out`` persists between ticks: a sensor with no new reading keeps its last one. With
     ``fresh`` the row's "new" marks (``fields_updated`` bits, ``W_GPS_NEW``) start clear; without
     (the pre-roll) they accumulate, so the first row marks everything that arrived before it.
     """
-    n = fast_ticks(s)
     fields = int(out[W_FIELDS]) if not fresh else 0
     if fresh:
         out[W_GPS_NEW] = 0.0
     for sensor, first, count, bits in ((IMU, 0, 6, IMU_FIELDS), (MAG, 6, 3, MAG_FIELDS),
                                        (BARO, 9, 4, BARO_FIELDS)):
-        taken = history[(k - int(s[S_DELAY + sensor])) % n]
-        if taken[H_SAMPLED + sensor] != 0.0:
-            for j in range(count):
-                out[W_SENSOR + first + j] = taken[W_SENSOR + first + j]
+        r = plan[PLAN_FROM + sensor]
+        if history[r, H_SAMPLED + sensor] != 0.0:
+            for j in range(W_SENSOR + first, W_SENSOR + first + count):
+                out[j] = history[r, j]
             fields |= bits
     out[W_FIELDS] = fields
-    taken = history[n + (k - int(s[S_DELAY + GPS])) % gps_ticks(s)]
-    if taken[H_SAMPLED + GPS] != 0.0:
-        out[W_GPS_FIX:W_COUNT] = taken[W_GPS_FIX:W_COUNT]
+    r = plan[PLAN_FROM + GPS]
+    if history[r, H_SAMPLED + GPS] != 0.0:
+        for j in range(W_GPS_FIX, W_COUNT):
+            out[j] = history[r, j]
         out[W_GPS_NEW] = 1.0
 
 
 @kernel
+def tick_plan(k: int, s: np.ndarray) -> tuple:
+    """What tick ``k`` does in a history, the same for every vehicle (``PLAN_*``): the rows of
+    the tick before and of this tick's readings (fast ring, GPS ring), the row each sensor's
+    arriving reading was taken into (in the order IMU, BARO, MAG, GPS) and whether each
+    samples (1) or not (0). A batch computes it once a tick: its ring indices are integer
+    divisions, dearer than the rest of a vehicle's sensing."""
+    n, n_gps = fast_ticks(s), gps_ticks(s)
+    return ((k - 1) % n, k % n, n + k % n_gps,
+            (k - int(s[S_DELAY + IMU])) % n, (k - int(s[S_DELAY + BARO])) % n,
+            (k - int(s[S_DELAY + MAG])) % n, n + (k - int(s[S_DELAY + GPS])) % n_gps,
+            int(sampled(k, s[S_PER_TICK + IMU])), int(sampled(k, s[S_PER_TICK + BARO])),
+            int(sampled(k, s[S_PER_TICK + MAG])), int(sampled(k, s[S_PER_TICK + GPS])))
+
+
+@kernel
+def sense(plan: tuple, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
+          err: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray,
+          work: np.ndarray) -> None:
+    """One tick of one vehicle's suite: take the readings of the tick of ``plan``, deliver what
+    arrives into ``out`` (``work``: ``WORK_SIZE`` values of scratch)."""
+    take(plan, x, wind, p, s, err, history, work)
+    deliver(plan, history, fresh, out)
+
+
+@kernel
 def sense_tick(k: int, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
-               err: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray) -> None:
-    """One tick of one vehicle's suite: take the readings of tick ``k``, deliver what arrives."""
-    n = fast_ticks(s)
-    take(k, x, wind, p, s, err, history[(k - 1) % n], s[S_TICK], history[k % n],
-         history[n + k % gps_ticks(s)], history[history.shape[0] - 1])
-    deliver(k, s, history, fresh, out)
+               err: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray,
+               work: np.ndarray) -> None:
+    """``sense`` at tick ``k``."""
+    sense(tick_plan(k, s), x, wind, p, s, err, history, fresh, out, work)
 
 
 def pack_suite(profile: SensorProfile, home: Home, tick_s: float,
@@ -223,8 +250,8 @@ def gps_ticks(s: np.ndarray) -> int:
 
 
 def history_ticks(s: np.ndarray) -> int:
-    """Rows of a vehicle's history: the two rings and the scratch row (see ``H_SAMPLED``)."""
-    return fast_ticks(s) + gps_ticks(s) + 1
+    """Rows of a vehicle's history: the two rings (see ``H_SAMPLED``)."""
+    return fast_ticks(s) + gps_ticks(s)
 
 
 class SensorSuite:
@@ -238,10 +265,12 @@ class SensorSuite:
         self.errors = SensorErrors(profile, tick_s, seed)
         self.history = np.zeros((history_ticks(self.packed), H_WIDTH))
         self.out = np.zeros(W_COUNT)
+        self.work = np.zeros(WORK_SIZE)
         self.preroll = preroll_ticks(self.packed)
         calm = np.zeros(6)
         for k, err in zip(range(-self.preroll, 0), self.errors.next(self.preroll)):
-            sense_tick(k, x0, calm, self.params, self.packed, err, self.history, False, self.out)
+            sense_tick(k, x0, calm, self.params, self.packed, err, self.history, False, self.out,
+                       self.work)
         self.tick = 0
 
     def row(self, k: int, x: np.ndarray, wind: np.ndarray) -> np.ndarray:
@@ -252,6 +281,6 @@ class SensorSuite:
         if k % ERROR_BLOCK == 0:  # one draw per block: a draw costs microseconds to call
             self._errors = self.errors.next(ERROR_BLOCK)
         sense_tick(k, x, wind, self.params, self.packed, self._errors[k % ERROR_BLOCK],
-                   self.history, k > 0, self.out)
+                   self.history, k > 0, self.out, self.work)
         self.tick += 1
         return self.out.copy()

@@ -25,7 +25,7 @@ from autopilot.control.controllers import control_batch
 from autopilot.control.flight_controller import FlightController, outer_runs
 from autopilot.control.layout import O_COUNT, O_PITCH_SP, O_ROLL_SP, R_EUL
 from autopilot.estimation.ekf import new_memory
-from autopilot.estimation.layout import I_COUNT, ST_COUNT
+from autopilot.estimation.layout import I_COUNT
 from autopilot.failures import F_COUNT, N_SLOTS, apply_motor_failures, schedule_failures
 from autopilot.sensing import sense_and_estimate
 from link.hil import VALID, sendable_state
@@ -34,7 +34,8 @@ from link.jit import kernel
 from plant.airframe import pack
 from plant.integrator import step_batch
 from plant.sensors.errors import SensorErrors
-from plant.sensors.suite import H_WIDTH, history_ticks, pack_suite, preroll_ticks, sense_tick
+from plant.sensors.suite import (H_WIDTH, WORK_SIZE, history_ticks, pack_suite, preroll_ticks,
+                                 sense, sense_tick, tick_plan)
 from plant.sitl import DIVERGED
 from tuning.flights.link_schedule import LinkSchedule, link_schedule
 from tuning.flights.log import FlightLog
@@ -62,7 +63,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
          command_log: np.ndarray, rotor_log: np.ndarray, sensing: bool, tick_us: int,
          suite: np.ndarray, errors: np.ndarray, history: np.ndarray, wire: np.ndarray,
          wire_ring: np.ndarray, origin: np.ndarray, ekf_params: np.ndarray,
-         ekf_memory: np.ndarray, ekf_status: np.ndarray, estimate_log: np.ndarray,
+         ekf_memory: np.ndarray, ekf_status: np.ndarray | None, estimate_log: np.ndarray,
          failures: np.ndarray, failure_state: np.ndarray) -> None:
     """The tick loop, compiled: the same control and physics kernels as the processes use.
 
@@ -78,6 +79,8 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     samples the link delays; a computed tick turns its sample's row into the filter's inputs
     (the autopilot's clock ``k * tick_us``, its ``origin``), applies the injected sensor failures
     and runs ``ekf_tick``; the controller flies the estimate (logged in ``estimate_log``).
+    ``ekf_status`` None: this loop reads no filter status, so the filter writes none. Per tick,
+    what is the same for every vehicle is done once (the sensors' ``tick_plan``, the error row).
     """
     n_vehicles = x.shape[0]
     n_ring = answers.shape[0]
@@ -92,6 +95,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     inputs = np.zeros((n_vehicles, I_COUNT))
     estimate = np.zeros((n_vehicles, 13))
     calm = np.zeros(6)
+    work = np.zeros(WORK_SIZE)
     for k in range(reference.shape[0]):
         if check_every > 0:
             for v in range(n_vehicles):
@@ -102,10 +106,11 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
         rotor_log[k] = x[:, 13:17]
         if sensing:  # the sensors read every tick, whatever the link does with the datagram
             last_wind = calm if k == 0 else wind[k * substeps - 1]
+            err, plan, w = errors[k], tick_plan(k, suite), k % n_wire
             for v in range(n_vehicles):
-                sense_tick(k, x[v], last_wind, params, suite, errors[k], history[v], k > 0,
-                           wire[v])
-                wire_ring[k % n_wire, v] = wire[v]
+                sense(plan, x[v], last_wind, params, suite, err, history[v], k > 0, wire[v], work)
+                for j in range(W_COUNT):
+                    wire_ring[w, v, j] = wire[v, j]
         s = sample_tick[k]
         if s >= 0:
             if sensing:
@@ -205,10 +210,11 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1, gain_matrix: np.ndarray | 
         wire = np.zeros((n_vehicles, W_COUNT))
         calm = np.zeros(6)
         params = pack(setup.airframe)
+        work = np.zeros(WORK_SIZE)
         for k in range(-preroll, 0):  # the sensors ran before the flight, on the start state
             for v in range(n_vehicles):
                 sense_tick(k, x[v], calm, params, suite, errors[preroll + k], history[v], False,
-                           wire[v])
+                           wire[v], work)
         errors = errors[preroll:]
     else:
         suite, errors = np.zeros(0), np.zeros((1, 16))
@@ -225,7 +231,7 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1, gain_matrix: np.ndarray | 
          DIVERGENCE_CHECK_TICKS if end_diverged else 0, ended_at, odometry,
          attitude_ref, u, command, rotor_speed, sensing, tick_us, suite, errors, history, wire,
          wire_ring, np.array([o.lat_deg, o.lon_deg, o.alt_m]), setup.ekf_parameters(),
-         new_memory(n_vehicles), np.zeros((n_vehicles, ST_COUNT)), estimate_log,
+         new_memory(n_vehicles), None, estimate_log,
          setup.failure_table(), failure_state)
     wall_s = time.perf_counter() - began
     first = schedule.first_answer_tick
