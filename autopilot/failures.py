@@ -27,7 +27,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.estimation.layout import (I_ACCEL, I_BARO_ALT_M, I_BARO_NEW, I_GPS_NEW, I_GPS_POS,
                                          I_GPS_VEL, I_GYRO, I_MAG, I_MAG_NEW)
-from link.jit import kernel
+from link.jit import inlined_kernel, kernel
 
 (SLOT_GYRO, SLOT_ACCEL, SLOT_MAG, SLOT_BARO, SLOT_GPS, SLOT_MOTOR1, SLOT_MOTOR2, SLOT_MOTOR3,
  SLOT_MOTOR4, N_SLOTS) = range(10)
@@ -93,7 +93,7 @@ def _hold(state: np.ndarray, slot: int, row: np.ndarray, first: int, n: int) -> 
         row[first + j] = state[slot, F_VALUES + j]
 
 
-@kernel
+@inlined_kernel
 def apply_sensor_failures(state: np.ndarray, row: np.ndarray) -> None:
     """Edit one vehicle's estimator input row (``I_*``) as the failing sensors would give it."""
     for slot, first, n in ((SLOT_GYRO, I_GYRO, 3), (SLOT_ACCEL, I_ACCEL, 3)):
@@ -197,7 +197,7 @@ def failure_table(failures: tuple[ScheduledFailure, ...], tick_s: float) -> np.n
     return np.array(rows, dtype=np.int64).reshape(-1, 4)
 
 
-@kernel
+@inlined_kernel
 def schedule_failures(tick: int, table: np.ndarray, state: np.ndarray) -> None:
     """Start and end the scheduled failures for control tick ``tick``: a slot fails as its row
     says from the row's first tick until the tick it ends at (whichever ticks the autopilot

@@ -10,6 +10,12 @@ checks only the source file of the kernel it loads, so a kernel that inlines one
 module (the in-process flight inlines the control laws) would otherwise keep the old compiled
 copy after that module changed: a checkout updated in place would fly stale laws. A new digest
 compiles everything once (about a minute on two cores).
+
+``inlined_kernel`` is for a small step called per vehicle and tick: numba inlines it into its
+caller before compiling, because a compiled call takes a reference on each array argument and
+drops it on return (two atomic counts per argument, which LLVM keeps), and for such a step that
+costs more than its work (the sensor suite's per-vehicle tick and the filter's input stage:
+12 % of a 100-vehicle batch flight on the filter, measured with ``bench/estimation.py``).
 """
 
 from __future__ import annotations
@@ -62,3 +68,4 @@ def compile_lock(part: str) -> Iterator[None]:
 
 config.CACHE_DIR = str(cache_dir())  # before any kernel is decorated: each takes it then
 kernel = njit(cache=True, error_model="numpy")
+inlined_kernel = njit(cache=True, error_model="numpy", inline="always")  # see the docstring

@@ -19,13 +19,13 @@ from autopilot.estimation.layout import (I_ACCEL, I_BARO_ALT_M, I_BARO_NEW, I_CO
                                          I_GPS_VEL, I_GYRO, I_MAG, I_MAG_NEW, I_TIME_S)
 from link.hil_sensors import (MAG_FIELDS, W_FIELDS, W_GPS_EPH_CM, W_GPS_EPV_CM,
                               W_GPS_FIX, W_GPS_NEW, W_SENSOR, gps_from_wire)
-from link.jit import kernel
+from link.jit import inlined_kernel
 
 ABS_PRESSURE = 1 << 9  # HIL_SENSOR_UPDATED_ABS_PRESSURE
 FIX_3D = 3
 
 
-@kernel
+@inlined_kernel
 def inputs_from_wire(time_s: float, row: np.ndarray, origin: np.ndarray, out: np.ndarray) -> None:
     """Write the ``I_*`` row of a tick at autopilot time ``time_s`` (s) from wire row ``row``;
     ``origin`` is the autopilot's local frame origin (latitude deg, longitude deg, m AMSL)."""

@@ -45,7 +45,7 @@ import numpy as np
 from link.geo import Home
 from link.hil_sensors import (BARO_FIELDS, IMU_FIELDS, MAG_FIELDS, W_COUNT, W_FIELDS,
                               W_GPS_FIX, W_GPS_NEW, W_SENSOR, gps_to_wire, wire_reading)
-from link.jit import kernel
+from link.jit import inlined_kernel, kernel
 from plant.airframe import P_G, Airframe, pack
 from plant.rigid_body import body_derivative
 from plant.sensors.earth_field import earth_field_ned_gauss
@@ -96,7 +96,7 @@ def _clip(value: float, full_scale: float) -> float:
     return value if full_scale <= 0.0 else min(full_scale, max(-full_scale, value))
 
 
-@kernel
+@inlined_kernel
 def take(plan: tuple, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
          err: np.ndarray, history: np.ndarray, work: np.ndarray) -> None:
     """The readings the sensors take at the tick of ``plan`` (``tick_plan``) from state ``x``,
@@ -151,7 +151,7 @@ def take(plan: tuple, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndar
         history[gps_row, W_GPS_NEW] = 0.0  # set on delivery
 
 
-@kernel
+@inlined_kernel
 def deliver(plan: tuple, history: np.ndarray, fresh: bool, out: np.ndarray) -> None:
     """The wire row that arrives at the tick of ``plan`` (``tick_plan``) from one vehicle's
     history of taken readings.
@@ -193,7 +193,7 @@ def tick_plan(k: int, s: np.ndarray) -> tuple:
             int(sampled(k, s[S_PER_TICK + MAG])), int(sampled(k, s[S_PER_TICK + GPS])))
 
 
-@kernel
+@inlined_kernel
 def sense(plan: tuple, x: np.ndarray, wind: np.ndarray, p: np.ndarray, s: np.ndarray,
           err: np.ndarray, history: np.ndarray, fresh: bool, out: np.ndarray,
           work: np.ndarray) -> None:
