@@ -148,8 +148,10 @@ class AutopilotProcess:
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
-        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "plant_lost": False, "invalid_odometry": 0,
-                      "invalid_sensor": 0, "invalid_gps": 0}
+        # compute_s: per tick, from the datagram's arrival to the answer's send (wall s)
+        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "compute_s": [],
+                      "plant_lost": False, "invalid_odometry": 0, "invalid_sensor": 0,
+                      "invalid_gps": 0}
         self.invalid_reported = False
         self.warmed = False
         self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
@@ -173,6 +175,7 @@ class AutopilotProcess:
             apply_motor_failures(self.failures[0], command)
         packet = self.plant.hot.actuator_packet(stamp, command, self.commander.armed, lockstep=True)
         self.plant.send_bytes(packet)
+        self.stats["compute_s"].append(time.monotonic() - now)
         if self.stats["ticks"]:
             self.stats["periods_s"].append(now - self.last_tick_wall)
         self.last_tick_wall = now

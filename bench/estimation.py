@@ -30,10 +30,12 @@ estimate, and what the filter costs.
    truth.
 3. Cost: the in-process helix-esc on the truth and on the filter (real-time factors and their
    ratio), a forked lockstep pair's wall time per tick on both (its round trip swings by tens
-   of us from run to run on a shared host, more than the filter costs: so also the parts of a
-   tick that differ, each timed alone: the autopilot's decode and filter, the plant's
-   sensors), and the batch throughput of 100 vehicles on both (in interleaved pairs of runs, the
-   ratio of each pair: a shared host's throughput swings by a third from run to run).
+   of us from run to run on a shared host, more than the filter costs: so also the autopilot's
+   compute per tick, from a datagram's arrival to its answer, which leaves out the sockets'
+   wake-ups, and the parts of a tick that differ, each timed alone in warm and in cold caches:
+   the autopilot's decode and filter, the plant's sensors), and the batch throughput of 100
+   vehicles on both (in interleaved pairs of runs, the ratio of each pair: a shared host's
+   throughput swings by a third from run to run).
 """
 
 from __future__ import annotations
@@ -190,6 +192,18 @@ def _per_call_us(call, n: int = 2000) -> float:
     return best
 
 
+def _per_call_cold_us(call, n: int = 400) -> float:
+    """The median time of ``call(k)`` with the caches evicted before each call (8 MB written
+    through them, as a lockstep tick's socket calls and the other process's work do), us."""
+    junk, times = np.ones(1 << 20), []
+    for k in range(n):
+        junk += 1.0
+        began = time.perf_counter()
+        call(k)
+        times.append(time.perf_counter() - began)
+    return float(np.median(times)) * 1e6
+
+
 def tick_parts(truth: FlightSetup, filt: FlightSetup) -> None:
     """What a lockstep tick does differently on the filter, each part timed alone on a hover's
     readings (the rest of the tick, the controller and the physics, is the same code)."""
@@ -216,9 +230,20 @@ def tick_parts(truth: FlightSetup, filt: FlightSetup) -> None:
     odometry = _per_call_us(lambda k: hot.odometry(datagrams[k]))
     sensor_row = _per_call_us(lambda k: hot.sensor_row(datagrams[k], wire))
     tail = rows["sitl"][4000:]
+    step = [4000]
+
+    def estimate_next(_k: int) -> None:
+        k = step[0]
+        sense_and_estimate(k, k * 0.002, rows["sitl"][k % 6000][None], origin, table, failures,
+                           inputs, params, memory, estimate, status)
+        step[0] = k + 1 if k + 1 < 6000 else 4000
+
     filter_us = _per_call_us(lambda k: sense_and_estimate(
         4000 + k, (4000 + k) * 0.002, tail[k][None], origin, table, failures, inputs, params,
         memory, estimate, status))
+    cold = {"odometry": _per_call_cold_us(lambda k: hot.odometry(datagrams[k])),
+            "sensor_row": _per_call_cold_us(lambda k: hot.sensor_row(datagrams[k], wire)),
+            "filter": _per_call_cold_us(estimate_next)}
     endpoint.close()
     suites = {}
     for name, setup in (("ideal", truth), ("sitl", filt)):
@@ -232,7 +257,12 @@ def tick_parts(truth: FlightSetup, filt: FlightSetup) -> None:
           f"({suites['sitl'] - suites['ideal']:+.1f}); HIL_GPS (8 Hz) adds its pymavlink "
           f"encode and decode on one tick in 62")
     print(f"  so a lockstep tick on the filter costs "
-          f"{ekf_side - odometry + suites['sitl'] - suites['ideal']:+.1f} us of computing")
+          f"{ekf_side - odometry + suites['sitl'] - suites['ideal']:+.1f} us of computing in warm "
+          f"caches; in a process each tick starts with cold ones (socket calls, the other "
+          f"process), timed so (median, caches evicted before each call): ODOMETRY decode "
+          f"{cold['odometry']:.1f} us; HIL_SENSOR decode {cold['sensor_row']:.1f} and "
+          f"sense_and_estimate {cold['filter']:.1f} us "
+          f"({cold['sensor_row'] + cold['filter'] - cold['odometry']:+.1f})")
 
 
 def cost() -> None:
@@ -252,16 +282,23 @@ def cost() -> None:
           f"{d / walls['ekf']:.0f}x real time (ekf / truth wall {walls['ekf'] / walls['truth']:.2f})")
     short = dataclasses.replace(truth.scenario, duration_s=10.0)
     per_tick = {"truth": [], "ekf": []}
-    for _ in range(11):  # interleaved pairs: the host's noise is tens of us, so per-pair deltas
+    compute = {"truth": [], "ekf": []}
+    for _ in range(21):  # interleaved pairs: the host's noise is tens of us, so per-pair deltas
         for name, setup in (("truth", truth), ("ekf", filt)):
             stats = fly_over_link(dataclasses.replace(setup, scenario=short), fork=True)[1]
             per_tick[name].append(stats["round_trip_p50_s"] * 1e6)
+            compute[name].append(stats["autopilot_compute_p50_s"] * 1e6)
     deltas = np.array(per_tick["ekf"]) - np.array(per_tick["truth"])
-    print(f"  lockstep pair (forked), round trip per tick p50 over 11 interleaved pairs: truth "
+    compute_deltas = np.array(compute["ekf"]) - np.array(compute["truth"])
+    print(f"  lockstep pair (forked), round trip per tick p50 over 21 interleaved pairs: truth "
           f"median {np.median(per_tick['truth']):.0f} us (best {min(per_tick['truth']):.0f}), "
           f"ekf median {np.median(per_tick['ekf']):.0f} us (best {min(per_tick['ekf']):.0f}); "
           f"ekf - truth per pair: median {np.median(deltas):+.0f} us, quartiles "
-          f"{np.percentile(deltas, 25):+.0f} / {np.percentile(deltas, 75):+.0f} us")
+          f"{np.percentile(deltas, 25):+.0f} / {np.percentile(deltas, 75):+.0f} us; of it the "
+          f"autopilot's compute (datagram in to answer out, p50): truth "
+          f"{np.median(compute['truth']):.0f} us, ekf {np.median(compute['ekf']):.0f} us, per "
+          f"pair {np.median(compute_deltas):+.1f} us (quartiles "
+          f"{np.percentile(compute_deltas, 25):+.1f} / {np.percentile(compute_deltas, 75):+.1f})")
     tick_parts(truth, filt)
     matrix = np.tile(pack_gains(truth.gains), (100, 1))
     rates = {"truth": [], "ekf": []}

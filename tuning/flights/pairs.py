@@ -152,7 +152,9 @@ def link_statistics(plant: dict, ap: dict, realtime: bool, ticks: int) -> dict:
 
     ``loop_latency_*``: simulated time from a sensor sample to the moment the actuator answer
     computed from it takes effect in the plant; ``round_trip_*``: wall time per tick of the
-    plant (lockstep: send, autopilot, answer); ``period_*``/``jitter_*``: the autopilot loop
+    plant (lockstep: send, autopilot, answer); ``autopilot_compute_*``: wall time from a
+    sensor datagram's arrival at the autopilot to its answer's send (the autopilot's share of a
+    round trip, without the sockets' wake-ups); ``period_*``/``jitter_*``: the autopilot loop
     on the wall clock (real time).
     """
     out = {"mode": "realtime" if realtime else "lockstep", "ticks": ticks,
@@ -165,6 +167,7 @@ def link_statistics(plant: dict, ap: dict, realtime: bool, ticks: int) -> dict:
            "latency_samples": int(plant["stats_loop_latency_s"].size)}
     out.update(_percentiles(plant["stats_loop_latency_s"], "loop_latency"))
     out.update(_percentiles(plant["stats_round_trip_s"], "round_trip"))
+    out.update(_percentiles(ap["stats_compute_s"], "autopilot_compute"))
     if realtime:
         periods = ap["stats_periods_s"]
         if periods.size:
