@@ -183,8 +183,8 @@ def tick_plan(k: int, s: np.ndarray) -> tuple:
     """What tick ``k`` does in a history, the same for every vehicle (``PLAN_*``): the rows of
     the tick before and of this tick's readings (fast ring, GPS ring), the row each sensor's
     arriving reading was taken into (in the order IMU, BARO, MAG, GPS) and whether each
-    samples (1) or not (0). A batch computes it once a tick: its ring indices are integer
-    divisions, dearer than the rest of a vehicle's sensing."""
+    samples (1) or not (0). A batch computes it once a tick for all its vehicles (the ring
+    indices are integer divisions)."""
     n, n_gps = fast_ticks(s), gps_ticks(s)
     return ((k - 1) % n, k % n, n + k % n_gps,
             (k - int(s[S_DELAY + IMU])) % n, (k - int(s[S_DELAY + BARO])) % n,
