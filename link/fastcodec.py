@@ -347,10 +347,9 @@ def decode_actuators(buf: np.ndarray, start: int, crc_extra: int, payload_size: 
 class HotPath:
     """The lockstep messages through the compiled kernels, sharing an endpoint's sequence."""
 
-    SENSOR_TAIL = np.frombuffer(struct.pack("<IB", 0x1BFF, 0), np.uint8).copy()
-
     def __init__(self, mav) -> None:
         self.mav = mav
+        self.sensor_tails: dict[int, np.ndarray] = {}  # HIL_SENSOR's tail by fields_updated
         self.buf = np.zeros(512, np.uint8)
         self.head = np.zeros(2, np.uint64)
         self.sensor_floats = np.zeros(13)
@@ -395,9 +394,10 @@ class HotPath:
         mav = self.mav
         self.head[0] = time_usec
         saturate_sensor(sensor13, self.sensor_floats)  # a sensor reports its full scale at most
-        tail = self.SENSOR_TAIL
-        if fields_updated != 0x1BFF:
+        tail = self.sensor_tails.get(fields_updated)
+        if tail is None:  # a few combinations of sensors: each packed once (1 us a tick)
             tail = np.frombuffer(struct.pack("<IB", fields_updated, 0), np.uint8).copy()
+            self.sensor_tails[fields_updated] = tail
         end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent, _SENSOR.id,
                           _SENSOR.crc_extra, self.head[:1], self.sensor_floats, tail)
         f = self.odometry_floats
