@@ -48,6 +48,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 from pathlib import Path
 from typing import Sequence
 
@@ -70,6 +71,7 @@ from link.mavlink import UdpEndpoint, mavlink
 
 ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
+STATS_TICKS = 100_000  # per-tick statistics kept: 200 s at 500 Hz, every scenario flight whole
 
 
 class ReferenceCommander:
@@ -148,8 +150,10 @@ class AutopilotProcess:
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
-        # compute_s: per tick, from the datagram's arrival to the answer's send (wall s)
-        self.stats = {"ticks": 0, "repeats": 0, "periods_s": [], "compute_s": [],
+        # per tick, of the latest STATS_TICKS (a ground-station session runs for hours): the
+        # wall period, and the compute from the datagram's arrival to the answer's send (s)
+        self.stats = {"ticks": 0, "repeats": 0, "periods_s": deque(maxlen=STATS_TICKS),
+                      "compute_s": deque(maxlen=STATS_TICKS),
                       "plant_lost": False, "invalid_odometry": 0, "invalid_sensor": 0,
                       "invalid_gps": 0}
         self.invalid_reported = False
