@@ -364,19 +364,33 @@ def test_plot_draws_path_and_attitude_with_units(tmp_path):
             if label:  # time panels sharing the bottom one's x axis have no x label of their own
                 assert re.search(r"\[(m|deg|s)\]$", label), f"no unit in axis label {label!r}"
                 labels.append(label)
-    assert "time since the first record [s]" in labels
+    assert "vehicle time (time_boot_ms) since its first message [s]" in labels
     assert {"roll [deg]", "pitch [deg]", "yaw [deg]", "height = -z [m]", "x (north) [m]",
             "y (east) [m]"} <= set(labels)
     assert "synthetic.tlog" in fig._suptitle.get_text() and " s" in fig._suptitle.get_text()
     s = tlog_series(path)
     assert s.position_source == "LOCAL_POSITION_NED" and len(s.t_pos_s) == 40
-    assert s.duration_s == pytest.approx(80 * 0.02)
+    assert s.duration_s == pytest.approx(39 * 0.02)  # the vehicle's clock: 40 steps of 20 ms
+    assert s.wall_s == pytest.approx(80 * 0.02)  # 81 records 20 ms apart
     assert np.degrees(s.rpy_rad[-1, 2]) == pytest.approx(np.degrees(0.3 * 2 * math.pi * 39 / 40), abs=1e-3)
 
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 0, stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert str(png) in stdout
+
+
+def test_plot_draws_a_faster_than_real_time_flight_on_the_vehicle_clock(tmp_path):
+    # recorded at --speed 3: each 20 ms step of the vehicle's clock took 6.67 ms of wall clock
+    from tuning.analysis.log_plots import tlog_series
+    path = tmp_path / "speed3.tlog"
+    step_us = round(20_000 / 3 / 2)  # two messages a step
+    write_tlog(path, encode(vehicle_messages(30)), step_us=step_us)
+    s = tlog_series(path)
+    assert s.t_pos_s == pytest.approx(np.arange(30) * 0.02)
+    assert s.t_att_s == pytest.approx(np.arange(30) * 0.02)
+    assert s.duration_s == pytest.approx(29 * 0.02)
+    assert s.wall_s == pytest.approx(60 * step_us * 1e-6)  # a heartbeat, then 60 records
 
 
 def test_plot_falls_back_to_global_position(tmp_path):

@@ -7,8 +7,11 @@
   ``GLOBAL_POSITION_INT``, converted to local NED around the first fix with :mod:`link.geo`;
 * height = -z over time, and roll, pitch and yaw (degrees, yaw unwrapped) from ``ATTITUDE``.
 
-Time is the tlog's receive stamp in seconds from the log's first record. When several systems
-are in the log, the first one that sent a position is drawn. As in :mod:`tuning.analysis.plots`, each
+Time is the vehicle's own clock: the messages' ``time_boot_ms``, in seconds from the drawn
+system's first position or attitude message. The tlog's record stamps are the receiver's wall
+clock, so a flight flown at ``quadsitl sitl --speed 3`` would plot three times too short against
+them; they give only the wall span in the title. When several systems are in the log, the first
+one that sent a position is drawn. As in :mod:`tuning.analysis.plots`, each
 figure is a :class:`matplotlib.figure.Figure` on its own Agg canvas (no pyplot).
 """
 
@@ -39,7 +42,8 @@ class NoPositionError(ValueError):
 
 @dataclass
 class TlogSeries:
-    """Time series extracted from a tlog, times in s from the first record, NED metres, radians."""
+    """Time series extracted from a tlog, times in s of the vehicle's clock from its first
+    drawn message (``time_boot_ms``), NED metres, radians; ``wall_s`` the log's record span."""
 
     path: Path
     duration_s: float
@@ -51,6 +55,7 @@ class TlogSeries:
     rpy_rad: np.ndarray  # (m, 3) roll, pitch, yaw (yaw unwrapped)
     counts: Counter = field(default_factory=Counter)
     home: Home | None = None  # the first fix, when positions came from GLOBAL_POSITION_INT
+    wall_s: float = 0.0
 
     @property
     def systems(self) -> set[int]:
@@ -75,7 +80,7 @@ def tlog_series(path: str | os.PathLike) -> TlogSeries:
     source, system = "LOCAL_POSITION_NED", first_system("LOCAL_POSITION_NED")
     home = None
     if system is not None:
-        rows = [(t, m.x, m.y, m.z) for t, m in records
+        rows = [(m.time_boot_ms, m.x, m.y, m.z) for _, m in records
                 if m.get_type() == source and m.get_srcSystem() == system]
     else:
         source = "GLOBAL_POSITION_INT"
@@ -88,18 +93,21 @@ def tlog_series(path: str | os.PathLike) -> TlogSeries:
         system = fixes[0][1].get_srcSystem()
         first = fixes[0][1]
         home = Home(first.lat * 1e-7, first.lon * 1e-7, first.alt * 1e-3)
-        rows = [(t, *geodetic_to_ned(m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3, home))
-                for t, m in fixes if m.get_srcSystem() == system]
+        rows = [(m.time_boot_ms, *geodetic_to_ned(m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3, home))
+                for _, m in fixes if m.get_srcSystem() == system]
     pos = np.array(rows, dtype=float).reshape(-1, 4)
-    att = np.array([(t, m.roll, m.pitch, m.yaw) for t, m in records
+    att = np.array([(m.time_boot_ms, m.roll, m.pitch, m.yaw) for _, m in records
                     if m.get_type() == "ATTITUDE" and m.get_srcSystem() == system],
                    dtype=float).reshape(-1, 4)
     if len(att):
         att[:, 3] = np.unwrap(att[:, 3])
+    stamps_ms = np.concatenate([pos[:, 0], att[:, 0]])
+    first_ms = stamps_ms.min()
     return TlogSeries(
-        path=path, duration_s=(records[-1][0] - t0) * 1e-6, position_source=source,
-        system_id=system, t_pos_s=(pos[:, 0] - t0) * 1e-6, ned_m=pos[:, 1:],
-        t_att_s=(att[:, 0] - t0) * 1e-6, rpy_rad=att[:, 1:], counts=counts, home=home)
+        path=path, duration_s=(stamps_ms.max() - first_ms) * 1e-3, position_source=source,
+        system_id=system, t_pos_s=(pos[:, 0] - first_ms) * 1e-3, ned_m=pos[:, 1:],
+        t_att_s=(att[:, 0] - first_ms) * 1e-3, rpy_rad=att[:, 1:], counts=counts, home=home,
+        wall_s=(records[-1][0] - t0) * 1e-6)
 
 
 def _equal_3d(ax3, pts: np.ndarray) -> None:
@@ -152,12 +160,13 @@ def tlog_figure(path: str | os.PathLike) -> Figure:
         ax.grid(True, alpha=0.3)
     for ax in ax_att[:3]:
         ax.tick_params(labelbottom=False)
-    ax_att[3].set_xlabel("time since the first record [s]")
+    ax_att[3].set_xlabel("vehicle time (time_boot_ms) since its first message [s]")
     ax_att[0].set_xlim(0.0, s.duration_s if s.duration_s > 0 else 1.0)
 
     others = s.systems - {s.system_id}
     note = f"; other systems in the log: {sorted(others)}" if others else ""
-    fig.suptitle(f"{s.path.name}: {s.duration_s:.1f} s, system {s.system_id}", fontsize=13)
+    fig.suptitle(f"{s.path.name}: {s.duration_s:.1f} s of vehicle time ({s.wall_s:.1f} s of "
+                 f"wall-clock record), system {s.system_id}", fontsize=13)
     n_att = len(s.t_att_s)
     fig.supxlabel(f"{len(s.t_pos_s)} {s.position_source} and {n_att} ATTITUDE messages"
                   + (f", local frame around the first fix {s.home.lat_deg:.7f}, "
