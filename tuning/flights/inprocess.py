@@ -63,7 +63,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
          command_log: np.ndarray, rotor_log: np.ndarray, sensing: bool, tick_us: int,
          suite: np.ndarray, errors: np.ndarray, history: np.ndarray, wire: np.ndarray,
          wire_ring: np.ndarray, origin: np.ndarray, ekf_params: np.ndarray,
-         ekf_memory: np.ndarray, ekf_status: np.ndarray | None, estimate_log: np.ndarray,
+         ekf_memory: np.ndarray, estimate_log: np.ndarray,
          failures: np.ndarray, failure_state: np.ndarray) -> None:
     """The tick loop, compiled: the same control and physics kernels as the processes use.
 
@@ -74,12 +74,12 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
     every tick), or diverged (checked every ``check_every``-th).
 
     With ``sensing`` the autopilot flies its filter, as the ``ekf`` autopilot process does: each
-    tick the plant's sensor suite (``plant.sensors.suite.sense_tick``, errors row ``errors[k]``)
+    tick the plant's sensor suite (``plant.sensors.suite.sense``, errors row ``errors[k]``)
     writes the wire row that arrives, kept in ``wire_ring`` (indexed by tick % its length) for
     samples the link delays; a computed tick turns its sample's row into the filter's inputs
     (the autopilot's clock ``k * tick_us``, its ``origin``), applies the injected sensor failures
     and runs ``ekf_tick``; the controller flies the estimate (logged in ``estimate_log``).
-    ``ekf_status`` None: this loop reads no filter status, so the filter writes none. Per tick,
+    This loop reads no filter status, so the filter writes none (None for it). Per tick,
     what is the same for every vehicle is done once (the sensors' ``tick_plan``, the error row).
     """
     n_vehicles = x.shape[0]
@@ -116,7 +116,7 @@ def _fly(kind: int, x: np.ndarray, reference: np.ndarray, gains: np.ndarray, mod
             if sensing:
                 sense_and_estimate(k, (k * tick_us) / 1e6, wire_ring[s % n_wire], origin,
                                    failures, failure_state, inputs, ekf_params, ekf_memory,
-                                   estimate, ekf_status)
+                                   estimate, None)
                 odom[:] = estimate
             else:
                 for v in range(n_vehicles):
@@ -231,7 +231,7 @@ def simulate(setup: FlightSetup, n_vehicles: int = 1, gain_matrix: np.ndarray | 
          DIVERGENCE_CHECK_TICKS if end_diverged else 0, ended_at, odometry,
          attitude_ref, u, command, rotor_speed, sensing, tick_us, suite, errors, history, wire,
          wire_ring, np.array([o.lat_deg, o.lon_deg, o.alt_m]), setup.ekf_parameters(),
-         new_memory(n_vehicles), None, estimate_log,
+         new_memory(n_vehicles), estimate_log,
          setup.failure_table(), failure_state)
     wall_s = time.perf_counter() - began
     first = schedule.first_answer_tick
