@@ -33,8 +33,9 @@ from autopilot.references import Reference
 from autopilot.sitl import ESTIMATORS, AutopilotProcess, ReferenceCommander
 from link.config import ConfigError, build_tagged
 from link.geo import home_argument
-from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
-from link.process import install_stop_handlers, positive_seconds
+from link.mavlink import FIRST_SENDER, PEER_ONLY, UdpEndpoint, parse_address
+from link.process import die_with_launcher, install_stop_handlers, positive_seconds
+from link.readiness import announce
 from link.signing import Keyring, LinkSigning, read_key_file
 from link.tlog import TlogWriter
 
@@ -122,6 +123,14 @@ def parser() -> argparse.ArgumentParser:
                         "+ instance; 0 or 'none' disables)")
     g.add_argument("--gcs-host", default="127.0.0.1",
                    help="host of the ground stations (default 127.0.0.1)")
+    g.add_argument("--listen", action="store_true",
+                   help="instead of sending to the GCS and API ports, bind each link to a free "
+                        "port on --bind and serve the first client that speaks to it (it "
+                        "connects with udpout:HOST:PORT); --ready-fd tells the ports")
+    g.add_argument("--ready-fd", type=int, metavar="FD",
+                   help="once serving, write the links' addresses ({\"gcs\": \"HOST:PORT\", "
+                        "\"api\": ...}, the bound ports) as one JSON line to this file "
+                        "descriptor and close it (link.readiness)")
     g.add_argument("--system-id", type=int, default=1, help="MAVLink system id (default 1)")
     g.add_argument("--home", type=home_argument, default=DEFAULT_ORIGIN, metavar="LAT,LON,ALT",
                    help="geodetic origin of the local NED frame: degrees, degrees, m AMSL "
@@ -163,6 +172,22 @@ def link_signing(args, keyring: Keyring | None, name: str, link_id: int) -> Link
     return LinkSigning(keyring, link_id, f"autopilot: {name} link")
 
 
+def ground_station_endpoint(args, port: int, tap: TlogWriter | None,
+                            signing: LinkSigning | None) -> UdpEndpoint:
+    """The socket of one ground-station link.
+
+    A ground station is known by its configured address, as PX4 SITL's ``mavlink start -o PORT
+    -t HOST``: only it is heard and answered. With ``--listen`` the link binds a free port and
+    serves the first client that speaks (as PX4's ``-u PORT``), alone until it has been silent
+    for 5 s.
+    """
+    if args.listen:
+        return UdpEndpoint((args.bind, 0), None, args.system_id, 1, tap=tap, accept=FIRST_SENDER,
+                           release_after_s=5.0, signing=signing)
+    return UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap,
+                       accept=PEER_ONLY, signing=signing)
+
+
 def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = None,
                            keyring: Keyring | None = None):
     """The autopilot process as a ground-station vehicle: commander, parameters, links (signed
@@ -174,11 +199,8 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
     commander = VehicleCommander(params, MissionStore(), origin=args.home)
     gcs_port = GCS_BASE_PORT + args.instance if args.gcs_port is None else args.gcs_port
     api_port = API_BASE_PORT + args.instance if args.api_port is None else args.api_port
-    links = [(LinkConfig(name, (args.gcs_host, port), rates),
-              # a ground station is known by its configured address, as PX4 SITL's
-              # ``mavlink start -o PORT -t HOST``: only it is heard and answered
-              UdpEndpoint((args.bind, 0), (args.gcs_host, port), args.system_id, 1, tap=tap,
-                          accept=PEER_ONLY, signing=link_signing(args, keyring, name, link_id)))
+    links = [(LinkConfig(name, None if args.listen else (args.gcs_host, port), rates),
+              ground_station_endpoint(args, port, tap, link_signing(args, keyring, name, link_id)))
              for link_id, (name, port, rates) in enumerate(
                  (("gcs", gcs_port, GCS_RATES_HZ), ("api", api_port, API_RATES_HZ)))
              if port]
@@ -206,14 +228,20 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
     process.warm_up()
     for link in stations.links:
         host, port = link.endpoint.address
-        print(f"autopilot: {link.config.name} link to udp:{link.config.peer[0]}:{link.config.peer[1]} "
-              f"from udp:{host}:{port}", flush=True)
+        if link.config.peer is None:
+            print(f"autopilot: {link.config.name} link on udp:{host}:{port} (a client connects "
+                  f"with udpout:{host}:{port})", flush=True)
+        else:
+            print(f"autopilot: {link.config.name} link to udp:{link.config.peer[0]}:"
+                  f"{link.config.peer[1]} from udp:{host}:{port}", flush=True)
     if keyring is not None:
         signed = [link.config.name for link in stations.links if link.endpoint.signing is not None]
         unsigned = [link.config.name for link in stations.links if link.endpoint.signing is None]
         print(f"autopilot: MAVLink 2 signing on the {' and '.join(signed) or 'no'} link(s)"
               + (f"; {' and '.join(unsigned)} unsigned (--api-unsigned)" if unsigned else ""),
               flush=True)
+    announce(args.ready_fd, system_id=args.system_id,
+             **{link.config.name: "%s:%d" % link.endpoint.address for link in stations.links})
     return process, stations
 
 
@@ -233,6 +261,7 @@ def signing_keyring(args) -> Keyring | None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the autopilot process; returns the exit code."""
+    die_with_launcher()
     p = parser()
     args = p.parse_args(argv)
     if args.plant is None and not args.list_params:

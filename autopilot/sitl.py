@@ -67,7 +67,7 @@ from autopilot.sensing import sense_and_estimate, warm_sensing
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
-from link.mavlink import UdpEndpoint, mavlink
+from link.mavlink import UdpEndpoint, is_heartbeat, mavlink
 
 ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
@@ -141,6 +141,8 @@ class AutopilotProcess:
         self.partner_timeout_s = partner_timeout_s
         self.log_path = log_path
         self.ground_stations = list(ground_stations)
+        self.wake_on = [sock for station in self.ground_stations
+                        for sock in getattr(station, "sockets", ())]
         # a commander that reads HIL_SENSOR gets every message decoded; the others need only
         # the odometry, which the compiled path reads straight from the datagram
         self.commander_wants_sensors = (getattr(commander, "wants_sensor_messages", True)
@@ -302,7 +304,8 @@ class AutopilotProcess:
                 self.plant.send(heartbeat)
                 last_heartbeat = time.monotonic()
             # short waits: a stop signal is seen within 5 ms (select resumes after a handler)
-            messages = self.plant.receive_datagrams(0.005, self.spin_s)
+            # a ground station's datagram wakes the loop too: served at once on a held clock
+            messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
             now = time.monotonic()
             for station in self.ground_stations:
                 station.poll(now, self.odometry)
@@ -312,6 +315,8 @@ class AutopilotProcess:
                     stamp = self._sensors(data)
                     if stamp is not None:
                         self._estimate(stamp, now)
+                        heard = True
+                    elif is_heartbeat(data):  # a plant on a held clock: paused, not lost
                         heard = True
                     continue
                 fast = self.plant.hot.odometry(data)  # None too if its values are invalid

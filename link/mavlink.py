@@ -43,6 +43,11 @@ ANY_SENDER, PEER_ONLY, FIRST_SENDER = "any", "peer", "first"
 IP_RECVERR = getattr(socket, "IP_RECVERR", 11)  # Linux; Python does not name it
 
 
+def is_heartbeat(data: bytes) -> bool:
+    """Whether the datagram ``data`` starts with a MAVLink 2 HEARTBEAT (message id 0)."""
+    return len(data) >= 10 and data[0] == 0xFD and data[7:10] == b"\0\0\0"
+
+
 def parse_address(text: str) -> Address:
     """``HOST:PORT`` (or ``udp:HOST:PORT``, ``udpout:...``) as a (host, port) tuple."""
     parts = text.split(":")
@@ -129,10 +134,11 @@ class UdpEndpoint:
                     self.tap.write(one)
 
     def receive_datagrams(self, timeout_s: float = 0.0, spin_s: float = 0.0,
-                          max_datagrams: int | None = None) -> list[bytes]:
+                          max_datagrams: int | None = None, wake_on=()) -> list[bytes]:
         """Raw datagrams that arrive within ``timeout_s`` (at least one, or none); at most
         ``max_datagrams`` are read per call (the rest wait in the socket), so a flood cannot
-        hold the caller's loop.
+        hold the caller's loop. A datagram on one of the sockets ``wake_on`` ends the wait too
+        (none is then returned unless this socket has some): the caller serves them at once.
 
         ``spin_s`` > 0 first polls the socket for that long (yielding the CPU between polls)
         before sleeping in ``select``: a lockstep partner usually answers within a few hundred
@@ -151,8 +157,9 @@ class UdpEndpoint:
                 except OSError:
                     break
         if first is None:
-            ready, _, _ = select.select([self.sock], [], [], max(0.0, timeout_s - spin_s))
-            if not ready:
+            ready, _, _ = select.select([self.sock, *wake_on], [], [],
+                                        max(0.0, timeout_s - spin_s))
+            if self.sock not in ready:
                 return []
         out = []
         budget = -1 if max_datagrams is None else max_datagrams

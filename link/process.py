@@ -32,6 +32,21 @@ def die_with_parent(sig: int = signal.SIGKILL) -> None:
         pass
 
 
+PARENT_ENV = "QUADSITL_DIE_WITH_PARENT"
+
+
+def die_with_launcher() -> None:
+    """Die (SIGTERM) with the process that started this one, when it asked for that by setting
+    ``QUADSITL_DIE_WITH_PARENT`` to its pid (the flight-test plugin does: a Popen ``preexec_fn``
+    is unsafe in its threaded process). A parent already gone ends this process at once."""
+    parent = os.environ.pop(PARENT_ENV, None)
+    if parent is None or not parent.isdigit():
+        return
+    die_with_parent(signal.SIGTERM)
+    if os.getppid() != int(parent):  # it died before the request was in place
+        sys.exit(1)
+
+
 def exit_unless_stopped_within(grace_s: float, message: str, code: int = 130) -> None:
     """Start a daemon thread that prints ``message`` and ends this process with ``code`` after
     ``grace_s`` seconds.

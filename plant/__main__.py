@@ -12,9 +12,11 @@ from typing import Sequence
 from link.config import ConfigError, build
 from link.geo import Home, home_argument
 from link.mavlink import FIRST_SENDER, UdpEndpoint
-from link.process import install_stop_handlers, positive_seconds
+from link.process import die_with_launcher, install_stop_handlers, positive_seconds
 from link.shaping import Impairment
+from link.readiness import announce
 from plant.airframe import DEFAULT_AIRFRAME, load_airframe
+from plant.held_clock import HeldClock, clock_fds
 from plant.sensors.profile import load_sensors, sensor_names
 from plant.sitl import PlantConfig, PlantProcess
 from plant.wind import WindParams
@@ -27,6 +29,13 @@ def _triple(text: str) -> tuple[float, float, float]:
     if len(values) != 3:
         raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
     return values
+
+
+def _clock_fds(text: str) -> tuple[int, int]:
+    try:
+        return clock_fds(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def parser() -> argparse.ArgumentParser:
@@ -71,6 +80,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--spin-us", type=float, default=500.0,
                    help="in lockstep, poll for the answer this long before sleeping (0: never)")
     p.add_argument("--log", type=Path, help="write the flown state per tick to this .npz file")
+    p.add_argument("--ready-fd", type=int, metavar="FD",
+                   help="once serving, write {\"plant\": \"HOST:PORT\"} as one JSON line to this "
+                        "file descriptor and close it (link.readiness)")
+    p.add_argument("--clock-fd", type=_clock_fds, metavar="IN,OUT",
+                   help="lockstep on a held clock: simulated time passes only as far as granted "
+                        "on IN; each hold is reported on OUT (plant.held_clock)")
     p.add_argument("--autopilot-timeout-s", type=positive_seconds, default=10.0, metavar="S",
                    help="end the flight (exit 1, log written) when no autopilot has answered "
                         "for this long (default 10)")
@@ -139,6 +154,7 @@ def arguments(config: PlantConfig, airframe_path: str | Path,
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the plant process; returns the exit code."""
+    die_with_launcher()
     args = parser().parse_args(argv)
     try:
         config = config_from_args(args)
@@ -154,10 +170,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"quadsitl plant: error: cannot bind udp:{args.bind}:{port}: {exc.strerror}",
               file=sys.stderr)
         return 2
-    process = PlantProcess(config, endpoint)
+    try:
+        clock = None if args.clock_fd is None else HeldClock(*args.clock_fd)
+        process = PlantProcess(config, endpoint, clock)
+    except ValueError as exc:
+        print(f"quadsitl plant: error: {exc}", file=sys.stderr)
+        return 2
     install_stop_handlers(process)
     host, bound = endpoint.address
     print(f"plant: listening on udp:{host}:{bound}", flush=True)
+    process.warm_up()
+    announce(args.ready_fd, plant=f"{host}:{bound}")
     stats = process.run()
     endpoint.close()
     import numpy as np

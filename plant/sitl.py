@@ -49,9 +49,10 @@ import numpy as np
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, actuator_command, problem, sendable_state
 from link.hil_sensors import W_FIELDS, W_GPS_NEW, W_SENSOR, hil_gps
-from link.mavlink import UdpEndpoint
+from link.mavlink import UdpEndpoint, mavlink
 from link.shaping import DelayLine, Impairment
 from plant.airframe import Airframe, pack
+from plant.held_clock import HeldClock
 from plant.motors import trim_integral
 from plant.sensors.errors import warm_up_errors
 from plant.sensors.profile import SensorProfile, load_sensors
@@ -126,8 +127,12 @@ class PlantConfig:
 class PlantProcess:
     """The plant's loop around a ``Plant``; ``run`` returns when stopped or the duration is flown."""
 
-    def __init__(self, config: PlantConfig, endpoint: UdpEndpoint) -> None:
+    def __init__(self, config: PlantConfig, endpoint: UdpEndpoint,
+                 clock: HeldClock | None = None) -> None:
+        if clock is not None and config.realtime:
+            raise ValueError("a held clock needs lockstep: the wall clock cannot be held")
         self.config = config
+        self.clock = clock
         self.link = endpoint
         self.plant = Plant(config.airframe, config.physics_rate_hz, actuator=config.actuator,
                            wind=config.wind_model(), state=config.initial_state(),
@@ -150,6 +155,7 @@ class PlantProcess:
                       "sensor_lost": 0, "actuator_lost": 0, "diverged": False,
                       "autopilot_lost": False}
         self.invalid_reported = False
+        self.warmed = False
         self.latencies: list[float] = []
         self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
 
@@ -161,7 +167,11 @@ class PlantProcess:
         self.stopping = True
 
     def warm_up(self) -> None:
-        """Load the compiled kernels (numba cache) on a scratch copy, so tick 0 is not late."""
+        """Load the compiled kernels (numba cache) on a scratch copy, so tick 0 is not late
+        (once: ``run`` skips it when it was done)."""
+        if self.warmed:
+            return
+        self.warmed = True
         scratch = Plant(self.config.airframe, self.config.physics_rate_hz,
                         actuator=self.config.actuator, state=self.plant.state.copy())
         scratch.step(np.zeros(4), 1)
@@ -338,6 +348,29 @@ class PlantProcess:
                 self.actuator_line.push(self.last_actuator_wall, answer)
         return False
 
+    # -- the held clock ---------------------------------------------------------------------
+
+    def _hold(self) -> float:
+        """Hold at this tick until the parent grants more time (``plant.held_clock``); the wall
+        time held, s. The autopilot is probed with a HEARTBEAT every 0.2 s meanwhile, so it
+        counts the plant as paused, not lost."""
+        began = time.monotonic()
+        self.clock.report(self.tick * self.tick_us, self.tick, self.plant.state[0])
+        heartbeat = self.link.mav.heartbeat_encode(mavlink.MAV_TYPE_GENERIC,
+                                                   mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        last_probe = -1.0
+        while (self.clock.holds_at(self.tick * self.tick_us) and not self.stopping
+               and not self.clock.closed):
+            if time.monotonic() - last_probe >= 0.2:
+                self.link.send(heartbeat)
+                last_probe = time.monotonic()
+                self.link.receive_datagrams(0.0)  # what the autopilot said meanwhile: nothing
+            self.clock.wait(0.2)
+        if self.clock.closed:
+            print("plant: the clock's parent is gone: stopping", file=sys.stderr, flush=True)
+            self.stopping = True
+        return time.monotonic() - began
+
     # -- the loop ---------------------------------------------------------------------------
 
     def run(self) -> dict:
@@ -364,6 +397,10 @@ class PlantProcess:
                       file=sys.stderr, flush=True)
                 self.stats["diverged"] = True
                 break
+            if self.clock is not None and self.clock.holds_at(self.tick * self.tick_us):
+                start += self._hold()  # the pace counts from the end of the hold
+                if self.stopping:
+                    break
             if self.config.log_path is not None:
                 self.log["t_us"].append(self.tick * self.tick_us)
                 self.log["state"].append(self.plant.state[0].copy())

@@ -75,10 +75,11 @@ def ftp_refusal(msg):
 
 @dataclass(frozen=True)
 class LinkConfig:
-    """One ground-station link: its name, where it sends (host, port) and its stream rates (Hz)."""
+    """One ground-station link: its name, where it sends (host, port; None: to the first
+    client that speaks to it) and its stream rates (Hz)."""
 
     name: str
-    peer: tuple[str, int]
+    peer: tuple[str, int] | None
     rates_hz: dict
 
 
@@ -126,7 +127,10 @@ class GroundStationLink:
         return M.MAV_RESULT_ACCEPTED
 
     def due(self, now_s: float) -> list[int]:
-        """Ids of the streams whose time has come (their next time is moved on)."""
+        """Ids of the streams whose time has come (their next time is moved on); none while
+        the link has no client to send to."""
+        if self.endpoint.peer is None:
+            return []
         out = []
         for mid, interval in self.interval_s.items():
             if now_s >= self.next_s.get(mid, 0.0):
@@ -167,6 +171,11 @@ class GroundStations:
         for link in self.links:
             link.endpoint.close()
 
+    @property
+    def sockets(self) -> list:
+        """The links' sockets: a datagram on one wakes the autopilot loop (``autopilot.sitl``)."""
+        return [link.endpoint.sock for link in self.links]
+
     # --- the ground-station hook of autopilot.sitl --------------------------------------------
 
     def poll(self, now_s: float, odometry: np.ndarray | None) -> None:
@@ -185,10 +194,9 @@ class GroundStations:
                           file=sys.stderr, flush=True)
             if link.endpoint.first_foreign is not None and not link.foreign_reported:
                 host, port = link.endpoint.first_foreign
-                peer_host, peer_port = link.config.peer
+                peer_host, peer_port = link.endpoint.peer
                 print(f"autopilot: {link.config.name} link ignores udp:{host}:{port}: it serves "
-                      f"udp:{peer_host}:{peer_port} alone (--gcs-host, --gcs-port, --api-port)",
-                      file=sys.stderr, flush=True)
+                      f"udp:{peer_host}:{peer_port} alone", file=sys.stderr, flush=True)
                 link.foreign_reported = True
             for reply in link.transfer.poll(now_s):
                 link.send(reply)
