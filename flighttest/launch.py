@@ -5,15 +5,20 @@ autopilot binds free ports for its ground-station links (``--listen``). Each say
 and where it listens, on a pipe (``link.readiness``): no port is fixed and no log line is read,
 so any number of vehicles run beside each other and beside an interactive ``quadsitl sitl``.
 
-Both processes write their output to ``plant.log`` / ``autopilot.log`` in the vehicle's
-directory and die with this process (``link.process.die_with_launcher``).
+Both are forked by a ``flighttest.zygote``, a warm process started once that has imported
+and loaded everything they run: a vehicle then starts in a fraction of a second, where two
+fresh interpreters take about three. They write their output to ``plant.log`` /
+``autopilot.log`` in the vehicle's directory; they die with the zygote, and the zygote with
+this process.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import select
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -71,47 +76,121 @@ class VehicleConfig:
         return [] if self.home is None else ["--home", ",".join(repr(float(v)) for v in self.home)]
 
 
-class Process:
-    """One child process whose output goes to ``log``; ``ready`` is its readiness message."""
+class Zygote:
+    """The parent's side of a ``flighttest.zygote``: started once, it forks every vehicle
+    process (``run``) and tells when one exits (``exit_code``)."""
 
-    def __init__(self, name: str, argv: list[str], log: Path, pass_fds: tuple[int, ...],
-                 ready_fd: int) -> None:
-        self.name = name
-        self.log = log
+    def __init__(self, workdir: Path) -> None:
+        self.workdir = Path(workdir)
+        self.workdir.mkdir(parents=True, exist_ok=True)
+        self.sock, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self.codes: dict[int, int] = {}
         env = {**os.environ, "PYTHONUNBUFFERED": "1", PARENT_ENV: str(os.getpid())}
-        with open(log, "w") as out:
-            self.popen = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=out,
-                                          stderr=subprocess.STDOUT, pass_fds=pass_fds, env=env,
-                                          start_new_session=True)
-        self.ready_fd = ready_fd
+        self.log = self.workdir / "zygote.log"
+        with open(self.log, "w") as out:
+            self.popen = subprocess.Popen(
+                [sys.executable, "-m", "flighttest.zygote", "--socket-fd", str(theirs.fileno())],
+                stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
+                pass_fds=(theirs.fileno(),), env=env, start_new_session=True)
+        theirs.close()
+        self._receive(lambda m: m.get("ready"), READY_TIMEOUT_S, "get warm")
+
+    def _receive(self, wanted, timeout_s: float, what: str) -> dict:
+        """The first message ``wanted(message)`` accepts (exit notices are kept on the way)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([self.sock], [], [], max(0.0, min(0.25, left)))
+            if not ready:
+                if self.popen.poll() is not None or left <= 0:
+                    raise VehicleDied(f"the vehicle zygote did not {what} (exit code "
+                                      f"{self.popen.poll()}):\n{_tail(self.log)}")
+                continue
+            data = self.sock.recv(65536)
+            if not data:
+                raise VehicleDied(f"the vehicle zygote exited:\n{_tail(self.log)}")
+            message = json.loads(data)
+            if "exited" in message:
+                self.codes[message["exited"]] = message["code"]
+            if wanted(message):
+                return message
+
+    def run(self, name: str, argv: list[str], log: Path, fds: tuple[int, ...]) -> int:
+        """Fork ``python -m NAME ARGV`` (``{fd0}``... naming ``fds``) with output to ``log``;
+        its pid."""
+        request = json.dumps({"run": name, "argv": argv, "log": str(log)}).encode()
+        socket.send_fds(self.sock, [request], list(fds))
+        return self._receive(lambda m: "pid" in m or "error" in m, 30.0, f"start {name}")["pid"]
+
+    def exit_code(self, pid: int) -> int | None:
+        """The exit code of child ``pid``, None while it runs."""
+        while select.select([self.sock], [], [], 0.0)[0]:
+            data = self.sock.recv(65536)
+            if not data:
+                break
+            message = json.loads(data)
+            if "exited" in message:
+                self.codes[message["exited"]] = message["code"]
+        if pid not in self.codes and self.popen.poll() is not None:
+            return -1  # the zygote is gone, and its children with it
+        return self.codes.get(pid)
+
+    def close(self) -> None:
+        self.sock.close()  # the zygote's loop ends; its children die with it
+        try:
+            self.popen.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            self.popen.wait()
+
+
+def _tail(path: Path, count: int = 20) -> str:
+    """The last ``count`` lines of file ``path``, indented."""
+    try:
+        with open(path, errors="replace") as f:
+            lines = deque(f, maxlen=count)
+    except OSError:
+        return "  (no output)"
+    return "".join(f"  {line}" for line in lines).rstrip("\n") or "  (no output)"
+
+
+class Process:
+    """One vehicle process forked by ``zygote``, its output in ``log``; ``ready_fd`` is the
+    read end of its readiness pipe."""
+
+    def __init__(self, zygote: Zygote, name: str, argv: list[str], log: Path,
+                 fds: tuple[int, ...], ready_fd: int) -> None:
+        self.zygote, self.name, self.log, self.ready_fd = zygote, name, log, ready_fd
+        self.pid = zygote.run(name, argv, log, fds)
+
+    def poll(self) -> int | None:
+        return self.zygote.exit_code(self.pid)
 
     def wait_ready(self) -> dict:
         try:
-            return wait_ready(self.ready_fd, READY_TIMEOUT_S, lambda: self.popen.poll() is None)
+            return wait_ready(self.ready_fd, READY_TIMEOUT_S, lambda: self.poll() is None)
         except NotReady as exc:
-            self.popen.wait(timeout=5.0) if self.popen.poll() is None else None
-            raise VehicleDied(f"{self.name} did not start ({exc}; exit code "
-                              f"{self.popen.poll()}):\n{self.last_lines()}") from None
+            self.stop()
+            raise VehicleDied(f"{self.name} did not start ({exc}; exit code {self.poll()}):\n"
+                              f"{self.last_lines()}") from None
 
     def last_lines(self, count: int = 20) -> str:
         """The last ``count`` lines the process printed, indented."""
-        try:
-            with open(self.log, errors="replace") as f:
-                lines = deque(f, maxlen=count)
-        except OSError:
-            return "  (no output)"
-        return "".join(f"  {line}" for line in lines).rstrip("\n") or "  (no output)"
+        return _tail(self.log, count)
 
     def stop(self, grace_s: float = 3.0) -> int:
         """SIGTERM (it stops cleanly and writes its logs), SIGKILL after ``grace_s``."""
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGTERM)
+        for sig, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 5.0)):
+            if self.poll() is not None:
+                break
             try:
-                self.popen.wait(timeout=grace_s)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                self.popen.wait()
-        return self.popen.returncode
+                os.kill(self.pid, sig)
+            except ProcessLookupError:
+                pass
+            deadline = time.monotonic() + wait_s
+            while self.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.01)
+        return self.poll()
 
 
 class VehicleProcesses:
@@ -122,31 +201,36 @@ class VehicleProcesses:
     ``start_s`` is the wall time from the first fork to both ready.
     """
 
-    def __init__(self, config: VehicleConfig, workdir: Path, tlog: Path | None = None) -> None:
+    def __init__(self, config: VehicleConfig, workdir: Path, zygote: Zygote,
+                 tlog: Path | None = None) -> None:
         self.workdir = Path(workdir)
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.processes: list[Process] = []
         began = time.monotonic()
         grant_r, self.clock_in = os.pipe()
         self.clock_out, hold_w = os.pipe()
+        ready_r, ready_w = os.pipe()
         try:
-            ready_r, ready_w = os.pipe()
-            plant = Process("plant", [sys.executable, "-m", "plant", "--port", "0",
-                                      "--ready-fd", str(ready_w),
-                                      "--clock-fd", f"{grant_r},{hold_w}", *config.plant_args()],
-                            self.workdir / "plant.log", (ready_w, grant_r, hold_w), ready_r)
+            try:
+                plant = Process(zygote, "plant", ["--port", "0", "--ready-fd", "{fd0}",
+                                                  "--clock-fd", "{fd1},{fd2}",
+                                                  *config.plant_args()],
+                                self.workdir / "plant.log", (ready_w, grant_r, hold_w), ready_r)
+            finally:
+                for fd in (ready_w, grant_r, hold_w):  # the child has its own copies
+                    os.close(fd)
             self.processes.append(plant)
-            for fd in (ready_w, grant_r, hold_w):
-                os.close(fd)
             self.plant_address = plant.wait_ready()["plant"]
             ready_r, ready_w = os.pipe()
-            argv = [sys.executable, "-m", "autopilot", "--plant", self.plant_address, "--listen",
-                    "--ready-fd", str(ready_w), *config.autopilot_args()]
+            argv = ["--plant", self.plant_address, "--listen", "--ready-fd", "{fd0}",
+                    *config.autopilot_args()]
             argv += ["--tlog", str(tlog)] if tlog is not None else []
-            autopilot = Process("autopilot", argv, self.workdir / "autopilot.log", (ready_w,),
-                                ready_r)
+            try:
+                autopilot = Process(zygote, "autopilot", argv, self.workdir / "autopilot.log",
+                                    (ready_w,), ready_r)
+            finally:
+                os.close(ready_w)
             self.processes.append(autopilot)
-            os.close(ready_w)
             ready = autopilot.wait_ready()
         except BaseException:
             self.close()
@@ -157,7 +241,7 @@ class VehicleProcesses:
     def check_alive(self) -> None:
         """Raise ``VehicleDied`` (exit code, last lines) if a process has exited."""
         for proc in self.processes:
-            code = proc.popen.poll()
+            code = proc.poll()
             if code is not None:
                 raise VehicleDied(f"the vehicle's {proc.name} exited with code {code}; its last "
                                   f"lines:\n{proc.last_lines()}\n"
@@ -166,7 +250,7 @@ class VehicleProcesses:
 
     def last_lines(self) -> str:
         """Both processes' last lines, for a failure report."""
-        return "\n".join(f"{proc.name} (exit code {proc.popen.poll()}):\n{proc.last_lines()}"
+        return "\n".join(f"{proc.name} (exit code {proc.poll()}):\n{proc.last_lines()}"
                          for proc in self.processes)
 
     def close(self) -> dict[str, int]:

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from flighttest import artifacts
-from flighttest.launch import VehicleConfig
+from flighttest.launch import VehicleConfig, Zygote
 from flighttest.vehicle import Fleet, SitlVehicle
 
 DEFAULT_SPEED = 20.0
@@ -118,8 +118,24 @@ def _settings(request, given: dict) -> dict:
             "seed": config.getoption("--sitl-seed"), **marked, **given}
 
 
+@pytest.fixture(scope="session")
+def sitl_zygote(tmp_path_factory):
+    """The warm process that forks every vehicle of the session (``flighttest.zygote``),
+    started at the first vehicle."""
+    started: list[Zygote] = []
+
+    def get() -> Zygote:
+        if not started:
+            started.append(Zygote(tmp_path_factory.mktemp("sitl-zygote")))
+        return started[0]
+
+    yield get
+    for zygote in started:
+        zygote.close()
+
+
 @pytest.fixture
-def sitl(request):
+def sitl(request, sitl_zygote):
     """The factory of SITL vehicles: ``sitl(**settings)`` (see the module docstring)."""
     vehicles: list[SitlVehicle] = []
     request.node.stash[VEHICLES] = vehicles
@@ -134,7 +150,7 @@ def sitl(request):
         for i in range(count):
             index = len(vehicles)
             config = VehicleConfig(**{**s, "seed": s["seed"] + index, "system_id": 1 + index})
-            vehicle = SitlVehicle(config, workdirs / f"vehicle-{index}", fleet)
+            vehicle = SitlVehicle(config, workdirs / f"vehicle-{index}", sitl_zygote(), fleet)
             vehicles.append(vehicle)
             for name, value in params.items():
                 vehicle.gcs.set_param(name, value)

@@ -20,6 +20,7 @@ import contextlib
 import math
 import re
 import time
+from pathlib import Path
 from typing import Callable, Iterator
 
 import numpy as np
@@ -27,7 +28,7 @@ from pymavlink import mavutil
 
 from flighttest.clock import HeldClockClient
 from flighttest.gcs import UNUSED_INT, GroundStation
-from flighttest.launch import VehicleConfig, VehicleProcesses
+from flighttest.launch import VehicleConfig, VehicleProcesses, Zygote
 from flighttest.state import LANDED_STATES, Estimate, Snapshot, Truth, armed, mode_name
 from link.geo import Home, ned_to_geodetic
 
@@ -76,11 +77,12 @@ class Fleet:
 class SitlVehicle:
     """One vehicle (a plant and an autopilot process) and the test's ground station to it."""
 
-    def __init__(self, config: VehicleConfig, workdir, fleet: Fleet | None = None) -> None:
+    def __init__(self, config: VehicleConfig, workdir: Path, zygote: Zygote,
+                 fleet: Fleet | None = None) -> None:
         self.config = config
-        self.workdir = workdir
-        self.tlog_path = workdir / "flight.tlog"
-        self.processes = VehicleProcesses(config, workdir, self.tlog_path)
+        self.workdir = Path(workdir)
+        self.tlog_path = self.workdir / "flight.tlog"
+        self.processes = VehicleProcesses(config, self.workdir, zygote, self.tlog_path)
         self.fleet = fleet or Fleet()
         self.fleet.vehicles.append(self)
         self.clock = HeldClockClient(self.processes.clock_in, self.processes.clock_out)

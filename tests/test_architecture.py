@@ -2,6 +2,9 @@
 
     link  <-  plant, autopilot  <-  tuning.scenarios  <-  tuning.flights
           <-  tuning.analysis  <-  tuning.search  <-  tuning.cli
+    link  <-  flighttest (the pytest plugin: a client of the vehicle, over MAVLink and the
+              plant's clock pipe; only its zygote, which forks the vehicle's processes, imports
+              their entry points)
 
 An arrow points from what is imported to who imports it. The plant and the autopilot meet only
 through MAVLink, so neither imports the other; ``link`` imports neither; nothing below
@@ -17,14 +20,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("link", "plant", "autopilot", "tuning")
+PACKAGES = ("link", "plant", "autopilot", "tuning", "flighttest")
 MAX_LINES = 500
 
 # A module whose name starts with the key may import nothing that starts with a listed prefix.
 FORBIDDEN = {
-    "link": ("plant", "autopilot", "tuning"),
-    "plant": ("autopilot", "tuning"),
-    "autopilot": ("plant", "tuning"),
+    "link": ("plant", "autopilot", "tuning", "flighttest"),
+    "plant": ("autopilot", "tuning", "flighttest"),
+    "autopilot": ("plant", "tuning", "flighttest"),
+    "tuning": ("flighttest",),
+    "flighttest": ("plant", "autopilot", "tuning"),
     "autopilot.model": ("autopilot.control", "autopilot.commander", "autopilot.gcs",
                         "autopilot.sitl", "autopilot.__main__"),
     "autopilot.control": ("autopilot.commander", "autopilot.gcs", "autopilot.sitl",
@@ -45,7 +50,7 @@ FORBIDDEN = {
 
 
 def module_files() -> dict[str, Path]:
-    """{dotted module name: file} of every module of the four packages."""
+    """{dotted module name: file} of every module of the packages."""
     out = {}
     for package in PACKAGES:
         for path in sorted((ROOT / package).rglob("*.py")):
@@ -77,12 +82,25 @@ def imported(path: Path, module: str) -> set[str]:
     return names
 
 
+# Exceptions to FORBIDDEN: the modules a module may import although its package may not.
+ALLOWED = {
+    # the zygote forks the vehicle's processes: it runs their mains, warmed by the template
+    "flighttest.zygote": ("plant.__main__", "autopilot.__main__", "tuning.flights.template"),
+}
+
+
+def _under(name: str, prefix: str) -> bool:
+    return name == prefix or name.startswith(prefix + ".")
+
+
 def violations(module: str, names: set[str]) -> list[str]:
     out = []
+    allowed = ALLOWED.get(module, ())
     for owner, banned in FORBIDDEN.items():
-        if module == owner or module.startswith(owner + "."):
+        if _under(module, owner):
             out += [f"{module} imports {name}" for name in sorted(names)
-                    for prefix in banned if name == prefix or name.startswith(prefix + ".")]
+                    for prefix in banned if _under(name, prefix)
+                    and not any(_under(name, ok) for ok in allowed)]
     return out
 
 
@@ -99,6 +117,11 @@ def test_imports_run_one_way(module):
      ["tuning.flights.pairs imports tuning.analysis.scoring"]),
     ("tuning.search.tuner", {"tuning.analysis.objective", "tuning.flights.setup"}, []),
     ("autopilot.sitl", {"plant", "link.mavlink"}, ["autopilot.sitl imports plant"]),
+    ("flighttest.vehicle", {"autopilot.commander.modes", "link.geo"},
+     ["flighttest.vehicle imports autopilot.commander.modes"]),
+    ("flighttest.zygote", {"plant.__main__", "tuning.flights.template", "plant.sitl"},
+     ["flighttest.zygote imports plant.sitl"]),
+    ("tuning.cli.sitl", {"flighttest.plugin"}, ["tuning.cli.sitl imports flighttest.plugin"]),
 ])
 def test_the_rules_catch_what_they_forbid(module, names, expected):
     assert violations(module, names) == expected

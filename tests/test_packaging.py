@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("plant", "autopilot", "link", "tuning")
+PACKAGES = ("plant", "autopilot", "link", "tuning", "flighttest")
 DATA_SUFFIXES = (".yaml", ".yml", ".json", ".csv", ".txt")
 
 
