@@ -10,7 +10,9 @@ measures the period and jitter of its own loop on the wall clock.
 What to fly comes from a commander, any object with
 
 * ``armed`` (bool) and ``setpoint(t_s, odometry) -> (reference (18,), position_control)``,
-  asked once per control tick with the plant's time and the 13-value odometry;
+  asked with the plant's time and the 13-value odometry once per control tick, or at its
+  ``rate_hz`` when it has one (on the ticks that are multiples of the period; in between
+  the reference is carried on at its velocity and acceleration, ``references.extrapolated``);
 * ``handle(msg, now_s)``, given the plant's other messages: every one when its
   ``wants_sensor_messages`` is true (default), else only those that do not travel with an
   ODOMETRY (HIL_GPS), so the tick's datagram is read by the compiled path alone;
@@ -27,10 +29,12 @@ hooks run) when the plant's port is closed (its process is gone: ICMP port unrea
 the loop earlier without counting it as a failure (a scenario flight ends when its plant does).
 
 ``ReferenceCommander`` flies a reference trajectory from t = 0, armed (the scenario flights).
-Ground stations are objects with ``poll(now_s, odometry)``, called on every pass of the loop
-(at least every 10 ms) with the wall-clock time and the latest odometry (None before the
-first), and optionally ``notify(text)`` on failsafe events; they own their sockets and talk
-to the commander themselves. They read the sensors and the filter through ``sensing_view``:
+Ground stations are objects with ``poll(now_s, odometry)``, called with the wall-clock time
+and the latest odometry (None before the first) whenever one of their ``sockets`` has a
+datagram (a datagram on one wakes the loop: a plant on a held clock is still served at once)
+and otherwise every ``GCS_PERIOD_S`` (their streams and failsafes), and optionally
+``notify(text)`` on failsafe events; they own their sockets and talk to the commander
+themselves. They read the sensors and the filter through ``sensing_view``:
 with ground stations the readings are decoded on the truth too (for GPS_RAW_INT and the
 others), never flown.
 
@@ -46,6 +50,7 @@ report). The answers stay within the range the plant accepts
 from __future__ import annotations
 
 import math
+import select
 import sys
 import time
 from collections import deque
@@ -62,7 +67,7 @@ from autopilot.failures import (F_TYPE, OFF, SLOT_GPS, apply_motor_failures, new
 from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
-from autopilot.references import Reference
+from autopilot.references import Reference, extrapolated
 from autopilot.sensing import sense_and_estimate, warm_sensing
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
@@ -72,6 +77,7 @@ from link.mavlink import UdpEndpoint, is_heartbeat, mavlink
 ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
 STATS_TICKS = 100_000  # per-tick statistics kept: 200 s at 500 Hz, every scenario flight whole
+GCS_PERIOD_S = 0.005  # the ground stations are served at least this often (wall clock)
 
 
 class ReferenceCommander:
@@ -149,6 +155,13 @@ class AutopilotProcess:
                                         and estimator == "truth")
         self.spin_s = 0.0 if self.ground_stations else spin_s  # ground stations need the CPU
         self.odometry: np.ndarray | None = None
+        # a commander with its own rate (the ground-station vehicle's: 100 Hz, as PX4's
+        # position control) is asked every so many ticks; a reference flight every tick
+        rate_hz = getattr(commander, "rate_hz", gains.options.inner_rate_hz)
+        self.commander_every = max(1, round(gains.options.inner_rate_hz / rate_hz))
+        self.commanded: tuple[int, np.ndarray, bool] | None = None
+        self.gcs_period_s = GCS_PERIOD_S
+        self.gcs_polled = -math.inf
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
@@ -175,7 +188,7 @@ class AutopilotProcess:
         if self.failures_possible:
             schedule_failures(tick, self.failure_table, self.failures[0])  # idempotent
         self.odometry = odom
-        ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
+        ref, position_control = self._setpoint(tick, stamp, odom)
         command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
         if self.failures_possible:
             apply_motor_failures(self.failures[0], command)
@@ -195,6 +208,16 @@ class AutopilotProcess:
                                ("attitude_ref", attitude), ("u", self.controller.u[0].copy()),
                                ("command", command.copy())):
                 self.log[key].append(value)
+
+    def _setpoint(self, tick: int, stamp: int, odom: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The commander's reference: asked on every ``commander_every``-th tick (its own
+        rate), held in between with its velocity and acceleration (``extrapolated``)."""
+        if self.commanded is None or tick % self.commander_every == 0:
+            ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
+            self.commanded = (stamp, ref, position_control)
+            return ref, position_control
+        at, ref, position_control = self.commanded
+        return extrapolated(ref, (stamp - at) / 1e6), position_control
 
     def inject_failure(self, slot: int, failure_type: int) -> None:
         """Make a sensor or motor fail from the next tick on (``autopilot.failures``; OK ends
@@ -307,8 +330,12 @@ class AutopilotProcess:
             # a ground station's datagram wakes the loop too: served at once on a held clock
             messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
             now = time.monotonic()
-            for station in self.ground_stations:
-                station.poll(now, self.odometry)
+            # served when a ground station spoke, else at GCS_PERIOD_S (streams, failsafes)
+            if self.ground_stations and (now - self.gcs_polled >= self.gcs_period_s
+                                         or select.select(self.wake_on, [], [], 0.0)[0]):
+                self.gcs_polled = now
+                for station in self.ground_stations:
+                    station.poll(now, self.odometry)
             heard = False  # valid plant data among the datagrams
             for data in messages:
                 if self.estimator == "ekf":  # the sensors only: ODOMETRY is never read

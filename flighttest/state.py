@@ -6,9 +6,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pymavlink import mavutil
+from link.mavlink import mavlink
 
 LANDED_STATES = {0: "undefined", 1: "on_ground", 2: "in_air", 3: "takeoff", 4: "landing"}
+# PX4's custom modes (px4_custom_mode.h): name -> (main mode, sub mode), as in its HEARTBEAT
+PX4_MODES = {"MANUAL": (1, 0), "ALTCTL": (2, 0), "POSCTL": (3, 0), "READY": (4, 1),
+             "TAKEOFF": (4, 2), "LOITER": (4, 3), "MISSION": (4, 4), "RTL": (4, 5),
+             "LAND": (4, 6), "RTGS": (4, 7), "FOLLOWME": (4, 8), "PRECLAND": (4, 9),
+             "ACRO": (5, 0), "OFFBOARD": (6, 0), "STABILIZED": (7, 0), "RATTITUDE": (8, 0)}
+_MODE_NAMES = {v: k for k, v in PX4_MODES.items()}
 
 
 @dataclass(frozen=True)
@@ -79,9 +85,11 @@ class Snapshot:
 
 
 def mode_name(heartbeat) -> str:
-    """PX4's name of the mode a HEARTBEAT carries."""
-    return mavutil.interpret_px4_mode(heartbeat.base_mode, heartbeat.custom_mode)
+    """PX4's name of the mode a HEARTBEAT carries ("UNKNOWN" for another)."""
+    main, sub = (heartbeat.custom_mode >> 16) & 0xFF, (heartbeat.custom_mode >> 24) & 0xFF
+    return _MODE_NAMES.get((main, sub if main == 4 else 0), "UNKNOWN")
 
 
 def armed(heartbeat) -> bool:
-    return bool(heartbeat.base_mode & mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    """Whether a HEARTBEAT says the vehicle is armed."""
+    return bool(heartbeat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)

@@ -24,15 +24,16 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 import numpy as np
-from pymavlink import mavutil
 
 from flighttest.clock import HeldClockClient
 from flighttest.gcs import UNUSED_INT, GroundStation
 from flighttest.launch import VehicleConfig, VehicleProcesses, Zygote
-from flighttest.state import LANDED_STATES, Estimate, Snapshot, Truth, armed, mode_name
+from flighttest.state import (LANDED_STATES, PX4_MODES, Estimate, Snapshot, Truth, armed,
+                              mode_name)
 from link.geo import Home, ned_to_geodetic
+from link.mavlink import mavlink
 
-M = mavutil.mavlink
+M = mavlink
 STEP_S = 0.1  # simulated seconds between the checks of a wait
 DEFAULT_TIMEOUT_S = 60.0
 WALL_START_S, WALL_PER_SIM_S = 30.0, 4.0  # the wall-clock guard of a wait at speed 1
@@ -302,8 +303,10 @@ class SitlVehicle:
 
     def set_mode(self, mode: str) -> None:
         """Switch to PX4 mode ``mode`` (e.g. "LOITER", "POSCTL")."""
-        base, main, sub = mavutil.px4_map[mode]
-        self._command(M.MAV_CMD_DO_SET_MODE, base, main, sub)
+        if mode not in PX4_MODES:
+            raise ValueError(f"set_mode: mode one of {', '.join(PX4_MODES)}, got {mode!r}")
+        main, sub = PX4_MODES[mode]
+        self._command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
 
     def upload_mission(self, waypoints: list[tuple[float, float, float]],
                        speed_m_s: float | None = None) -> None:

@@ -57,7 +57,13 @@ def _child(request: dict, fds: list[int]) -> None:
             from plant.__main__ import main
         else:
             from autopilot.__main__ import main
-        code = int(main(argv) or 0)
+        if os.environ.get("QUADSITL_PROFILE"):
+            import cProfile
+            prof = cProfile.Profile()
+            code = int(prof.runcall(main, argv) or 0)
+            prof.dump_stats(request["log"] + ".prof")
+        else:
+            code = int(main(argv) or 0)
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
     except BaseException:

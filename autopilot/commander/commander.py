@@ -59,6 +59,7 @@ class VehicleCommander:
     """Arming, modes and failsafes; turns the mode into the controller's position reference."""
 
     wants_sensor_messages = False  # the truth in ODOMETRY is enough (autopilot.sitl)
+    rate_hz = 100.0  # asked for a setpoint at this rate, as PX4's position control runs
 
     def __init__(self, params: Settings, mission: MissionStore,
                  origin: Home = DEFAULT_ORIGIN) -> None:
