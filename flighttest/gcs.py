@@ -11,6 +11,7 @@ answering, never a slow flight.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from dataclasses import dataclass
 
@@ -21,6 +22,25 @@ SYSTEM_ID, COMPONENT_ID = 255, mavlink.MAV_COMP_ID_MISSIONPLANNER
 UNUSED_INT = 2**31 - 1  # COMMAND_INT's x, y: "here"
 RESULTS = {v: k.removeprefix("MAV_RESULT_") for k, v in vars(mavlink).items()
            if k.startswith("MAV_RESULT_") and isinstance(v, int) and k != "MAV_RESULT_ENUM_END"}
+
+
+INTEGER_TYPES = (mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_UINT8,
+                 mavlink.MAV_PARAM_TYPE_INT16, mavlink.MAV_PARAM_TYPE_UINT16,
+                 mavlink.MAV_PARAM_TYPE_INT32, mavlink.MAV_PARAM_TYPE_UINT32)
+
+
+def param_from_wire(raw: float, param_type: int) -> float:
+    """A parameter's value from PARAM_VALUE's float: integers are carried bytewise (PX4)."""
+    if param_type in INTEGER_TYPES:
+        return float(struct.unpack("<i", struct.pack("<f", raw))[0])
+    return float(raw)
+
+
+def param_to_wire(value: float, param_type: int) -> float:
+    """The float that carries ``value`` of type ``param_type`` in PARAM_SET."""
+    if param_type in INTEGER_TYPES:
+        return struct.unpack("<f", struct.pack("<i", int(round(value))))[0]
+    return float(value)
 
 
 class CommandRefused(AssertionError):
@@ -55,6 +75,8 @@ class GroundStation:
         self.texts: list[Text] = []
         self.reached: list[int] = []
         self.heartbeats = True
+        self.stream: tuple = ()  # messages sent with every datagram (an offboard setpoint)
+        self.param_types: dict[str, int] = {}
 
     @property
     def mav(self):
@@ -99,7 +121,9 @@ class GroundStation:
     # --- sending ------------------------------------------------------------------------------
 
     def send(self, *messages) -> None:
-        """Send ``messages`` in one datagram (with a HEARTBEAT first unless heartbeats are off)."""
+        """Send ``messages`` in one datagram, after a HEARTBEAT (unless heartbeats are off) and
+        the streamed messages."""
+        messages = self.stream + messages
         if self.heartbeats:
             messages = (mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3),) + messages
@@ -148,19 +172,25 @@ class GroundStation:
                                  + (f": {said}" if said else ""))
         return ack.result
 
+    def _param_value(self, name: str, what: str) -> tuple[float, int]:
+        msg = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, what)
+        self.param_types[name] = msg.param_type
+        return param_from_wire(msg.param_value, msg.param_type), msg.param_type
+
     def get_param(self, name: str) -> float:
         """The value of parameter ``name``."""
         self.send(mavlink.MAVLink_param_request_read_message(self.target, 1, name.encode(), -1))
-        return self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
-                             f"PARAM_REQUEST_READ {name}").param_value
+        return self._param_value(name, f"PARAM_REQUEST_READ {name}")[0]
 
     def set_param(self, name: str, value: float) -> float:
         """Set parameter ``name``; its new value (``CommandRefused`` if the vehicle kept another)."""
+        if name not in self.param_types:
+            self.get_param(name)  # its type: an integer travels bytewise (PX4's encoding)
+        kind = self.param_types[name]
         texts = len(self.texts)
-        self.send(mavlink.MAVLink_param_set_message(self.target, 1, name.encode(), float(value),
-                                                    mavlink.MAV_PARAM_TYPE_REAL32))
-        answer = self.wait_for(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name,
-                               f"PARAM_SET {name}", ).param_value
+        self.send(mavlink.MAVLink_param_set_message(self.target, 1, name.encode(),
+                                                    param_to_wire(value, kind), kind))
+        answer, _ = self._param_value(name, f"PARAM_SET {name}")
         if not math.isclose(answer, value, rel_tol=1e-6, abs_tol=1e-6):
             said = "; ".join(t.text for t in self.texts[texts:])
             raise CommandRefused(f"{name} = {value:g} refused, it stays {answer:g}"
@@ -169,7 +199,7 @@ class GroundStation:
 
     def upload_mission(self, items: list) -> None:
         """Upload MISSION_ITEM_INT ``items`` with the mission protocol."""
-        self.send(mavlink.MAVLink_mission_count_message(self.target, 1, len(items), 0, 0))
+        self.send(mavlink.MAVLink_mission_count_message(self.target, 1, len(items), 0))
         while True:
             msg = self.wait_for(lambda m: m.get_type() in ("MISSION_REQUEST_INT", "MISSION_ACK",
                                                            "MISSION_REQUEST"), "a mission upload")

@@ -27,7 +27,7 @@ from flighttest import artifacts
 from flighttest.launch import VehicleConfig, Zygote
 from flighttest.vehicle import Fleet, SitlVehicle
 
-DEFAULT_SPEED = 20.0
+DEFAULT_SPEED = "20"
 SETTINGS = ("count", "speed", "seed", "controller", "gains", "sensors", "estimator", "wind",
             "params", "home", "link", "actuator")
 REPORTS = pytest.StashKey[dict]()
@@ -45,9 +45,9 @@ def _speed(text: str) -> float | None:
 
 def pytest_addoption(parser) -> None:
     group = parser.getgroup("sitl", "quadsitl SITL flight tests")
-    group.addoption("--sitl-speed", default=str(DEFAULT_SPEED), metavar="FACTOR|max",
+    group.addoption("--sitl-speed", default=DEFAULT_SPEED, metavar="FACTOR|max",
                     help=f"simulated time at most FACTOR times real time, or max (default "
-                         f"{DEFAULT_SPEED:g}); the plugin's API flies the same at any speed")
+                         f"{DEFAULT_SPEED}); the plugin's API flies the same at any speed")
     group.addoption("--sitl-seed", type=int, default=0, metavar="SEED",
                     help="seed of the sensor noise, wind and link (vehicle i of a test: SEED + i)")
     group.addoption("--sitl-artifacts", default="sitl-artifacts", metavar="DIR",
@@ -92,14 +92,14 @@ def _keep_artifacts(item, vehicles: list[SitlVehicle]) -> str:
         root = Path(config.invocation_params.dir) / root
     folder = root / re.sub(r"[^\w.-]+", "_", item.nodeid).strip("_")
     shutil.rmtree(folder, ignore_errors=True)
-    lines = []
+    repro = (f"pytest '{item.nodeid}' --sitl-seed {config.getoption('--sitl-seed')} "
+             f"--sitl-speed {config.getoption('--sitl-speed')}")
+    lines = [f"kept in {folder}:"]
     for i, vehicle in enumerate(vehicles):
         vehicle.close()
-        repro = (f"pytest '{item.nodeid}' --sitl-seed {config.getoption('--sitl-seed')} "
-                 f"--sitl-speed {config.getoption('--sitl-speed')}")
         title = f"{item.nodeid} vehicle {i} (seed {vehicle.config.seed})"
         written = artifacts.keep(vehicle, folder / f"vehicle-{i}", title, repro)
-        lines.append(f"vehicle {i}: " + ", ".join(str(p) for p in written))
+        lines.append(f"  vehicle-{i}/: " + ", ".join(p.name for p in written))
     lines.append(f"repro: {repro}")
     return "\n".join(lines)
 

@@ -295,6 +295,28 @@ class SitlVehicle:
                       math.isfinite(yaw_deg) else math.nan, round(lat * 1e7), round(lon * 1e7),
                       alt, frame=M.MAV_FRAME_GLOBAL)
 
+    def offboard(self, north_m: float, east_m: float, down_m: float,
+                 yaw_deg: float = math.nan) -> None:
+        """Fly to local NED (north, east, down) m in PX4's Offboard mode: the setpoint
+        (SET_POSITION_TARGET_LOCAL_NED) goes with every step from now on, as an offboard
+        computer streams it; ``offboard_stop()`` ends the stream (the vehicle then holds after
+        COM_OF_LOSS_T)."""
+        ignore = (M.POSITION_TARGET_TYPEMASK_VX_IGNORE | M.POSITION_TARGET_TYPEMASK_VY_IGNORE
+                  | M.POSITION_TARGET_TYPEMASK_VZ_IGNORE | M.POSITION_TARGET_TYPEMASK_AX_IGNORE
+                  | M.POSITION_TARGET_TYPEMASK_AY_IGNORE | M.POSITION_TARGET_TYPEMASK_AZ_IGNORE
+                  | M.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+                  | (0 if math.isfinite(yaw_deg) else M.POSITION_TARGET_TYPEMASK_YAW_IGNORE))
+        self.gcs.stream = (M.MAVLink_set_position_target_local_ned_message(
+            0, self.config.system_id, 1, M.MAV_FRAME_LOCAL_NED, ignore, north_m, east_m, down_m,
+            0, 0, 0, 0, 0, 0, math.radians(yaw_deg) if math.isfinite(yaw_deg) else 0.0, 0),)
+        if self.snapshot.mode != "OFFBOARD":
+            self.gcs.send()  # PX4 takes Offboard only with a setpoint already streaming
+            self.set_mode("OFFBOARD")
+
+    def offboard_stop(self) -> None:
+        """Stop streaming the offboard setpoint."""
+        self.gcs.stream = ()
+
     def land(self) -> None:
         self._command(M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)
 
