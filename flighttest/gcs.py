@@ -166,6 +166,7 @@ class GroundStation:
         ack = self.wait_for(lambda m: m.get_type() == "COMMAND_ACK" and m.command == command,
                             f"command {command}")
         if ack.result != mavlink.MAV_RESULT_ACCEPTED and not refused_ok:
+            self.refresh((mavlink.MAVLINK_MSG_ID_HEARTBEAT,))  # the reason follows the ACK
             said = "; ".join(t.text for t in self.texts[texts:])
             name = mavlink.enums["MAV_CMD"][command].name if command in mavlink.enums["MAV_CMD"] else command
             raise CommandRefused(f"{name} refused ({RESULTS.get(ack.result, ack.result)})"

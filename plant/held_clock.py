@@ -13,8 +13,10 @@ The pipes carry one JSON object per line.
   or before the clock holds it where it is); ``{"until_us": null}`` lets it run free. The first
   grant is 0: the plant holds at tick 0 until told. End of file (the parent is gone) stops the
   plant.
-* OUT (plant to parent), each time it holds: ``{"t_us": t, "tick": k, "state": [...]}``, the
-  true state at ``t`` in ``plant.state``'s layout (21 floats, exact: JSON's floats round-trip).
+* OUT (plant to parent), each time it holds, and again for each grant that keeps it held:
+  ``{"t_us": t, "tick": k, "state": [...]}``, the true state at ``t`` in ``plant.state``'s
+  layout (21 floats, exact: JSON's floats round-trip). So every grant is answered by one
+  report, but for the free-running one.
 
 Anything else on IN is refused with a line on stderr and changes nothing.
 """
@@ -35,6 +37,7 @@ class HeldClock:
     def __init__(self, in_fd: int, out_fd: int) -> None:
         self.in_fd, self.out_fd = in_fd, out_fd
         self.until_us: int | None = 0
+        self.grants = 0  # valid grants received
         self.closed = False
         self._buffer = b""
 
@@ -80,6 +83,7 @@ class HeldClock:
                   f"{line[:100]!r}", file=sys.stderr, flush=True)
             return
         self.until_us = until
+        self.grants += 1
 
 
 def clock_fds(text: str) -> tuple[int, int]:

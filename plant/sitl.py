@@ -16,6 +16,9 @@ datagram's stamp.
   spins the motors down (actuator stream lost).
 * Paced lockstep (``pace``): lockstep, but never faster than ``pace`` times the wall clock, for
   ground stations and people watching.
+* Held clock (``plant.held_clock``): lockstep whose time passes only as far as the process's
+  parent grants it (a flight test holds it while it talks to the vehicle); the pace counts
+  from the end of each hold.
 
 Link impairments (``sensor_link``, ``actuator_link``: delay, jitter, loss per direction, seeded
 by ``link_seed``) act at the plant's edge: in lockstep in simulated time, so a seed gives the
@@ -355,17 +358,21 @@ class PlantProcess:
         time held, s. The autopilot is probed with a HEARTBEAT every 0.2 s meanwhile, so it
         counts the plant as paused, not lost."""
         began = time.monotonic()
-        self.clock.report(self.tick * self.tick_us, self.tick, self.plant.state[0])
+        t_us = self.tick * self.tick_us
+        self.clock.report(t_us, self.tick, self.plant.state[0])
+        answered = self.clock.grants
         heartbeat = self.link.mav.heartbeat_encode(mavlink.MAV_TYPE_GENERIC,
                                                    mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
         last_probe = -1.0
-        while (self.clock.holds_at(self.tick * self.tick_us) and not self.stopping
-               and not self.clock.closed):
+        while self.clock.holds_at(t_us) and not self.stopping and not self.clock.closed:
             if time.monotonic() - last_probe >= 0.2:
                 self.link.send(heartbeat)
                 last_probe = time.monotonic()
                 self.link.receive_datagrams(0.0)  # what the autopilot said meanwhile: nothing
             self.clock.wait(0.2)
+            if self.clock.grants != answered and self.clock.holds_at(t_us):
+                self.clock.report(t_us, self.tick, self.plant.state[0])  # a grant held here
+                answered = self.clock.grants
         if self.clock.closed:
             print("plant: the clock's parent is gone: stopping", file=sys.stderr, flush=True)
             self.stopping = True

@@ -6,6 +6,8 @@ import yaml
 from autopilot.model import load_model
 from plant.airframe import load_airframe
 
+pytest_plugins = ("pytester",)  # tests/test_flighttest_plugin.py runs pytest on test files
+
 
 @pytest.fixture(scope="session")
 def airframe():
