@@ -1,8 +1,9 @@
 """Running a set of processes as one: started in order, their output forwarded, stopped together.
 
-``Supervisor.run`` starts each ``Child`` (after the one before has printed its ``ready`` line),
-forwards every line the children print to standard output, prefixed with the child's name,
-and returns when
+``Supervisor.run`` starts each ``Child`` (after the one before has said it is ready: a child
+with ``ready`` set gets ``--ready-fd N`` and writes its readiness message there,
+``link.readiness``; no output line is read for it), forwards every line the children print to
+standard output, prefixed with the child's name, and returns when
 
 * it receives SIGINT or SIGTERM: it sends SIGTERM to every child (they stop cleanly and write
   their logs), waits for them (SIGKILL after ``grace_s``) and returns 0;
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import os
 import queue
+import select
 import signal
 import subprocess
 import sys
@@ -28,6 +30,7 @@ from dataclasses import dataclass
 from typing import IO, Sequence
 
 from link.process import die_with_parent
+from link.readiness import NotReady, wait_ready
 
 
 class SupervisorError(RuntimeError):
@@ -36,12 +39,12 @@ class SupervisorError(RuntimeError):
 
 @dataclass(frozen=True)
 class Child:
-    """A process to run: its name (the prefix of its output), its command line, and the text
-    of the line that says it is up (None: up once started)."""
+    """A process to run: its name (the prefix of its output), its command line, and whether it
+    takes ``--ready-fd`` and says there when it is up (False: up once started)."""
 
     name: str
     argv: tuple[str, ...]
-    ready: str | None = None
+    ready: bool = False
 
 
 def _child_setup() -> None:
@@ -62,6 +65,7 @@ class Supervisor:
         self.grace_s = grace_s
         self.out = out or sys.stdout
         self.procs: dict[str, subprocess.Popen] = {}
+        self.ready: dict[str, dict] = {}  # each child's readiness message
         self.last_lines: dict[str, deque] = {}
         self._lines: queue.Queue = queue.Queue()
         self._open: set[str] = set()  # children whose output has not ended yet
@@ -129,21 +133,46 @@ class Supervisor:
     # --- inside -----------------------------------------------------------------------------
 
     def _start(self, child: Child) -> None:
-        proc = subprocess.Popen(child.argv, env=self.env, stdin=subprocess.DEVNULL,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                bufsize=1, start_new_session=True, preexec_fn=_child_setup)
+        ready_r = ready_w = None
+        argv = list(child.argv)
+        if child.ready:
+            ready_r, ready_w = os.pipe()
+            argv += ["--ready-fd", str(ready_w)]
+        try:
+            proc = subprocess.Popen(argv, env=self.env, stdin=subprocess.DEVNULL,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                    bufsize=1, start_new_session=True, preexec_fn=_child_setup,
+                                    pass_fds=() if ready_w is None else (ready_w,))
+        finally:
+            if ready_w is not None:
+                os.close(ready_w)
         self.procs[child.name] = proc
         self.last_lines[child.name] = deque(maxlen=self.keep_lines)
-        if child.ready is None:
+        if ready_r is None:
             return
+        # its lines are shown while it starts (read in this thread: no reader threads yet)
         deadline = time.monotonic() + self.ready_timeout_s
-        while time.monotonic() < deadline:  # read in this thread: no reader threads yet
-            line = proc.stdout.readline()
-            if not line:
+        output_open = True
+        while time.monotonic() < deadline:
+            watched = [ready_r] + ([proc.stdout] if output_open else [])
+            readable, _, _ = select.select(watched, [], [], 0.1)
+            if proc.stdout in readable:
+                line = proc.stdout.readline()
+                if line:
+                    self._show(child.name, line.rstrip("\n"))
+                else:
+                    output_open = False
+            if ready_r in readable:
+                try:  # it reads the whole message (or the end of the pipe) and closes it
+                    self.ready[child.name] = wait_ready(ready_r, 1.0)
+                    return
+                except NotReady:
+                    ready_r = None
+                    break
+            elif proc.poll() is not None and not output_open:
                 break
-            self._show(child.name, line.rstrip("\n"))
-            if child.ready in line:
-                return
+        if ready_r is not None:
+            os.close(ready_r)
         proc.wait(timeout=self.grace_s) if proc.poll() is None else None
         raise SupervisorError(f"{child.name} did not start (exit code {proc.poll()}):\n"
                               + "\n".join(self.last_lines[child.name]))

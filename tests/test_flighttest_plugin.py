@@ -4,11 +4,15 @@ process (``pytester.runpytest_subprocess``), the plugin found through its entry 
 from __future__ import annotations
 
 import csv
+import os
+from pathlib import Path
 
 import pytest
 
 from link.jit import cache_dir
 from link.tlog import read_tlog
+
+ROOT = Path(__file__).resolve().parents[1]
 
 PASSING = """
 import pytest
@@ -42,9 +46,12 @@ def test_expects_too_much(sitl_vehicle):
 
 @pytest.fixture(autouse=True)
 def compiled_kernels_found(monkeypatch):
-    """pytester gives the run a fresh HOME: point it at this run's compiled kernels, or its
-    vehicles would compile them all again."""
+    """The run imports this checkout (as the suite does: an installed copy is another file
+    to numba's cache) and finds its compiled kernels although pytester gives it a fresh HOME;
+    else its vehicles would compile them all again (a minute and more)."""
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache_dir().parent))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(ROOT),
+                                                                    os.environ.get("PYTHONPATH")])))
 
 
 def run(pytester, *args):

@@ -329,3 +329,32 @@ def test_bad_flags_are_refused_with_what_is_accepted(capsys, flags, message):
         code = exc.code
     assert code == 2
     assert message in capsys.readouterr().err
+
+
+def test_the_vehicles_say_where_they_are_on_the_ready_pipe():
+    """``--ready-fd``: one JSON line once every vehicle serves, with its numbering's ports and
+    its processes' own sockets; the ground station named there hears the vehicle."""
+    from gcs_helpers import connect
+
+    from link.readiness import wait_ready
+
+    r, w = os.pipe()
+    proc = subprocess.Popen([sys.executable, "-m", "tuning.cli", "sitl", "--instance", "41",
+                             "--count", "2", "--ready-fd", str(w)], pass_fds=(w,),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    os.close(w)
+    try:
+        ready = wait_ready(r, 120.0, alive=lambda: proc.poll() is None)
+        vehicles = ready["vehicles"]
+        assert [v["system_id"] for v in vehicles] == [42, 43]
+        assert [v["gcs"] for v in vehicles] == ["udpin:127.0.0.1:14591", "udpin:127.0.0.1:14592"]
+        assert [v["mavsdk"] for v in vehicles] == ["udpin://0.0.0.0:14581",
+                                                   "udpin://0.0.0.0:14582"]
+        assert [v["plant"] for v in vehicles] == ["127.0.0.1:4601", "127.0.0.1:4602"]
+        assert set(vehicles[0]["links"]) == {"gcs", "api"}
+        conn = connect(14592)
+        assert conn.target_system == 43
+        conn.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0

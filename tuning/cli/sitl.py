@@ -10,7 +10,8 @@ for the wall clock); Ctrl-C or SIGTERM stops everything and exits 0, and a proce
 stops the rest and exits 1 with its last lines (``link.supervisor``). ``--signing-key FILE``
 (checked here, then handed to every autopilot as a file name, never as a passphrase on a
 command line) signs every vehicle's ground-station links; ``--api-unsigned`` keeps their API
-links unsigned for MAVSDK.
+links unsigned for MAVSDK. ``--ready-fd FD`` tells a parent where every vehicle is reached, as
+one JSON line (``link.readiness``), once all serve: each process says it is ready the same way.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from autopilot.control.gains import CONTROLLERS, default_preset, preset_names
 from autopilot.estimation.params import load_ekf_params
 from link.config import ConfigError
 from link.geo import Home, home_argument, ned_to_geodetic
+from link.readiness import announce
 from link.signing import read_key_file
 from link.supervisor import Child, Supervisor, SupervisorError
 from plant.__main__ import BASE_PORT as PLANT_BASE_PORT
@@ -79,6 +81,10 @@ def add_parser(sub) -> None:
     p.add_argument("--truth-log", type=Path, metavar="FILE",
                    help="keep each vehicle's true state per tick in this .npz (the plant's --log; "
                         "with --count N, FILE-INSTANCE.npz)")
+    p.add_argument("--ready-fd", type=int, metavar="FD",
+                   help="once every vehicle serves, write where each is reached ({\"vehicles\": "
+                        "[{\"system_id\", \"gcs\", \"mavsdk\", \"plant\", ...}]}) as one JSON "
+                        "line to this file descriptor and close it (link.readiness)")
     add_link_arguments(p)
     # as PX4 SITL flies EKF2 on simulated sensors (scenario flights keep truth and ideal)
     add_sensing_options(p, sensors="sitl", estimator="ekf")
@@ -224,6 +230,16 @@ def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
     return "\n".join(lines)
 
 
+def connections(args: argparse.Namespace, ports: Ports, ready: dict[str, dict]) -> dict:
+    """Where vehicle ``ports`` is reached, for ``--ready-fd``: its system id, the ground-station
+    and MAVSDK connection strings, the plant's address and the autopilot's link sockets."""
+    suffix = f" {ports.instance}" if args.count > 1 else ""
+    return {"instance": ports.instance, "system_id": ports.system_id,
+            "gcs": f"udpin:{args.gcs_host}:{ports.gcs}", "mavsdk": f"udpin://0.0.0.0:{ports.api}",
+            "plant": ready[f"plant{suffix}"]["plant"],
+            "links": {k: v for k, v in ready[f"autopilot{suffix}"].items() if k != "system_id"}}
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``quadsitl sitl``; returns the exit code."""
     _check(args)
@@ -231,14 +247,18 @@ def run(args: argparse.Namespace) -> int:
     children = []
     for ports, home in fleet:
         suffix = f" {ports.instance}" if args.count > 1 else ""
-        children += [Child(f"plant{suffix}", tuple(plant_command(args, ports, home)),
-                           ready="listening on udp:"),
+        children += [Child(f"plant{suffix}", tuple(plant_command(args, ports, home)), ready=True),
                      Child(f"autopilot{suffix}", tuple(autopilot_command(args, ports, home)),
-                           ready="link to udp:")]
+                           ready=True)]
     # a cold kernel cache (a first run, or new sources) compiles for minutes on a slow machine
     supervisor = Supervisor(children, ready_timeout_s=900.0)
+    def started() -> None:
+        print(describe(args, fleet), flush=True)
+        announce(args.ready_fd, vehicles=[connections(args, ports, supervisor.ready)
+                                          for ports, _ in fleet])
+
     try:
-        return supervisor.run(on_started=lambda: print(describe(args, fleet), flush=True))
+        return supervisor.run(on_started=started)
     except SupervisorError as exc:
         print(f"quadsitl sitl: error: {exc}", file=sys.stderr)
         return 1
