@@ -308,8 +308,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         stations.close()
         if tap is not None:
             tap.close()
-    print(f"autopilot: stopped after {stats['ticks']} ticks ({stats['repeats']} repeated)",
-          flush=True)
+    compute = sorted(stats["compute_s"]) or [0.0]
+    print(f"autopilot: stopped after {stats['ticks']} ticks ({stats['repeats']} repeated); "
+          f"compute per tick p50 {compute[len(compute) // 2] * 1e6:.0f} us", flush=True)
     return 1 if stats["plant_lost"] else 0
 
 

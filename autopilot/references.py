@@ -162,13 +162,3 @@ class PointReference:
 
 Reference = Union[StepsReference, HelixReference, TriangleReference, PointReference]
 
-
-def extrapolated(ref: np.ndarray, dt_s: float) -> np.ndarray:
-    """The 18-value reference ``ref`` carried ``dt_s`` ahead at its constant acceleration:
-    position p + v dt + a dt^2 / 2, velocity v + a dt, acceleration and attitude held (NED m,
-    m/s, m/s^2). A jerk-limited point drifts from it by at most j dt^3 / 6: 0.2 um for a
-    10 m/s^3 jerk over 5 ms."""
-    out = ref.copy()
-    out[R_POS:R_POS + 3] += ref[R_VEL:R_VEL + 3] * dt_s + 0.5 * ref[R_ACC:R_ACC + 3] * dt_s**2
-    out[R_VEL:R_VEL + 3] += ref[R_ACC:R_ACC + 3] * dt_s
-    return out

@@ -12,7 +12,7 @@ What to fly comes from a commander, any object with
 * ``armed`` (bool) and ``setpoint(t_s, odometry) -> (reference (18,), position_control)``,
   asked with the plant's time and the 13-value odometry once per control tick, or at its
   ``rate_hz`` when it has one (on the ticks that are multiples of the period; in between
-  the reference is carried on at its velocity and acceleration, ``references.extrapolated``);
+  the reference is carried on at its velocity and acceleration, ``tick.extrapolate``);
 * ``handle(msg, now_s)``, given the plant's other messages: every one when its
   ``wants_sensor_messages`` is true (default), else only those that do not travel with an
   ODOMETRY (HIL_GPS), so the tick's datagram is read by the compiled path alone;
@@ -50,7 +50,6 @@ report). The answers stay within the range the plant accepts
 from __future__ import annotations
 
 import math
-import select
 import sys
 import time
 from collections import deque
@@ -67,12 +66,17 @@ from autopilot.failures import (F_TYPE, OFF, SLOT_GPS, apply_motor_failures, new
 from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
-from autopilot.references import Reference, extrapolated
+from autopilot.references import Reference
+from autopilot.tick import control_and_answer
 from autopilot.sensing import sense_and_estimate, warm_sensing
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
+from link.fastcodec import HotPath
 from link.mavlink import UdpEndpoint, is_heartbeat, mavlink
+
+ACTUATORS_ID = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+ACTUATORS_CRC = mavlink.MAVLink_hil_actuator_controls_message.crc_extra
 
 ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
@@ -159,7 +163,8 @@ class AutopilotProcess:
         # position control) is asked every so many ticks; a reference flight every tick
         rate_hz = getattr(commander, "rate_hz", gains.options.inner_rate_hz)
         self.commander_every = max(1, round(gains.options.inner_rate_hz / rate_hz))
-        self.commanded: tuple[int, np.ndarray, bool] | None = None
+        self.commanded: tuple[int, np.ndarray, bool] | None = None  # (stamp, reference, pc)
+        self.flown = np.zeros((1, 18))  # the reference flown this tick
         self.gcs_period_s = GCS_PERIOD_S
         self.gcs_polled = -math.inf
         self.stopping = False
@@ -185,14 +190,21 @@ class AutopilotProcess:
             self.stats["repeats"] += 1
             return
         tick = stamp // self.tick_us
-        if self.failures_possible:
-            schedule_failures(tick, self.failure_table, self.failures[0])  # idempotent
         self.odometry = odom
-        ref, position_control = self._setpoint(tick, stamp, odom)
-        command = self.controller.update(tick, odom[None, :], ref, position_control)[0]
-        if self.failures_possible:
-            apply_motor_failures(self.failures[0], command)
-        packet = self.plant.hot.actuator_packet(stamp, command, self.commander.armed, lockstep=True)
+        if self.commanded is None or tick % self.commander_every == 0:
+            ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
+            self.commanded = (stamp, ref, position_control)
+        at, ref, position_control = self.commanded
+        c, hot = self.controller, self.plant.hot
+        hot.head[0], hot.head[1] = stamp, 1
+        end = control_and_answer(
+            tick, odom[None, :], ref, (stamp - at) / 1e6, position_control, c.kind,
+            c.gain_matrix, c.model, c.outer_every, c.last_outer, c.outer_state, c.u, c.command,
+            self.failure_table, self.failures[0], self.failures_possible, self.commander.armed,
+            self.flown, hot.buf, hot.head, hot.controls, hot.mode, hot.next_seq(),
+            self.plant.mav.srcSystem, self.plant.mav.srcComponent, ACTUATORS_ID, ACTUATORS_CRC)
+        packet = hot.buf[:end].tobytes()
+        command, ref = c.command[0], self.flown[0]
         self.plant.send_bytes(packet)
         self.stats["compute_s"].append(time.monotonic() - now)
         if self.stats["ticks"]:
@@ -204,20 +216,10 @@ class AutopilotProcess:
             attitude = ref[9:12].copy()
             if position_control:
                 attitude[:2] = self.controller.outer_state[0, [O_ROLL_SP, O_PITCH_SP]]
-            for key, value in (("t_us", stamp), ("odometry", odom), ("reference", ref),
+            for key, value in (("t_us", stamp), ("odometry", odom), ("reference", ref.copy()),
                                ("attitude_ref", attitude), ("u", self.controller.u[0].copy()),
                                ("command", command.copy())):
                 self.log[key].append(value)
-
-    def _setpoint(self, tick: int, stamp: int, odom: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The commander's reference: asked on every ``commander_every``-th tick (its own
-        rate), held in between with its velocity and acceleration (``extrapolated``)."""
-        if self.commanded is None or tick % self.commander_every == 0:
-            ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
-            self.commanded = (stamp, ref, position_control)
-            return ref, position_control
-        at, ref, position_control = self.commanded
-        return extrapolated(ref, (stamp - at) / 1e6), position_control
 
     def inject_failure(self, slot: int, failure_type: int) -> None:
         """Make a sensor or motor fail from the next tick on (``autopilot.failures``; OK ends
@@ -309,6 +311,14 @@ class AutopilotProcess:
         apply_motor_failures(failures, command)
         warm_sensing(self.failure_table, self.ekf_params)
         self.plant.hot.warm_up()
+        hot = HotPath(self.plant.mav)
+        for position_control in (True, False):  # the tick as _control calls it
+            control_and_answer(1, odom, np.zeros(18), 0.001, position_control, scratch.kind,
+                               scratch.gain_matrix, scratch.model, scratch.outer_every,
+                               scratch.last_outer, scratch.outer_state, scratch.u,
+                               scratch.command, self.failure_table, failures, True, True,
+                               np.zeros((1, 18)), hot.buf, hot.head, hot.controls, hot.mode, 0,
+                               1, 1, ACTUATORS_ID, ACTUATORS_CRC)
 
     def run(self) -> dict:
         """Serve the plant until stopped; returns the loop statistics."""
@@ -331,8 +341,8 @@ class AutopilotProcess:
             messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
             now = time.monotonic()
             # served when a ground station spoke, else at GCS_PERIOD_S (streams, failsafes)
-            if self.ground_stations and (now - self.gcs_polled >= self.gcs_period_s
-                                         or select.select(self.wake_on, [], [], 0.0)[0]):
+            if self.ground_stations and (self.plant.woken or messages == [] or
+                                         now - self.gcs_polled >= self.gcs_period_s):
                 self.gcs_polled = now
                 for station in self.ground_stations:
                     station.poll(now, self.odometry)

@@ -381,7 +381,8 @@ class HotPath:
         sendable_state(np.r_[odometry, np.zeros(8)])
         self.mav.seq = seq
 
-    def _seq(self) -> int:
+    def next_seq(self) -> int:
+        """The endpoint's next packet sequence number (taken)."""
         seq = self.mav.seq
         self.mav.seq = (seq + 1) % 256
         return seq
@@ -398,11 +399,11 @@ class HotPath:
         if tail is None:  # a few combinations of sensors: each packed once (1 us a tick)
             tail = np.frombuffer(struct.pack("<IB", fields_updated, 0), np.uint8).copy()
             self.sensor_tails[fields_updated] = tail
-        end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent, _SENSOR.id,
+        end = encode_into(self.buf, 0, self.next_seq(), mav.srcSystem, mav.srcComponent, _SENSOR.id,
                           _SENSOR.crc_extra, self.head[:1], self.sensor_floats, tail)
         f = self.odometry_floats
         f[0:3], f[3:7], f[7:10], f[10:13] = odometry[0:3], odometry[6:10], odometry[3:6], odometry[10:13]
-        end = encode_into(self.buf, end, self._seq(), mav.srcSystem, mav.srcComponent, _ODOMETRY.id,
+        end = encode_into(self.buf, end, self.next_seq(), mav.srcSystem, mav.srcComponent, _ODOMETRY.id,
                           _ODOMETRY.crc_extra, self.head[:1], f, self.odometry_tail)
         return self.buf[:end].tobytes()
 
@@ -415,7 +416,7 @@ class HotPath:
         self.controls[:4] = command[:4] if armed else 0.0
         bound_motor_commands(self.controls[:4])
         self.mode[0] = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
-        end = encode_into(self.buf, 0, self._seq(), mav.srcSystem, mav.srcComponent,
+        end = encode_into(self.buf, 0, self.next_seq(), mav.srcSystem, mav.srcComponent,
                           _ACTUATORS.id, _ACTUATORS.crc_extra, self.head, self.controls, self.mode)
         return self.buf[:end].tobytes()
 

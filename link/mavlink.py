@@ -99,6 +99,7 @@ class UdpEndpoint:
             self.parser = signing.parser
         self.sent = 0
         self.received = 0
+        self.woken = False  # a socket of receive_datagrams' wake_on was readable
         self.tap = tap  # a link.tlog.TlogWriter that records every packet sent and received
 
     @property
@@ -138,7 +139,9 @@ class UdpEndpoint:
         """Raw datagrams that arrive within ``timeout_s`` (at least one, or none); at most
         ``max_datagrams`` are read per call (the rest wait in the socket), so a flood cannot
         hold the caller's loop. A datagram on one of the sockets ``wake_on`` ends the wait too
-        (none is then returned unless this socket has some): the caller serves them at once.
+        (none is then returned unless this socket has some): the caller serves them at once;
+        ``woken`` says whether one of them was found readable by this call's wait (it is
+        unknown, False, when this socket answered during the spin).
 
         ``spin_s`` > 0 first polls the socket for that long (yielding the CPU between polls)
         before sleeping in ``select``: a lockstep partner usually answers within a few hundred
@@ -156,9 +159,11 @@ class UdpEndpoint:
                     self._read_errors()
                 except OSError:
                     break
+        self.woken = False
         if first is None:
             ready, _, _ = select.select([self.sock, *wake_on], [], [],
                                         max(0.0, timeout_s - spin_s))
+            self.woken = len(ready) > (self.sock in ready)
             if self.sock not in ready:
                 return []
         out = []

@@ -49,7 +49,7 @@ class FlightController:
             raise ValueError(f"gain_matrix must have shape ({n_vehicles}, {packed.size}), "
                              f"got {self.gain_matrix.shape}")
         self.outer_state = np.zeros((n_vehicles, O_COUNT))
-        self.last_outer_tick = -1
+        self.last_outer = np.full(1, -1, dtype=np.int64)  # the tick the outer loop last ran at
         self.u = np.zeros((n_vehicles, 4))
         self.command = np.zeros((n_vehicles, 4))
 
@@ -60,9 +60,9 @@ class FlightController:
             ref = np.ascontiguousarray(reference.reshape(1, -1))
         else:
             ref = np.ascontiguousarray(np.broadcast_to(reference, (self.u.shape[0], reference.shape[-1])))
-        outer = outer_runs(tick, self.last_outer_tick, self.outer_every)
+        outer = outer_runs(tick, self.last_outer[0], self.outer_every)
         if outer:
-            self.last_outer_tick = tick
+            self.last_outer[0] = tick
         control_batch(self.kind, odometry, ref, self.gain_matrix, self.model, outer,
                       position_control, self.outer_state, self.u, self.command)
         return self.command
