@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -65,6 +66,7 @@ from plant.vehicle import Plant
 from plant.wind import Wind, WindParams, warm_up_gusts
 
 DIVERGED = 1e5  # m, m/s: a state this far out is a crashed simulation, not a flight
+STATS_TICKS = 100_000  # per-tick statistics kept: 200 s at 500 Hz
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,9 @@ class PlantProcess:
                       "autopilot_lost": False}
         self.invalid_reported = False
         self.warmed = False
-        self.latencies: list[float] = []
+        # of the latest STATS_TICKS (a ground-station session runs for hours; every scenario
+        # flight is whole): each applied command's loop latency, each tick's wall time (s)
+        self.latencies: deque = deque(maxlen=STATS_TICKS)
         self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
 
     @property
@@ -393,7 +397,7 @@ class PlantProcess:
         start = time.monotonic()
         end_tick = (None if self.config.duration_s is None
                     else int(round(self.config.duration_s * 1e6 / self.tick_us)))
-        round_trips = []
+        round_trips: deque = deque(maxlen=STATS_TICKS)
         while not self.stopping and (end_tick is None or self.tick < end_tick):
             x = self.plant.state[0]
             unsendable = sendable_state(x)  # every tick: the autopilot drops such a state
@@ -429,8 +433,8 @@ class PlantProcess:
                 for stamp in sorted(self.sample_of_stamp)[:500]:
                     del self.sample_of_stamp[stamp]
         self.stats.update(foreign_datagrams=self.link.foreign)
-        self.stats.update(wall_s=time.monotonic() - start, round_trip_s=round_trips,
-                          loop_latency_s=self.latencies, sensor_lost=self.sensor_line.lost,
+        self.stats.update(wall_s=time.monotonic() - start, round_trip_s=list(round_trips),
+                          loop_latency_s=list(self.latencies), sensor_lost=self.sensor_line.lost,
                           actuator_lost=self.actuator_line.lost)
         if self.config.log_path is not None:
             n = len(self.log["command"])
