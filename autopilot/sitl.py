@@ -67,12 +67,12 @@ from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
-from autopilot.tick import control_and_answer
 from autopilot.sensing import sense_and_estimate, warm_sensing
+from autopilot.tick import control_and_answer
+from link.fastcodec import HotPath
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
-from link.fastcodec import HotPath
 from link.mavlink import UdpEndpoint, is_heartbeat, mavlink
 
 ACTUATORS_ID = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
@@ -165,8 +165,7 @@ class AutopilotProcess:
         self.commander_every = max(1, round(gains.options.inner_rate_hz / rate_hz))
         self.commanded: tuple[int, np.ndarray, bool] | None = None  # (stamp, reference, pc)
         self.flown = np.zeros((1, 18))  # the reference flown this tick
-        self.gcs_period_s = GCS_PERIOD_S
-        self.gcs_polled = -math.inf
+        self.gcs_polled = -math.inf  # when the ground stations were last served (wall clock)
         self.stopping = False
         self.last_stamp: int | None = None
         self.last_packet: bytes | None = None
@@ -342,7 +341,7 @@ class AutopilotProcess:
             now = time.monotonic()
             # served when a ground station spoke, else at GCS_PERIOD_S (streams, failsafes)
             if self.ground_stations and (self.plant.woken or messages == [] or
-                                         now - self.gcs_polled >= self.gcs_period_s):
+                                         now - self.gcs_polled >= GCS_PERIOD_S):
                 self.gcs_polled = now
                 for station in self.ground_stations:
                     station.poll(now, self.odometry)

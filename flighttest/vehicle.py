@@ -93,7 +93,6 @@ class SitlVehicle:
         self.origin = Home(*config.home) if config.home is not None else Home()
         self.records: list[Snapshot] = []
         self.invariants: list[tuple[Callable[[Snapshot], bool], str]] = []
-        self.free = False
         self.closed = False
         self._text_mark = 0
         self.gcs.send()  # a HEARTBEAT: the vehicle learns where its ground station is

@@ -28,52 +28,40 @@ import select
 import signal
 import socket
 import sys
-import traceback
+from pathlib import Path
+from typing import NoReturn
 
-from link.process import die_with_launcher, die_with_parent
+from link.launch import become
+from link.process import die_with_launcher
 
 MAX_FDS = 8
 MAINS = ("plant", "autopilot")
 
 
-def _child(request: dict, fds: list[int]) -> None:
-    """In the forked child: become the requested process; never returns."""
-    code = 1
-    try:
-        os.setsid()
-        die_with_parent(signal.SIGTERM)
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        signal.signal(signal.SIGCHLD, signal.SIG_DFL)
-        log = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-        for fd in (1, 2):
-            os.dup2(log, fd)
-        os.close(log)
-        sys.stdout = os.fdopen(1, "w", buffering=1, closefd=False)
-        sys.stderr = os.fdopen(2, "w", buffering=1, closefd=False)
-        argv = [re.sub(r"\{fd(\d+)\}", lambda m: str(fds[int(m.group(1))]), arg)
-                for arg in request["argv"]]
+def _child(request: dict, fds: list[int]) -> NoReturn:
+    """In the forked child: become the requested process (``link.launch.become``); with
+    ``QUADSITL_PROFILE`` set, under cProfile, its statistics written beside its log
+    (``LOG.prof``: where a vehicle's tick goes)."""
+    os.setsid()
+    signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+    argv = [re.sub(r"\{fd(\d+)\}", lambda m: str(fds[int(m.group(1))]), arg)
+            for arg in request["argv"]]
+
+    def run() -> int:
         if request["run"] == "plant":
             from plant.__main__ import main
         else:
             from autopilot.__main__ import main
-        if os.environ.get("QUADSITL_PROFILE"):
-            import cProfile
-            prof = cProfile.Profile()
-            code = int(prof.runcall(main, argv) or 0)
-            prof.dump_stats(request["log"] + ".prof")
-        else:
-            code = int(main(argv) or 0)
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    except BaseException:
-        traceback.print_exc()
-    finally:
+        if not os.environ.get("QUADSITL_PROFILE"):
+            return main(argv)
+        import cProfile
+        profile = cProfile.Profile()
         try:
-            sys.stdout.flush()
-            sys.stderr.flush()
+            return profile.runcall(main, argv)
         finally:
-            os._exit(code)
+            profile.dump_stats(request["log"] + ".prof")
+
+    become(run, Path(request["log"]), None, signal.SIGTERM)
 
 
 def _send(sock: socket.socket, message: dict) -> None:

@@ -21,7 +21,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, NoReturn, Sequence
 
 from link.process import die_with_parent
 
@@ -90,12 +90,24 @@ def _fork(run: Run, stdout_path: Path, stderr_path: Path) -> int:
     pid = os.fork()
     if pid:
         return pid
+    become(run, stdout_path, stderr_path)
+
+
+def become(run: Run, stdout_path: Path, stderr_path: Path | None = None,
+           parent_death: int = signal.SIGKILL) -> NoReturn:
+    """In a freshly forked child: die with the parent (``parent_death``), default SIGINT and
+    SIGTERM, write standard output to ``stdout_path`` and standard error to ``stderr_path``
+    (None: the same file), call ``run()`` and exit with its code (1 on an exception, printed);
+    never returns into the caller's stack."""
     code = 1
-    try:  # the child: never return into the caller's stack
-        die_with_parent()
+    try:
+        die_with_parent(parent_death)
         signal.signal(signal.SIGINT, signal.SIG_DFL)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         for fd, path in ((1, stdout_path), (2, stderr_path)):
+            if path is None:
+                os.dup2(1, fd)
+                continue
             opened = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
             os.dup2(opened, fd)
             os.close(opened)

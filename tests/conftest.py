@@ -57,3 +57,12 @@ def pytest_collection_modifyitems(config, items):
         if any(defs[-1].scope in ("module", "class")
                for defs in fixtures.name2fixturedefs.values() if defs):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+@pytest.fixture(scope="module")
+def zygote(tmp_path_factory):
+    """A flight-test zygote (``flighttest.zygote``) for the vehicles of one test module."""
+    from flighttest.launch import Zygote
+    z = Zygote(tmp_path_factory.mktemp("zygote"))
+    yield z
+    z.close()

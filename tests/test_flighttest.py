@@ -12,15 +12,8 @@ import numpy as np
 import pytest
 
 from flighttest.gcs import CommandRefused
-from flighttest.launch import VehicleConfig, VehicleDied, Zygote
+from flighttest.launch import VehicleConfig, VehicleDied
 from flighttest.vehicle import InvariantBroken, SitlVehicle, WaitTimeout
-
-
-@pytest.fixture(scope="module")
-def zygote(tmp_path_factory):
-    z = Zygote(tmp_path_factory.mktemp("zygote"))
-    yield z
-    z.close()
 
 
 @pytest.fixture

@@ -12,17 +12,10 @@ import numpy as np
 import pytest
 
 from flighttest.clock import HeldClockClient
-from flighttest.launch import VehicleConfig, VehicleProcesses, Zygote
+from flighttest.launch import VehicleConfig, VehicleProcesses
 from link.readiness import NotReady, announce, wait_ready
 
 TICK_US = 2000
-
-
-@pytest.fixture(scope="module")
-def zygote(tmp_path_factory):
-    z = Zygote(tmp_path_factory.mktemp("zygote"))
-    yield z
-    z.close()
 
 
 @pytest.fixture
