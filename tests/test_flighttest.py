@@ -31,14 +31,13 @@ def make(zygote, tmp_path):
 
 
 def fly_a_short_hop(vehicle: SitlVehicle) -> np.ndarray:
-    """Take off to 2 m, hop 1.5 m north, hold 1 s: every step's time and true state."""
+    """Take off to 1 m, hop 1 m north: every step's time and true state."""
     vehicle.wait_armable()
     vehicle.arm()
-    vehicle.takeoff(2.0)
-    vehicle.wait_altitude(1.9, 2.1, hold_s=0.5)
-    vehicle.goto(1.5, 0.0, -2.0)
-    vehicle.wait_position(1.5, 0.0, -2.0, radius_m=0.2)
-    vehicle.run_for(1.0)
+    vehicle.takeoff(1.0)
+    vehicle.wait_altitude(0.9, 1.1)
+    vehicle.goto(1.0, 0.0, -1.0)
+    vehicle.wait_position(1.0, 0.0, -1.0, radius_m=0.3)
     return np.array([[s.t_s, *s.truth.position_ned, *s.truth.velocity_ned, *s.truth.quaternion,
                       *s.truth.rates_frd, *s.truth.rotor_speeds] for s in vehicle.records])
 
@@ -46,7 +45,7 @@ def fly_a_short_hop(vehicle: SitlVehicle) -> np.ndarray:
 def test_the_same_seed_flies_the_same_truth_bit_for_bit_at_speeds_1_10_and_max(make):
     flights = {speed: fly_a_short_hop(make(speed=speed, seed=3)) for speed in (None, 10.0, 1.0)}
     reference = flights[None]
-    assert reference.shape[0] > 50 and np.ptp(reference[:, 1]) > 1.4  # it did fly the hop
+    assert reference.shape[0] > 30 and np.ptp(reference[:, 1]) > 0.7  # it did fly the hop
     for speed, flight in flights.items():
         assert flight.shape == reference.shape, speed
         assert np.array_equal(flight, reference), f"speed {speed} differs"

@@ -59,25 +59,22 @@ def run(pytester, *args):
                                          timeout=600)
 
 
-def test_fixtures_marker_factory_and_report_header_need_no_conftest(pytester):
-    pytester.makepyfile(test_flight=PASSING)
-    result = run(pytester, "--sitl-speed", "max", "--sitl-seed", "5")
-    result.assert_outcomes(passed=3)
+def test_fixtures_marker_factory_header_and_the_artifacts_of_a_failed_flight(pytester):
+    """One run (one zygote) of three passing tests and a failing one: the header, the fixtures,
+    the marker, the factory, and only the failed test's artifacts kept, named in the report."""
+    pytester.makepyfile(test_flight=PASSING, test_fails=FAILING)
+    result = run(pytester, "--sitl-speed", "max", "--sitl-seed", "5", "--sitl-artifacts", "kept")
+    result.assert_outcomes(passed=3, failed=1)
     result.stdout.fnmatch_lines(["quadsitl *: SITL vehicles at speed max, seed 5; artifacts of "
-                                 "failed tests in sitl-artifacts"])
-    assert not (pytester.path / "sitl-artifacts").exists()  # nothing failed, nothing kept
-
-
-def test_a_failed_flight_leaves_its_tlog_csv_plot_output_and_repro(pytester):
-    pytester.makepyfile(test_fails=FAILING)
-    result = run(pytester, "--sitl-speed", "max", "--sitl-artifacts", "kept")
-    result.assert_outcomes(failed=1)
+                                 "failed tests in kept"])
+    assert [p.name for p in (pytester.path / "kept").iterdir()] == [
+        "test_fails.py_test_expects_too_much"]  # the passing tests kept nothing
     folder = pytester.path / "kept" / "test_fails.py_test_expects_too_much" / "vehicle-0"
     result.stdout.fnmatch_lines([f"kept in {folder.parent}:",
                                  "  vehicle-0/: flight.tlog, plant.log, autopilot.log, "
                                  "truth-estimate.csv, track.png, last-lines.txt, repro.txt",
                                  "repro: pytest 'test_fails.py::test_expects_too_much' "
-                                 "--sitl-seed 0 --sitl-speed max"])
+                                 "--sitl-seed 5 --sitl-speed max"])
     records = list(read_tlog(folder / "flight.tlog"))
     assert len(records) > 100  # the ground-station links, both ways
     with open(folder / "truth-estimate.csv") as f:
@@ -85,7 +82,7 @@ def test_a_failed_flight_leaves_its_tlog_csv_plot_output_and_repro(pytester):
     assert float(rows[-1]["t_s"]) >= 4.0 and 0.9 < float(rows[-1]["height_m"]) < 1.1
     assert (folder / "track.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "autopilot (exit code 0)" in (folder / "last-lines.txt").read_text()
-    assert "--sitl-seed 0 --sitl-speed max" in (folder / "repro.txt").read_text()
+    assert "--sitl-seed 5 --sitl-speed max" in (folder / "repro.txt").read_text()
 
 
 @pytest.mark.parametrize(("args", "said"), [

@@ -1,6 +1,6 @@
-"""A mission: a 10 m square at 5 m, every corner reached, back home and landed."""
+"""A mission: a 5 m square at 3 m, every corner reached, back home and landed."""
 
-SQUARE = [(10.0, 0.0, 5.0), (10.0, 10.0, 5.0), (0.0, 10.0, 5.0), (0.0, 0.0, 5.0)]
+SQUARE = [(5.0, 0.0, 3.0), (5.0, 5.0, 3.0), (0.0, 5.0, 3.0), (0.0, 0.0, 3.0)]
 
 
 def test_flies_a_square_mission_and_lands_at_home(sitl_vehicle):

@@ -6,10 +6,10 @@ def test_losing_the_ground_station_returns_home(sitl_vehicle):
     with vehicle.params(NAV_GCS_ACT=3, COM_DL_LOSS_T=1.0):
         vehicle.wait_armable()
         vehicle.arm()
-        vehicle.takeoff(4.0)
-        vehicle.wait_altitude(3.8, 4.2)
-        vehicle.goto(8.0, 0.0, -4.0)
-        vehicle.wait_position(8.0, 0.0, -4.0, radius_m=0.5)
+        vehicle.takeoff(3.0)
+        vehicle.wait_altitude(2.8, 3.2)
+        vehicle.goto(5.0, 0.0, -3.0)
+        vehicle.wait_position(5.0, 0.0, -3.0, radius_m=0.5)
         with vehicle.silent():  # no more HEARTBEATs from the test's ground station
             vehicle.wait_mode("RTL", timeout_s=120)
             vehicle.wait_landed(timeout_s=60)
