@@ -68,15 +68,12 @@ from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
 from autopilot.sensing import sense_and_estimate, warm_sensing
-from autopilot.tick import control_and_answer
-from link.fastcodec import HotPath
+from autopilot.tick import ACTUATORS_CRC, ACTUATORS_ID, control_and_answer, warm_control_tick
 from link.geo import Home
 from link.hil import PROBLEMS, VALID, odometry_array, problem
 from link.hil_sensors import W_COUNT, W_GPS_NEW, wire_from_hil_gps
 from link.mavlink import UdpEndpoint, is_heartbeat, mavlink
 
-ACTUATORS_ID = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
-ACTUATORS_CRC = mavlink.MAVLink_hil_actuator_controls_message.crc_extra
 
 ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
@@ -310,14 +307,7 @@ class AutopilotProcess:
         apply_motor_failures(failures, command)
         warm_sensing(self.failure_table, self.ekf_params)
         self.plant.hot.warm_up()
-        hot = HotPath(self.plant.mav)
-        for position_control in (True, False):  # the tick as _control calls it
-            control_and_answer(1, odom, np.zeros(18), 0.001, position_control, scratch.kind,
-                               scratch.gain_matrix, scratch.model, scratch.outer_every,
-                               scratch.last_outer, scratch.outer_state, scratch.u,
-                               scratch.command, self.failure_table, failures, True, True,
-                               np.zeros((1, 18)), hot.buf, hot.head, hot.controls, hot.mode, 0,
-                               1, 1, ACTUATORS_ID, ACTUATORS_CRC)
+        warm_control_tick(scratch, self.failure_table, failures)
 
     def run(self) -> dict:
         """Serve the plant until stopped; returns the loop statistics."""

@@ -18,8 +18,11 @@ from autopilot.failures import apply_motor_failures, schedule_failures
 from link.fastcodec import encode_into
 from link.hil import bound_motor_commands
 from link.jit import kernel
+from link.mavlink import mavlink
 
-SAFETY_ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
+SAFETY_ARMED = mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+ACTUATORS_ID = mavlink.MAVLINK_MSG_ID_HIL_ACTUATOR_CONTROLS
+ACTUATORS_CRC = mavlink.MAVLink_hil_actuator_controls_message.crc_extra
 
 
 @kernel
@@ -73,3 +76,19 @@ def control_and_answer(tick: int, odometry: np.ndarray, reference: np.ndarray,
     mode[0] = SAFETY_ARMED if armed else 0
     return encode_into(packet, 0, seq, system_id, component_id, msg_id, crc_extra, head,
                        controls, mode)
+
+
+def warm_control_tick(controller, failure_table: np.ndarray, failures: np.ndarray) -> None:
+    """Load (or compile) ``control_and_answer`` with the argument types the autopilot process
+    gives it: ``controller`` a one-vehicle ``FlightController`` (used as scratch),
+    ``failures`` one vehicle's failure state (``autopilot.failures.new_failure_state()``)."""
+    odometry = np.zeros((1, 13))
+    odometry[0, 6] = 1.0
+    packet, head = np.zeros(512, np.uint8), np.zeros(2, np.uint64)
+    for position_control in (True, False):
+        control_and_answer(1, odometry, np.zeros(18), 0.001, position_control, controller.kind,
+                           controller.gain_matrix, controller.model, controller.outer_every,
+                           controller.last_outer, controller.outer_state, controller.u,
+                           controller.command, failure_table, failures, True, True,
+                           np.zeros((1, 18)), packet, head, np.zeros(16), np.zeros(1, np.uint8),
+                           0, 1, 1, ACTUATORS_ID, ACTUATORS_CRC)

@@ -16,7 +16,8 @@ The pipes carry one JSON object per line.
 * OUT (plant to parent), each time it holds, and again for each grant that keeps it held:
   ``{"t_us": t, "tick": k, "state": [...]}``, the true state at ``t`` in ``plant.state``'s
   layout (21 floats, exact: JSON's floats round-trip). So every grant is answered by one
-  report, but for the free-running one.
+  report, but for the free-running one. Running free, the plant reads IN every 50 ticks
+  (0.1 s at 500 Hz): a grant then holds it within that.
 
 Anything else on IN is refused with a line on stderr and changes nothing.
 """

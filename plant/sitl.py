@@ -408,6 +408,8 @@ class PlantProcess:
                       file=sys.stderr, flush=True)
                 self.stats["diverged"] = True
                 break
+            if self.clock is not None and self.clock.until_us is None and self.tick % 50 == 0:
+                self.clock.wait(0.0)  # running free: a new grant holds it again
             if self.clock is not None and self.clock.holds_at(self.tick * self.tick_us):
                 start += self._hold()  # the pace counts from the end of the hold
                 if self.stopping:

@@ -125,3 +125,31 @@ def test_a_vehicle_that_dies_fails_the_wait_within_two_seconds_with_its_last_lin
     text = str(died.value)
     assert "autopilot exited with code -9" in text and "its last lines" in text
     assert "gcs link on udp:" in text  # what it printed
+
+
+def test_free_running_lets_a_clients_own_ground_station_fly_the_clock(make):
+    """Inside ``free_running`` the vehicle runs on its own: a pymavlink ground station of the
+    test's (``mavproxy_address``, a udpout client) sees its clock pass 2 s; after the block
+    the API holds it again where it got to."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
+
+    vehicle = make(speed=4.0)
+    client = UdpEndpoint(("127.0.0.1", 0), parse_address(vehicle.mavproxy_address), 254, 190,
+                         accept=PEER_ONLY)
+    seen_ms = 0
+    try:
+        with vehicle.free_running():
+            deadline = time.monotonic() + 30.0
+            while seen_ms < 2000 and time.monotonic() < deadline:
+                client.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, 8, 0, 0, 0, 3))
+                for msg in client.receive(0.1):
+                    seen_ms = max(seen_ms, getattr(msg, "time_boot_ms", 0))
+    finally:
+        client.close()
+    assert seen_ms >= 2000
+    assert vehicle.t_s >= 2.0 and vehicle.snapshot.t_s == vehicle.t_s
+    held = vehicle.t_s
+    vehicle.run_for(0.5)
+    assert vehicle.t_s == pytest.approx(held + 0.5)

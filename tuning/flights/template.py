@@ -14,11 +14,13 @@ import gc
 import numpy as np
 
 from autopilot.control.flight_controller import FlightController
+from autopilot.failures import new_failure_state
 from autopilot.control.gains import CONTROLLERS, default_preset, load_gains
 from autopilot.model import load_model
 from autopilot.references import StepsReference
 from autopilot.sensing import warm_sensing
 from autopilot.sitl import AutopilotProcess, ReferenceCommander
+from autopilot.tick import warm_control_tick
 from link.jit import compile_lock
 from link.mavlink import UdpEndpoint
 from plant.airframe import Airframe, load_airframe
@@ -34,7 +36,10 @@ def _warm_plants_and_controllers(airframe: Airframe, endpoint: UdpEndpoint) -> N
         gains = load_gains(default_preset(controller))
         odometry = np.zeros((1, 13))
         odometry[0, 6] = 1.0
-        FlightController(gains, load_model(), 1000.0).update(0, odometry, np.zeros(18), True)
+        flight_controller = FlightController(gains, load_model(), 1000.0)
+        flight_controller.update(0, odometry, np.zeros(18), True)
+    # the autopilot process's control tick (one compiled call over the controllers' kernels)
+    warm_control_tick(flight_controller, np.zeros((0, 4), dtype=np.int64), new_failure_state())
 
 
 def warm_template(airframe: Airframe | None = None, first: int = 0) -> None:
