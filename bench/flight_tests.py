@@ -14,7 +14,10 @@ Figures printed:
 * ``--uses N``: N fixture uses (a pytest run of one test parametrized N times), then the
   processes and UDP ports left behind (0 and 0 is the pass);
 * ``--runs N``: N consecutive runs of ``pytest examples/flight_tests --sitl-speed 20``, the
-  failures.
+  failures;
+* ``--beside-sitl``: the examples (``pytest -n 2``) beside an interactive ``quadsitl sitl`` on
+  the default ports, watched by a ground station: pytest's exit code, the interactive
+  vehicle's longest HEARTBEAT gap, the foreign senders it reported.
 """
 
 from __future__ import annotations
@@ -153,6 +156,36 @@ def leftovers(uses: int, workdir: Path) -> tuple[int, int]:
     return len(stale), len(udp_ports() - before)
 
 
+def beside_sitl() -> tuple[int, float, int]:
+    """``pytest -n 2 examples/flight_tests`` while an interactive ``quadsitl sitl`` runs on the
+    default ports, watched by a ground station on udp 14550: (pytest's exit code, the longest
+    gap between the interactive vehicle's HEARTBEATs, s, the lines in which its processes
+    said they ignored a foreign sender)."""
+    from link.mavlink import UdpEndpoint, mavlink
+    sitl = subprocess.Popen([sys.executable, "-m", "tuning.cli", "sitl"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    watch = UdpEndpoint(("127.0.0.1", 14550))
+    try:
+        deadline = time.monotonic() + 120.0
+        while not watch.receive(0.5) and time.monotonic() < deadline:
+            pass  # its first HEARTBEAT: the interactive vehicle is up
+        tests = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                                  "-n", "2", "examples/flight_tests"], cwd=ROOT,
+                                 stdout=subprocess.DEVNULL)
+        last, gap = time.monotonic(), 0.0
+        while tests.poll() is None:
+            for msg in watch.receive(0.2):
+                if msg.get_type() == "HEARTBEAT" and msg.type == mavlink.MAV_TYPE_QUADROTOR:
+                    now = time.monotonic()
+                    gap, last = max(gap, now - last), now
+            watch.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, 8, 0, 0, 0, 3))
+    finally:
+        watch.close()
+        sitl.terminate()
+        output = sitl.communicate(timeout=30)[0]
+    return tests.returncode, gap, sum("ignoring" in line for line in output.splitlines())
+
+
 def udp_ports() -> set[str]:
     rows = Path("/proc/net/udp").read_text().splitlines()[1:]
     return {row.split()[1] for row in rows if row.split()[1].startswith("0100007F")}
@@ -164,7 +197,15 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--uses", type=int, default=0)
     p.add_argument("--runs", type=int, default=0)
+    p.add_argument("--beside-sitl", action="store_true",
+                   help="run the examples beside an interactive quadsitl sitl (default ports)")
     args = p.parse_args()
+    if args.beside_sitl:
+        code, gap, ignored = beside_sitl()
+        print(f"pytest -n 2 examples/flight_tests beside quadsitl sitl: exit code {code}; the "
+              f"interactive vehicle's longest HEARTBEAT gap {gap:.2f} s, {ignored} foreign "
+              f"senders reported")
+        return
     workdir = Path(tempfile.mkdtemp(prefix="bench-flight-tests-"))
     zygote = Zygote(workdir / "zygote")
     try:
