@@ -30,7 +30,6 @@ from flighttest.vehicle import Fleet, SitlVehicle
 DEFAULT_SPEED = "20"
 SETTINGS = ("count", "speed", "seed", "controller", "gains", "sensors", "estimator", "wind",
             "params", "home", "link", "actuator")
-REPORTS = pytest.StashKey[dict]()
 VEHICLES = pytest.StashKey[list]()
 
 
@@ -72,16 +71,17 @@ def pytest_report_header(config) -> str:
             f"{config.getoption('--sitl-keep')} tests in {config.getoption('--sitl-artifacts')}")
 
 
-@pytest.hookimpl(wrapper=True, tryfirst=True)
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
 def pytest_runtest_makereport(item, call):
-    report = yield
-    item.stash.setdefault(REPORTS, {})[report.when] = report
+    """A failed setup or call (every call with ``--sitl-keep all``) keeps the test's artifacts
+    and names them in a section of its report."""
+    outcome = yield
+    report = outcome.get_result()
     vehicles = item.stash.get(VEHICLES, [])
     if report.when in ("setup", "call") and vehicles:
         keep = item.config.getoption("--sitl-keep")
         if (keep == "all" and report.when == "call") or (keep == "failed" and report.failed):
             report.sections.append(("sitl artifacts", _keep_artifacts(item, vehicles)))
-    return report
 
 
 def _keep_artifacts(item, vehicles: list[SitlVehicle]) -> str:
