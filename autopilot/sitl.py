@@ -67,6 +67,7 @@ from autopilot.control.gains import Gains
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.model import VehicleModel
 from autopilot.references import Reference
+from autopilot import lockstep
 from autopilot.sensing import sense_and_estimate, warm_sensing
 from autopilot.tick import ACTUATORS_CRC, ACTUATORS_ID, control_and_answer, warm_control_tick
 from link.geo import Home
@@ -79,6 +80,7 @@ ESTIMATORS = ("truth", "ekf")
 GPS_STALE_S = 1.0  # a GPS silent this long (simulated) has no fix
 STATS_TICKS = 100_000  # per-tick statistics kept: 200 s at 500 Hz, every scenario flight whole
 GCS_PERIOD_S = 0.005  # the ground stations are served at least this often (wall clock)
+CHECK_PERIOD_S = 0.05  # with no ground stations, a compiled run returns at least this often
 
 
 class ReferenceCommander:
@@ -164,8 +166,9 @@ class AutopilotProcess:
         self.flown = np.zeros((1, 18))  # the reference flown this tick
         self.gcs_polled = -math.inf  # when the ground stations were last served (wall clock)
         self.stopping = False
-        self.last_stamp: int | None = None
-        self.last_packet: bytes | None = None
+        # the latest answer, for a resent tick: its stamp and length (-1: none yet) and bytes
+        self.answered = np.array([-1, 0], np.int64)
+        self.cache = np.zeros(512, np.uint8)
         # per tick, of the latest STATS_TICKS (a ground-station session runs for hours): the
         # wall period, and the compute from the datagram's arrival to the answer's send (s)
         self.stats = {"ticks": 0, "repeats": 0, "periods_s": deque(maxlen=STATS_TICKS),
@@ -174,15 +177,16 @@ class AutopilotProcess:
                       "invalid_gps": 0}
         self.invalid_reported = False
         self.warmed = False
-        self.log: dict[str, list] = {"t_us": [], "odometry": [], "reference": [],
-                                     "attitude_ref": [], "u": [], "command": []}
+        # per tick, in runs of rows
+        self.log: dict[str, list[np.ndarray]] = {"t_us": [], "odometry": [], "reference": [],
+                                                 "attitude_ref": [], "u": [], "command": []}
 
     def stop(self, *_args) -> None:
         self.stopping = True
 
     def _control(self, stamp: int, odom: np.ndarray, now: float) -> None:
-        if stamp == self.last_stamp:
-            self.plant.send_bytes(self.last_packet)
+        if stamp == self.answered[0]:
+            self.plant.send_bytes(self.cache[:self.answered[1]].tobytes())
             self.stats["repeats"] += 1
             return
         tick = stamp // self.tick_us
@@ -206,15 +210,17 @@ class AutopilotProcess:
         if self.stats["ticks"]:
             self.stats["periods_s"].append(now - self.last_tick_wall)
         self.last_tick_wall = now
-        self.last_stamp, self.last_packet = stamp, packet
+        self.cache[:end] = hot.buf[:end]
+        self.answered[:] = stamp, end
         self.stats["ticks"] += 1
         if self.log_path is not None:
             attitude = ref[9:12].copy()
             if position_control:
                 attitude[:2] = self.controller.outer_state[0, [O_ROLL_SP, O_PITCH_SP]]
-            for key, value in (("t_us", stamp), ("odometry", odom), ("reference", ref.copy()),
-                               ("attitude_ref", attitude), ("u", self.controller.u[0].copy()),
-                               ("command", command.copy())):
+            for key, value in (("t_us", np.array([stamp])), ("odometry", odom[None].copy()),
+                               ("reference", ref[None].copy()), ("attitude_ref", attitude[None]),
+                               ("u", self.controller.u[:1].copy()),
+                               ("command", command[None].copy())):
                 self.log[key].append(value)
 
     def inject_failure(self, slot: int, failure_type: int) -> None:
@@ -227,7 +233,7 @@ class AutopilotProcess:
         """One tick on the estimate: the filter takes the tick's readings (``self.wire``, with
         the injected failures), then the controller flies its estimate. A repeated stamp is
         answered from the cache without running the filter again."""
-        if stamp == self.last_stamp:
+        if stamp == self.answered[0]:
             self._control(stamp, self.estimate[0], now)
             return
         sense_and_estimate(stamp // self.tick_us, stamp / 1e6, self.wire, self.origin,
@@ -308,10 +314,20 @@ class AutopilotProcess:
         warm_sensing(self.failure_table, self.ekf_params)
         self.plant.hot.warm_up()
         warm_control_tick(scratch, self.failure_table, failures)
+        lockstep.CompiledLoop(self).run(scratch, 0, 0, odom)  # no ticks: loads the kernel
+
+    def _compiled_ready(self) -> bool:
+        """Whether the next ticks can be served by ``autopilot.lockstep``: a plain plant link,
+        a commander that needs only the odometry, one that has been asked once."""
+        return (self.fast is not None and self.commanded is not None
+                and not self.commander_wants_sensors)
 
     def run(self) -> dict:
         """Serve the plant until stopped; returns the loop statistics."""
         self.warm_up()
+        plant = self.plant
+        if plant.tap is None and plant.signing is None and plant.peer is not None:
+            self.fast = lockstep.CompiledLoop(self)
         heartbeat = self.plant.mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR,
                                                     mavlink.MAV_AUTOPILOT_PX4, 0, 0, 0)
         last_heard = time.monotonic()
@@ -327,7 +343,19 @@ class AutopilotProcess:
                 last_heartbeat = time.monotonic()
             # short waits: a stop signal is seen within 5 ms (select resumes after a handler)
             # a ground station's datagram wakes the loop too: served at once on a held clock
-            messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
+            heard, messages = False, None
+            if self._compiled_ready():
+                now = time.monotonic()
+                served, handed_back = self.fast.serve(
+                    max(now, self.gcs_polled + GCS_PERIOD_S) if self.ground_stations
+                    else now + CHECK_PERIOD_S)
+                heard = served > 0
+                if handed_back is not None:
+                    messages = [handed_back]
+                elif self.fast.reason == lockstep.DUE:
+                    messages = self.plant.receive_datagrams(0.0)
+            if messages is None:
+                messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
             now = time.monotonic()
             # served when a ground station spoke, else at GCS_PERIOD_S (streams, failsafes)
             if self.ground_stations and (self.plant.woken or messages == [] or
@@ -335,8 +363,7 @@ class AutopilotProcess:
                 self.gcs_polled = now
                 for station in self.ground_stations:
                     station.poll(now, self.odometry)
-            heard = False  # valid plant data among the datagrams
-            for data in messages:
+            for data in messages:  # heard: valid plant data among them
                 if self.estimator == "ekf":  # the sensors only: ODOMETRY is never read
                     stamp = self._sensors(data)
                     if stamp is not None:
@@ -400,6 +427,7 @@ class AutopilotProcess:
                   f"HIL_SENSOR and {invalid['gps']} HIL_GPS messages with invalid values and "
                   f"{self.plant.foreign} datagrams from other senders on the plant link", flush=True)
         if self.log_path is not None:
-            np.savez(self.log_path, **{k: np.array(v) for k, v in self.log.items()},
+            np.savez(self.log_path, **{k: np.concatenate(v) if v else np.zeros(0)
+                                       for k, v in self.log.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats

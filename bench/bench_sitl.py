@@ -78,7 +78,7 @@ def breakdown() -> dict[str, float]:
     from autopilot.control.flight_controller import FlightController
     from autopilot.control.gains import load_gains
     from autopilot.model import load_model
-    from link.fastcodec import HotPath
+    from link.hotpath import HotPath
     from plant.airframe import load_airframe
     from plant.vehicle import Plant
 

@@ -50,7 +50,7 @@ sys.path.insert(0, str(ROOT))
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import HotPath
+from link.hotpath import HotPath
 from link.fuzz import Fuzzer, Mix
 from link.fuzz_grammars import AutopilotPlantPort, GroundStationPort, Intruder, PlantPort
 

@@ -1,7 +1,7 @@
 """A lean MAVLink 2 codec for the hot lockstep messages, byte-for-byte identical to pymavlink.
 
 pymavlink builds a message object per packet and computes the X.25 checksum in a Python loop;
-at 250-500 ticks a second that is most of a lockstep round trip. ``HotPath`` writes and reads
+at 250-500 ticks a second that is most of a lockstep round trip. ``link.hotpath`` writes and reads
 whole packets in one compiled call (payload in the message's wire order, trailing zero bytes
 trimmed as MAVLink 2 requires, checksum with the message's CRC_EXTRA); ``FastCodec`` decodes
 any hot message into a light ``FastMessage`` with pymavlink's field names, using pymavlink's own
@@ -15,8 +15,7 @@ import struct
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.hil import (STAMP_CLAMP, VALID, actuators_problem, bound_motor_commands,
-                      odometry_problem, problem, saturate_sensor, sendable_state, sensor_problem)
+from link.hil import (STAMP_CLAMP, actuators_problem, odometry_problem, sensor_problem)
 from link.jit import kernel
 
 HOT_MESSAGES = (mavlink.MAVLink_hil_sensor_message, mavlink.MAVLink_odometry_message,
@@ -179,11 +178,7 @@ def split_packets(data: bytes) -> list[bytes]:
 # round trip. These kernels write or read a whole packet in one call, byte for byte what
 # ``FastCodec.encode`` and pymavlink produce (tested).
 
-_ODOMETRY = mavlink.MAVLink_odometry_message
-_SENSOR = mavlink.MAVLink_hil_sensor_message
-_ACTUATORS = mavlink.MAVLink_hil_actuator_controls_message
-_SENSOR_ID = _SENSOR.id
-_GPS_ID = mavlink.MAVLINK_MSG_ID_HIL_GPS
+_SENSOR_ID = mavlink.MAVLINK_MSG_ID_HIL_SENSOR
 
 
 @kernel
@@ -342,139 +337,3 @@ def decode_actuators(buf: np.ndarray, start: int, crc_extra: int, payload_size: 
     for i in range(16):
         out[i] = values[i]
     return actuators_problem(stamp, wire_uint64(payload, 8), out), stamp, np.int64(payload[80])
-
-
-class HotPath:
-    """The lockstep messages through the compiled kernels, sharing an endpoint's sequence."""
-
-    def __init__(self, mav) -> None:
-        self.mav = mav
-        self.sensor_tails: dict[int, np.ndarray] = {}  # HIL_SENSOR's tail by fields_updated
-        self.buf = np.zeros(512, np.uint8)
-        self.head = np.zeros(2, np.uint64)
-        self.sensor_floats = np.zeros(13)
-        self.odometry_floats = np.zeros(55)
-        self.odometry_floats[13] = np.nan  # pose covariance unknown
-        self.odometry_floats[34] = np.nan  # velocity covariance unknown
-        self.odometry_tail = np.array([mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, 0,
-                                       mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100], np.uint8)
-        self.controls = np.zeros(16)
-        self.mode = np.zeros(1, np.uint8)
-        self.out = np.zeros(16)
-
-    def warm_up(self) -> None:
-        """Run every kernel once (loads them from numba's cache), the checks of ``link.hil``
-        too, leaving the sequence as it was."""
-        seq = self.mav.seq
-        odometry = np.zeros(13)
-        odometry[6] = 1.0
-        sample = self.sensor_datagram(0, np.zeros(13), odometry, 0x1BFF)
-        self.odometry(sample)
-        self.sensor(sample)
-        self.sensor_row(sample, np.zeros(14))
-        answer = self.actuator_packet(0, np.zeros(4), True, True)
-        self.actuators(answer)
-        codec = FastCodec()
-        for msg in codec.decode_all(sample + answer):  # the checks of the slow path
-            problem(msg)
-        codec.decode_all(sample[:-1])  # a truncated packet: the frame search
-        sendable_state(np.r_[odometry, np.zeros(8)])
-        self.mav.seq = seq
-
-    def next_seq(self) -> int:
-        """The endpoint's next packet sequence number (taken)."""
-        seq = self.mav.seq
-        self.mav.seq = (seq + 1) % 256
-        return seq
-
-    def sensor_datagram(self, time_usec: int, sensor13: np.ndarray, odometry: np.ndarray,
-                        fields_updated: int) -> np.ndarray:
-        """HIL_SENSOR (13 floats: accel, gyro, mag, abs and diff pressure, pressure altitude,
-        temperature, each saturated at ``link.hil``'s full scale) then ODOMETRY of ``[pos, vel,
-        quat, rates]``, as one datagram (a view)."""
-        mav = self.mav
-        self.head[0] = time_usec
-        saturate_sensor(sensor13, self.sensor_floats)  # a sensor reports its full scale at most
-        tail = self.sensor_tails.get(fields_updated)
-        if tail is None:  # a few combinations of sensors: each packed once (1 us a tick)
-            tail = np.frombuffer(struct.pack("<IB", fields_updated, 0), np.uint8).copy()
-            self.sensor_tails[fields_updated] = tail
-        end = encode_into(self.buf, 0, self.next_seq(), mav.srcSystem, mav.srcComponent, _SENSOR.id,
-                          _SENSOR.crc_extra, self.head[:1], self.sensor_floats, tail)
-        f = self.odometry_floats
-        f[0:3], f[3:7], f[7:10], f[10:13] = odometry[0:3], odometry[6:10], odometry[3:6], odometry[10:13]
-        end = encode_into(self.buf, end, self.next_seq(), mav.srcSystem, mav.srcComponent, _ODOMETRY.id,
-                          _ODOMETRY.crc_extra, self.head[:1], f, self.odometry_tail)
-        return self.buf[:end].tobytes()
-
-    def actuator_packet(self, time_usec: int, command: np.ndarray, armed: bool,
-                        lockstep: bool) -> np.ndarray:
-        """HIL_ACTUATOR_CONTROLS; the motor commands bounded to ``link.hil.MOTOR_COMMAND_LIMIT``
-        (NaN sent as 0), so the plant never has to drop the answer."""
-        mav = self.mav
-        self.head[0], self.head[1] = time_usec, 1 if lockstep else 0
-        self.controls[:4] = command[:4] if armed else 0.0
-        bound_motor_commands(self.controls[:4])
-        self.mode[0] = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0
-        end = encode_into(self.buf, 0, self.next_seq(), mav.srcSystem, mav.srcComponent,
-                          _ACTUATORS.id, _ACTUATORS.crc_extra, self.head, self.controls, self.mode)
-        return self.buf[:end].tobytes()
-
-    @staticmethod
-    def find(data: bytes, msg_id: int) -> tuple[int, int]:
-        """(start, end) of the first unsigned MAVLink 2 packet of ``msg_id`` in a datagram."""
-        start, n = 0, len(data)
-        while start + 12 <= n and data[start] == _STX:
-            signed = data[start + 2] & 1
-            end = start + 12 + data[start + 1] + (13 if signed else 0)
-            if (data[start + 7] | data[start + 8] << 8 | data[start + 9] << 16) == msg_id \
-                    and not signed and end <= n:
-                return start, end
-            start = end
-        return -1, -1
-
-    def odometry(self, datagram: bytes) -> tuple[int, np.ndarray] | None:
-        """(time_usec, 13-value odometry) of the first ODOMETRY in a datagram, or None: none
-        there, a bad checksum, or values outside ``link.hil``'s ranges (left to the caller's
-        slow path, which counts them)."""
-        start, end = self.find(datagram, _ODOMETRY.id)
-        if start < 0:
-            return None
-        raw = np.empty(13)
-        code, stamp = decode_odometry(np.frombuffer(datagram, np.uint8), start, _ODOMETRY.crc_extra,
-                                      _ODOMETRY.unpacker.size, raw)
-        return (stamp, raw) if code == VALID else None
-
-    def sensor(self, datagram: bytes) -> tuple[int, np.ndarray, int] | None:
-        """(time_usec, 13 readings, fields_updated) of the first HIL_SENSOR in a datagram, or
-        None (as ``odometry``: also for values outside ``link.hil``'s ranges)."""
-        start, end = self.find(datagram, _SENSOR.id)
-        if start < 0:
-            return None
-        raw = np.empty(13)
-        code, stamp, fields = decode_sensor(np.frombuffer(datagram, np.uint8), start,
-                                            _SENSOR.crc_extra, _SENSOR.unpacker.size, raw)
-        return (stamp, raw, fields) if code == VALID else None
-
-    def sensor_row(self, datagram: bytes, row: np.ndarray) -> tuple[int, int, int] | None:
-        """(time_usec, start, end of a HIL_GPS packet or -1, -1) of a sensor datagram, its
-        HIL_SENSOR's readings and ``fields_updated`` written to ``row[0:14]`` in one compiled
-        call; None when it has no valid HIL_SENSOR (its readings are then not to be used)."""
-        code, stamp, start, end = decode_sensor_row(np.frombuffer(datagram, np.uint8),
-                                                    _SENSOR.crc_extra, _SENSOR.unpacker.size,
-                                                    _GPS_ID, row)
-        return (stamp, start, end) if code == VALID else None
-
-    def actuators(self, datagram: bytes) -> tuple[int, np.ndarray, bool] | None:
-        """(time_usec, four motor commands, armed) of a one-packet HIL_ACTUATOR_CONTROLS
-        datagram, or None (as ``odometry``: also for values outside ``link.hil``'s ranges)."""
-        start, end = self.find(datagram, _ACTUATORS.id)
-        if start != 0 or end != len(datagram):
-            return None
-        code, stamp, mode = decode_actuators(np.frombuffer(datagram, np.uint8), 0,
-                                             _ACTUATORS.crc_extra, _ACTUATORS.unpacker.size,
-                                             self.out)
-        if code != VALID:
-            return None
-        armed = bool(mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-        return stamp, (self.out[:4].copy() if armed else np.zeros(4)), armed

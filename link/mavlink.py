@@ -35,7 +35,8 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import FastCodec, HotPath, split_packets
+from link.fastcodec import FastCodec, split_packets
+from link.hotpath import HotPath
 from link.signing import LinkSigning, carries_key
 
 Address = tuple[str, int]
@@ -122,7 +123,7 @@ class UdpEndpoint:
                 self.sock.sendto(packet, self.peer)
                 self.sent += 1
             except ConnectionRefusedError:  # an earlier datagram found a closed port
-                self._read_errors()
+                self.read_errors()
             except OSError:  # the caller's timeouts notice a peer that cannot be reached
                 pass
             self._record(packet)
@@ -156,7 +157,7 @@ class UdpEndpoint:
                 except (BlockingIOError, InterruptedError):
                     os.sched_yield()
                 except ConnectionRefusedError:
-                    self._read_errors()
+                    self.read_errors()
                 except OSError:
                     break
         self.woken = False
@@ -178,7 +179,7 @@ class UdpEndpoint:
                 except (BlockingIOError, InterruptedError):
                     break
                 except ConnectionRefusedError:
-                    self._read_errors()
+                    self.read_errors()
                     continue
                 except OSError:
                     break
@@ -193,7 +194,7 @@ class UdpEndpoint:
         """True when the peer's port refused a datagram and nothing was heard from it since."""
         return self.peer_refused_s > self.peer_heard_s
 
-    def _read_errors(self) -> None:
+    def read_errors(self) -> None:
         """Empty the socket's error queue; a refusal by the peer's address sets ``peer_refused_s``."""
         while True:
             try:

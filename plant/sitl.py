@@ -57,6 +57,7 @@ from link.mavlink import UdpEndpoint, mavlink
 from link.shaping import DelayLine, Impairment
 from plant.airframe import Airframe, pack
 from plant.held_clock import HeldClock
+from plant import lockstep
 from plant.motors import trim_integral
 from plant.sensors.errors import warm_up_errors
 from plant.sensors.profile import SensorProfile, load_sensors
@@ -164,7 +165,8 @@ class PlantProcess:
         # of the latest STATS_TICKS (a ground-station session runs for hours; every scenario
         # flight is whole): each applied command's loop latency, each tick's wall time (s)
         self.latencies: deque = deque(maxlen=STATS_TICKS)
-        self.log: dict[str, list] = {"t_us": [], "state": [], "command": []}
+        # per tick (in runs of rows): the stamp, the state before the tick, the command flown
+        self.log: dict[str, list[np.ndarray]] = {"t_us": [], "state": [], "command": []}
 
     @property
     def time_s(self) -> float:
@@ -185,6 +187,7 @@ class PlantProcess:
         warm_up_gusts()
         warm_up_errors()
         self.link.hot.warm_up()
+        lockstep.CompiledLoop(self).run(0, 0)  # no ticks: loads the kernel
 
     def _report_senders(self) -> None:
         """Say once that other senders are ignored, and when a new autopilot took over."""
@@ -255,16 +258,21 @@ class PlantProcess:
 
     # -- lockstep ---------------------------------------------------------------------------
 
-    def _exchange(self, stamp_us: int, x: np.ndarray, row: np.ndarray,
-                  sample_s: float) -> np.ndarray | None:
-        """Send a sample and wait for its answer (resending on timeout); None if stopped."""
-        self._send_sample(stamp_us, x, row, sample_s)
+    def _exchange(self, stamp_us: int, x: np.ndarray, row: np.ndarray, sample_s: float,
+                  sent: bool = False, received: list[bytes] | None = None) -> np.ndarray | None:
+        """Send a sample (unless ``sent``: the compiled loop did) and wait for its answer
+        (resending on timeout; ``received``: datagrams already read); None if stopped."""
+        if not sent:
+            self._send_sample(stamp_us, x, row, sample_s)
         began = last_send = time.monotonic()
         reported = False
         # a stop lets the tick in flight finish (an answering autopilot takes a millisecond),
         # so the log ends with whole ticks however the signal falls
         while not self.stopping or time.monotonic() - began < self.config.resend_s:
-            datagrams = self.link.receive_datagrams(self.config.resend_s, self.config.spin_s)
+            if received:
+                datagrams, received = received, None
+            else:
+                datagrams = self.link.receive_datagrams(self.config.resend_s, self.config.spin_s)
             for stamp, command in self._answers(datagrams):
                 if stamp == stamp_us:
                     if reported:
@@ -293,10 +301,25 @@ class PlantProcess:
         self.stopping = True
 
     def _lockstep_tick(self) -> bool:
-        """One control tick in lockstep; False if stopped."""
+        """One control tick in lockstep (or the rest of the one the compiled loop handed
+        back, ``self.handed_back``); False if stopped."""
         stamp = self.tick * self.tick_us
         x = self.plant.state[0]
-        row = self._read_sensors(x)
+        if self.handed_back is not None:
+            reason, datagram = self.handed_back
+            self.handed_back = None
+            row = self.sensors.out.copy()  # read by the compiled loop
+            if reason != lockstep.GPS_FIX:  # the sample is sent
+                self.stats["sensor_messages"] += 1
+                command = self._exchange(stamp, x, row, self.time_s, sent=True,
+                                         received=None if datagram is None else [datagram])
+                if command is None:
+                    return False
+                self._apply(stamp, command, self.time_s)
+                self.plant.step(self.command, self.substeps)
+                return True
+        else:
+            row = self._read_sensors(x)
         if not self.impaired:
             command = self._exchange(stamp, x, row, self.time_s)
             if command is None:
@@ -397,7 +420,11 @@ class PlantProcess:
         start = time.monotonic()
         end_tick = (None if self.config.duration_s is None
                     else int(round(self.config.duration_s * 1e6 / self.tick_us)))
-        round_trips: deque = deque(maxlen=STATS_TICKS)
+        self.round_trips: deque = deque(maxlen=STATS_TICKS)
+        link = self.link
+        self.fast = None if (self.config.realtime or self.impaired or link.tap is not None
+                             or link.signing is not None) else lockstep.CompiledLoop(self)
+        self.handed_back: tuple[int, bytes | None] | None = None
         while not self.stopping and (end_tick is None or self.tick < end_tick):
             x = self.plant.state[0]
             unsendable = sendable_state(x)  # every tick: the autopilot drops such a state
@@ -414,19 +441,24 @@ class PlantProcess:
                 start += self._hold()  # the pace counts from the end of the hold
                 if self.stopping:
                     break
-            if self.config.log_path is not None:
-                self.log["t_us"].append(self.tick * self.tick_us)
-                self.log["state"].append(self.plant.state[0].copy())
-            began = time.monotonic()
-            ok = self._realtime_tick(start) if self.config.realtime else self._lockstep_tick()
-            round_trips.append(time.monotonic() - began)
-            if not ok:
-                break
+            if self.fast is not None and self.handed_back is None:
+                flown = self.fast.fly(end_tick, start)
+            else:
+                flown = 0
+            if not flown:
+                if self.config.log_path is not None:
+                    self.log["t_us"].append(np.array([self.tick * self.tick_us]))
+                    self.log["state"].append(self.plant.state[:1].copy())
+                began = time.monotonic()
+                ok = self._realtime_tick(start) if self.config.realtime else self._lockstep_tick()
+                self.round_trips.append(time.monotonic() - began)
+                if not ok:
+                    break
+                if self.config.log_path is not None:
+                    self.log["command"].append(self.command[None].copy())
+                self.tick += 1
+                self.stats["ticks"] += 1
             self._report_senders()
-            if self.config.log_path is not None:
-                self.log["command"].append(self.command.copy())
-            self.tick += 1
-            self.stats["ticks"] += 1
             if self.config.pace and not self.config.realtime:
                 ahead = start + self.time_s / self.config.pace - time.monotonic()
                 if ahead > 0:
@@ -435,11 +467,12 @@ class PlantProcess:
                 for stamp in sorted(self.sample_of_stamp)[:500]:
                     del self.sample_of_stamp[stamp]
         self.stats.update(foreign_datagrams=self.link.foreign)
-        self.stats.update(wall_s=time.monotonic() - start, round_trip_s=list(round_trips),
+        self.stats.update(wall_s=time.monotonic() - start, round_trip_s=list(self.round_trips),
                           loop_latency_s=list(self.latencies), sensor_lost=self.sensor_line.lost,
                           actuator_lost=self.actuator_line.lost)
         if self.config.log_path is not None:
-            n = len(self.log["command"])
-            np.savez(self.config.log_path, **{k: np.array(v[:n]) for k, v in self.log.items()},
+            rows = {k: np.concatenate(v) if v else np.zeros((0,)) for k, v in self.log.items()}
+            n = rows["command"].shape[0]  # whole ticks: a stopped one has no command
+            np.savez(self.config.log_path, **{k: v[:n] for k, v in rows.items()},
                      **{f"stats_{k}": np.array(v) for k, v in self.stats.items()})
         return self.stats

@@ -53,12 +53,18 @@ class Wind:
 
     def next(self, n: int) -> np.ndarray:
         """The next ``n`` wind samples, shape (n, 6)."""
+        out = self.peek(n)
+        if self._sigma.any():
+            self._ahead = self._ahead[n:]
+        return out
+
+    def peek(self, n: int) -> np.ndarray:
+        """The next ``n`` wind samples, (n, 6), without taking them (``next`` hands them out)."""
         if not self._sigma.any():
             return np.tile(self._mean, (n, 1))
         if self._ahead.shape[0] < n:
             self._ahead = np.concatenate([self._ahead, self._draw(max(n, self.CHUNK))])
-        out, self._ahead = self._ahead[:n], self._ahead[n:]
-        return out
+        return self._ahead[:n]
 
     def _draw(self, n: int) -> np.ndarray:
         out = np.empty((n, 6))

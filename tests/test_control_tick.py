@@ -12,7 +12,7 @@ from autopilot.control.layout import R_ACC, R_POS, R_VEL
 from autopilot.failures import OFF, SLOT_MOTOR1, apply_motor_failures, new_failure_state, set_failure
 from autopilot.model import load_model
 from autopilot.tick import ACTUATORS_CRC, ACTUATORS_ID, control_and_answer, extrapolate
-from link.fastcodec import HotPath
+from link.hotpath import HotPath
 from link.mavlink import mavlink
 
 

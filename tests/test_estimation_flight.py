@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from relay import Relay
 
 from autopilot.control.gains import load_gains
-from link.fastcodec import HotPath
+from link.hotpath import HotPath
 from link.shaping import Impairment
 from plant.sensors.profile import load_sensors
 from tuning.flights.inprocess import simulate

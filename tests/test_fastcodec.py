@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import FastCodec, HotPath
+from link.fastcodec import FastCodec
+from link.hotpath import HotPath
 from link.hil import SENSOR_FIELDS, actuator_command, odometry_array
 
 

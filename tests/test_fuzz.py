@@ -21,7 +21,8 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import FastCodec, HotPath
+from link.fastcodec import FastCodec
+from link.hotpath import HotPath
 from link.fuzz import MAX_DATAGRAM, Fuzzer, Mix, frame_v1, frame_v2
 from link.fuzz_grammars import (MOVING_COMMANDS, AutopilotPlantPort, GroundStationPort, Intruder,
                                 PlantPort)

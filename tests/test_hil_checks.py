@@ -20,7 +20,8 @@ from pymavlink.dialects.v20 import common as mavlink
 from relay import Relay
 
 from link import hil
-from link.fastcodec import FastCodec, HotPath, x25_crc
+from link.fastcodec import FastCodec, x25_crc
+from link.hotpath import HotPath
 from link.hil import (
     BAD_ENUM,
     BAD_TIME,

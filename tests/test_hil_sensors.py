@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.fastcodec import HotPath
+from link.hotpath import HotPath
 from link.geo import Home, geodetic_to_ned, ned_to_geodetic
 from link.hil import SENSOR_HIGH, gps_message
 from link.hil_sensors import (W_COUNT, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_LAT_E7,

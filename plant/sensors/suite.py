@@ -272,15 +272,22 @@ class SensorSuite:
             sense_tick(k, x0, calm, self.params, self.packed, err, self.history, False, self.out,
                        self.work)
         self.tick = 0
+        self._block_first = -1
 
     def row(self, k: int, x: np.ndarray, wind: np.ndarray) -> np.ndarray:
         """The wire row arriving at tick ``k`` (a copy), the readings of tick ``k`` taken."""
         if k != self.tick:
             raise ValueError(f"the sensor suite runs tick by tick: expected tick {self.tick}, "
                              f"got {k}")
-        if k % ERROR_BLOCK == 0:  # one draw per block: a draw costs microseconds to call
-            self._errors = self.errors.next(ERROR_BLOCK)
-        sense_tick(k, x, wind, self.params, self.packed, self._errors[k % ERROR_BLOCK],
+        sense_tick(k, x, wind, self.params, self.packed, self.errors_at(k)[k % ERROR_BLOCK],
                    self.history, k > 0, self.out, self.work)
         self.tick += 1
         return self.out.copy()
+
+    def errors_at(self, k: int) -> np.ndarray:
+        """The block of ``ERROR_BLOCK`` error rows that holds tick ``k`` (drawn once, when
+        ``k`` is the first tick of a block: a draw costs microseconds to call)."""
+        if k % ERROR_BLOCK == 0 and self._block_first != k:
+            self._errors = self.errors.next(ERROR_BLOCK)
+            self._block_first = k
+        return self._errors
