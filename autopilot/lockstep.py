@@ -11,8 +11,10 @@ The loop hands back to Python (``autopilot.sitl``), with the datagram, whatever 
 do itself: a datagram that is not a plain sample (HIL_GPS, a HEARTBEAT, anything invalid), a
 tick the commander is to be asked at (every ``commander_every``-th, or past the reference
 table it was given), and it returns when nothing arrived within ``spin_ns`` or at the wall
-time ``until_ns`` (the ground stations are due). Datagrams from other senders are counted here,
-as ``link.mavlink.UdpEndpoint`` counts them.
+time ``until_ns`` (the ground stations are due) or, while it waits, as soon as one of the
+sockets ``wake_fds`` (the ground stations') has a datagram: on a held clock the plant sends
+nothing while the test talks to the vehicle, and its requests are answered at once. Datagrams
+from other senders are counted here, as ``link.mavlink.UdpEndpoint`` counts them.
 """
 
 from __future__ import annotations
@@ -22,14 +24,14 @@ import numpy as np
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.sensing import sense_and_estimate
 from autopilot.tick import ACTUATORS_CRC, ACTUATORS_ID, control_and_answer
-from link.csocket import (EAGAIN, address_of, monotonic_ns, receive, same_sender, send, sockaddr,
-                          yield_cpu)
+from link.csocket import (EAGAIN, address_of, monotonic_ns, readable, receive, same_sender, send,
+                          sockaddr, yield_cpu)
 from link.hotpath import decode_sample
 from link.hil_sensors import W_GPS_NEW
 from link.jit import kernel
 
 # why a run ended
-DONE, IDLE, HANDED_BACK, DUE = range(4)
+DONE, IDLE, HANDED_BACK, DUE, WOKEN = range(5)
 RUN_TICKS = 250  # ticks a compiled run serves at most: a stop is seen within one
 # counters (int64), added to by each run
 C_TICKS, C_REPEATS, C_FOREIGN, C_HEARD = range(4)
@@ -38,7 +40,7 @@ N_COUNTERS = 4
 
 @kernel
 def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_ns: int,
-                rx: np.ndarray, sender: np.ndarray, sender_len: np.ndarray,
+                wake_fds: np.ndarray, peek: np.ndarray, rx: np.ndarray, sender: np.ndarray, sender_len: np.ndarray,
                 counters: np.ndarray, first_foreign: np.ndarray, tick_us: int,
                 use_filter: bool, read_sensors: bool, table: np.ndarray, table_first: int,
                 commanded: np.ndarray, commanded_at_us: int, commander_every: int,
@@ -78,6 +80,8 @@ def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_n
                 return ticks, IDLE, 0
             if now > until_ns:
                 return ticks, DUE, 0
+            if readable(wake_fds, peek):
+                return ticks, WOKEN, 0
             yield_cpu()
             continue
         arrived = monotonic_ns(clock)
@@ -161,6 +165,8 @@ class CompiledLoop:
         self.no_table, self.no_filter = np.zeros((0, 18)), np.zeros(1)
         self.fresh, self.sensor_stamp = np.zeros(13), np.zeros(1, np.int64)
         self.seq, self.clock = np.zeros(1, np.int64), np.zeros(2, np.int64)
+        self.wake_fds = np.array([sock.fileno() for sock in process.wake_on], np.int64)
+        self.peek = np.zeros(1, np.uint8)
         self.compute_ns = np.zeros(RUN_TICKS, np.int64)
         self.arrival_ns = np.zeros(RUN_TICKS, np.int64)
         n = RUN_TICKS if process.log_path is not None else 0
@@ -176,8 +182,12 @@ class CompiledLoop:
         if self.peer_of != p.plant.peer:
             self.peer, self.peer_of = sockaddr(p.plant.peer), p.plant.peer
         odometry = np.zeros((1, 13)) if p.odometry is None else p.odometry[None].copy()
+        # spinning pays only when the plant's next sample comes within the spin (a fast
+        # lockstep); at real-time pace it would burn a quarter of a core for nothing
+        periods = p.stats["periods_s"]
+        spin_ns = int(p.spin_s * 1e9) if periods and periods[-1] <= p.spin_s else 0
         ticks, self.reason, length = self.run(p.controller, RUN_TICKS, int(until_s * 1e9),
-                                              odometry)
+                                              odometry, spin_ns)
         if ticks:
             p.odometry = odometry[0]
             self._count(ticks)
@@ -195,10 +205,11 @@ class CompiledLoop:
             link.read_errors()
         return heard, (self.rx[:length].tobytes() if self.reason == HANDED_BACK else None)
 
-    def run(self, controller, max_ticks: int, until_ns: int,
-            odometry: np.ndarray) -> tuple[int, int, int]:
+    def run(self, controller, max_ticks: int, until_ns: int, odometry: np.ndarray,
+            spin_ns: int = 0) -> tuple[int, int, int]:
         """One call of ``serve_ticks`` with ``controller`` (the process's, or a scratch one:
-        ``max_ticks`` = 0 only loads the kernel); its result."""
+        ``max_ticks`` = 0 only loads the kernel), polling ``spin_ns`` for a sample; its
+        result."""
         p = self.process
         table = getattr(p.commander, "table", self.no_table)
         at, ref, position_control = p.commanded or (0, np.zeros(18), True)
@@ -207,7 +218,8 @@ class CompiledLoop:
         self.sensor_stamp[0] = p.sensor_stamp_us
         log = self.log
         out = serve_ticks(
-            max_ticks, link.sock.fileno(), self.peer, int(p.spin_s * 1e9), until_ns, self.rx,
+            max_ticks, link.sock.fileno(), self.peer, spin_ns, until_ns,
+            self.wake_fds, self.peek, self.rx,
             self.sender, self.sender_len, self.counters, self.first_foreign, p.tick_us,
             p.estimator == "ekf", bool(p.ground_stations), table,
             getattr(p.commander, "first", 0), ref, at, p.commander_every, position_control,

@@ -156,7 +156,9 @@ class AutopilotProcess:
         # the odometry, which the compiled path reads straight from the datagram
         self.commander_wants_sensors = (getattr(commander, "wants_sensor_messages", True)
                                         and estimator == "truth")
-        self.spin_s = 0.0 if self.ground_stations else spin_s  # ground stations need the CPU
+        self.spin_s = spin_s
+        # the link failsafes (offboard setpoints, ground-station heartbeats), at commander ticks
+        self.supervise = getattr(commander, "supervise", None)
         self.odometry: np.ndarray | None = None
         # a commander with its own rate (the ground-station vehicle's: 100 Hz, as PX4's
         # position control) is asked every so many ticks; a reference flight every tick
@@ -194,6 +196,8 @@ class AutopilotProcess:
         if self.commanded is None or tick % self.commander_every == 0:
             ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
             self.commanded = (stamp, ref, position_control)
+            if self.supervise is not None:  # at a simulated moment, not a ground station's poll
+                self.supervise(now)
         at, ref, position_control = self.commanded
         c, hot = self.controller, self.plant.hot
         hot.head[0], hot.head[1] = stamp, 1
@@ -343,7 +347,7 @@ class AutopilotProcess:
                 last_heartbeat = time.monotonic()
             # short waits: a stop signal is seen within 5 ms (select resumes after a handler)
             # a ground station's datagram wakes the loop too: served at once on a held clock
-            heard, messages = False, None
+            heard, messages, woken = False, None, False
             if self._compiled_ready():
                 now = time.monotonic()
                 served, handed_back = self.fast.serve(
@@ -352,13 +356,16 @@ class AutopilotProcess:
                 heard = served > 0
                 if handed_back is not None:
                     messages = [handed_back]
-                elif self.fast.reason == lockstep.DUE:
+                elif self.fast.reason in (lockstep.DUE, lockstep.WOKEN):
+                    woken = self.fast.reason == lockstep.WOKEN
                     messages = self.plant.receive_datagrams(0.0)
             if messages is None:
-                messages = self.plant.receive_datagrams(0.005, self.spin_s, wake_on=self.wake_on)
+                # the compiled loop has spun already; this spin would not hear a ground station
+                spin_s = 0.0 if self._compiled_ready() or self.ground_stations else self.spin_s
+                messages = self.plant.receive_datagrams(0.005, spin_s, wake_on=self.wake_on)
             now = time.monotonic()
             # served when a ground station spoke, else at GCS_PERIOD_S (streams, failsafes)
-            if self.ground_stations and (self.plant.woken or messages == [] or
+            if self.ground_stations and (woken or self.plant.woken or messages == [] or
                                          now - self.gcs_polled >= GCS_PERIOD_S):
                 self.gcs_polled = now
                 for station in self.ground_stations:

@@ -57,7 +57,7 @@ class VehicleConfig:
 
     def plant_args(self) -> list[str]:
         args = ["--actuator", self.actuator, "--seed", str(self.seed), "--sensors", self.sensors,
-                "--sensor-seed", str(self.seed), "--link-seed", str(self.seed), "--spin-us", "0"]
+                "--sensor-seed", str(self.seed), "--link-seed", str(self.seed)]
         args += [] if self.speed is None else ["--pace", repr(float(self.speed))]
         args += ["--wind", json.dumps(self.wind)] if self.wind else []
         for key, value in self.link.items():

@@ -5,8 +5,9 @@ inside the API's waits, ``STEP_S`` of simulated time at a step. At each step the
 station asks the vehicle for a fresh report (``Snapshot``), checks the invariants of every
 ``never`` block, then the wait's condition. Commands, parameters, missions and injected
 failures are sent while the clock is held and answered before it moves on, so they take effect
-at a simulated moment the test chose: the same seed flies the same flight, bit for bit, at any
-speed (``--sitl-speed``). Clients of the test's own (MAVSDK, MAVProxy on ``mavsdk_address``,
+at a simulated moment the test chose, and the vehicle counts its link timeouts in simulated
+time (``AP_LINK_SIMTIME``): the same seed flies the same flight, bit for bit, failsafes
+included, at any speed (``--sitl-speed``). Clients of the test's own (MAVSDK, MAVProxy on ``mavsdk_address``,
 ``mavproxy_address``) keep their own timing: use them inside ``free_running()``.
 
 Units: heights above home in m (positive up), positions local NED in m, angles in the names
@@ -96,6 +97,8 @@ class SitlVehicle:
         self.closed = False
         self._text_mark = 0
         self.gcs.send()  # a HEARTBEAT: the vehicle learns where its ground station is
+        # this ground station speaks on the held clock: its silences are simulated time
+        self.gcs.set_param("AP_LINK_SIMTIME", 1)
         self._observe(grant=False)
 
     # --- connection strings for a test's own clients ------------------------------------------
@@ -160,13 +163,18 @@ class SitlVehicle:
     @contextlib.contextmanager
     def free_running(self) -> Iterator[None]:
         """Let the clock run on its own (at the vehicle's speed) inside the block, for a test's
-        own clients (MAVSDK, MAVProxy), which keep their own timing; held again after it."""
+        own clients (MAVSDK, MAVProxy), which keep their own timing; held again after it.
+        Inside, the link timeouts count wall time too (``AP_LINK_SIMTIME`` 0), as those
+        clients send on the wall clock."""
+        self.gcs.set_param("AP_LINK_SIMTIME", 0)
         self.clock.grant(None)
         try:
             yield
         finally:
             self.clock.grant(0)  # held at the next tick
             self._observe()
+            if not self.closed:
+                self.gcs.set_param("AP_LINK_SIMTIME", 1)
 
     # --- waits ---------------------------------------------------------------------------------
 

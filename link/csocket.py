@@ -26,6 +26,7 @@ from numba.extending import intrinsic
 from link.jit import kernel
 
 MSG_DONTWAIT = getattr(socket, "MSG_DONTWAIT", 0x40)
+MSG_PEEK = getattr(socket, "MSG_PEEK", 0x2)
 EAGAIN = errno.EAGAIN
 CLOCK_MONOTONIC = getattr(__import__("time"), "CLOCK_MONOTONIC", 1)
 SOCKADDR_IN = 16  # bytes of a struct sockaddr_in
@@ -101,6 +102,17 @@ def receive(fd: int, buf: np.ndarray, sender: np.ndarray, sender_len: np.ndarray
     n = _recvfrom(fd, buf.ctypes.data, buf.size, MSG_DONTWAIT, sender.ctypes.data,
                   sender_len.ctypes.data)
     return n if n >= 0 else -_errno()
+
+
+@kernel
+def readable(fds: np.ndarray, scratch: np.ndarray) -> bool:
+    """Whether one of the sockets ``fds`` (int64) has a datagram (or an error) to read, without
+    waiting or reading it (``MSG_PEEK``); ``scratch``: 1 uint8."""
+    for fd in fds:
+        n = _recvfrom(fd, scratch.ctypes.data, 1, MSG_DONTWAIT | MSG_PEEK, 0, 0)
+        if n >= 0 or _errno() != EAGAIN:
+            return True
+    return False
 
 
 @kernel

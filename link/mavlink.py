@@ -28,10 +28,12 @@ a key, to its tlog.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import socket
 import time
+from typing import Iterator
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -42,6 +44,7 @@ from link.signing import LinkSigning, carries_key
 Address = tuple[str, int]
 ANY_SENDER, PEER_ONLY, FIRST_SENDER = "any", "peer", "first"
 IP_RECVERR = getattr(socket, "IP_RECVERR", 11)  # Linux; Python does not name it
+BATCH_BYTES = 1472  # a batched datagram's payload at most: one Ethernet frame's (IPv4, UDP)
 
 
 def is_heartbeat(data: bytes) -> bool:
@@ -102,6 +105,7 @@ class UdpEndpoint:
         self.received = 0
         self.woken = False  # a socket of receive_datagrams' wake_on was readable
         self.tap = tap  # a link.tlog.TlogWriter that records every packet sent and received
+        self.batch: list[bytes] | None = None  # packets held by batched()
 
     @property
     def address(self) -> Address:
@@ -117,7 +121,12 @@ class UdpEndpoint:
         return packet
 
     def send_bytes(self, packet: bytes) -> None:
-        """Send already encoded packet(s) to the peer (nothing without a peer)."""
+        """Send already encoded packet(s) to the peer (nothing without a peer); inside
+        ``batched()`` they wait for the end of the block."""
+        if self.batch is not None:
+            if self.peer is not None:
+                self.batch.append(packet)
+            return
         if self.peer is not None:
             try:
                 self.sock.sendto(packet, self.peer)
@@ -127,6 +136,29 @@ class UdpEndpoint:
             except OSError:  # the caller's timeouts notice a peer that cannot be reached
                 pass
             self._record(packet)
+
+    @contextlib.contextmanager
+    def batched(self) -> Iterator[None]:
+        """Send what the block sends in as few datagrams as fit ``BATCH_BYTES`` each, at its
+        end, as PX4's mavlink module does on UDP: one system call (and one wake-up of the
+        receiver) for a burst of answers instead of one per message. Every MAVLink parser
+        reads a datagram as a stream of packets."""
+        if self.batch is not None:  # already batching: the outer block sends
+            yield
+            return
+        self.batch = []
+        try:
+            yield
+        finally:
+            packets, self.batch = self.batch, None
+            datagram = b""
+            for packet in packets:
+                if datagram and len(datagram) + len(packet) > BATCH_BYTES:
+                    self.send_bytes(datagram)
+                    datagram = b""
+                datagram += packet
+            if datagram:
+                self.send_bytes(datagram)
 
     def _record(self, data: bytes) -> None:
         """Write the packets of ``data`` to the tap, except any that carries a signing key."""

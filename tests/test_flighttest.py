@@ -31,13 +31,22 @@ def make(zygote, tmp_path):
 
 
 def fly_a_short_hop(vehicle: SitlVehicle) -> np.ndarray:
-    """Take off to 1 m, hop 1 m north: every step's time and true state."""
+    """Take off to 1 m, hop 1 m north, then half a metre east in Offboard until the setpoints
+    stop and the failsafe holds (COM_OF_LOSS_T, a link timeout): every step's time and true
+    state."""
     vehicle.wait_armable()
     vehicle.arm()
     vehicle.takeoff(1.0)
     vehicle.wait_altitude(0.9, 1.1)
     vehicle.goto(1.0, 0.0, -1.0)
     vehicle.wait_position(1.0, 0.0, -1.0, radius_m=0.3)
+    vehicle.offboard(1.0, 0.5, -1.0)
+    vehicle.wait_mode("OFFBOARD")
+    vehicle.run_for(0.5)
+    vehicle.offboard_stop()
+    lost = vehicle.t_s
+    held = vehicle.wait_mode("LOITER", timeout_s=3.0)
+    assert 0.5 <= held.t_s - lost <= 0.7  # COM_OF_LOSS_T of simulated time, at any speed
     return np.array([[s.t_s, *s.truth.position_ned, *s.truth.velocity_ned, *s.truth.quaternion,
                       *s.truth.rates_frd, *s.truth.rotor_speeds] for s in vehicle.records])
 

@@ -19,7 +19,11 @@ since it was last heard, so a timeout means the same at any simulation speed: at
 a client that sends on the wall clock (MAVSDK's 20 Hz setpoints, a GCS's 1 Hz heartbeat) is
 never lost early because simulated time runs five times faster, and a simulation slowed or
 stopped (a loaded host, a paused plant in lockstep) does not fail safe on wall time the
-vehicle never flew. At real time the two agree.
+vehicle never flew. At real time the two agree. A client that speaks on the simulated clock
+itself (the flight-test plugin, whose ground station talks while the clock is held) sets
+``AP_LINK_SIMTIME`` 1: the timeouts then count simulated time alone, and a failsafe trips at
+the same simulated moment at any speed. The autopilot loop checks them at its commander's
+ticks (``supervise``), which fall at fixed simulated times.
 """
 
 from __future__ import annotations
@@ -89,10 +93,17 @@ class Failsafes:
         self.position_lost = False
         self.position_seen = False  # no loss before the first valid position (the start)
 
+    def _since(self, now: Instant, earlier: Instant | None) -> float:
+        """How long ago ``earlier`` was (s): ``Instant.since``, or with ``AP_LINK_SIMTIME`` 1
+        the simulated time alone (inf if None)."""
+        if earlier is None or not self.settings.value("AP_LINK_SIMTIME"):
+            return now.since(earlier)
+        return now.sim_s - earlier.sim_s
+
     def offboard_fresh(self, received: Instant | None, now: Instant) -> bool:
         """True when the last offboard setpoint (``received`` then) is younger than
         ``COM_OF_LOSS_T``."""
-        return now.since(received) <= self.settings.value("COM_OF_LOSS_T")
+        return self._since(now, received) <= self.settings.value("COM_OF_LOSS_T")
 
     def check_offboard(self, in_offboard: bool, received: Instant | None,
                        now: Instant) -> Decision | None:
@@ -110,7 +121,7 @@ class Failsafes:
         """The ground-station link at ``now``: a Decision when it is lost or back."""
         if self.gcs_seen is None:
             return None
-        lost = now.since(self.gcs_seen) > self.settings.value("COM_DL_LOSS_T")
+        lost = self._since(now, self.gcs_seen) > self.settings.value("COM_DL_LOSS_T")
         if lost and not self.gcs_lost:
             self.gcs_lost = True
             said = StatusText.of(CRITICAL, "Connection to ground station lost")

@@ -13,6 +13,7 @@ STATUSTEXT says why (``Parameters.refusal``).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import struct
 import sys
@@ -179,7 +180,14 @@ class GroundStations:
     # --- the ground-station hook of autopilot.sitl --------------------------------------------
 
     def poll(self, now_s: float, odometry: np.ndarray | None) -> None:
-        """Serve what arrived, forward the commander's events, send the streams that are due."""
+        """Serve what arrived, forward the commander's events, send the streams that are due;
+        what a pass sends to a link goes in as few datagrams as fit (``UdpEndpoint.batched``)."""
+        with contextlib.ExitStack() as stack:
+            for link in self.links:
+                stack.enter_context(link.endpoint.batched())
+            self._poll(now_s, odometry)
+
+    def _poll(self, now_s: float, odometry: np.ndarray | None) -> None:
         if odometry is not None and odometry is not self.odometry:
             self.odometry, self.odometry_s = odometry, now_s
         self.view = None
@@ -205,7 +213,6 @@ class GroundStations:
                 for spec in self.params.specs[link.param_cursor:stop]:
                     link.send(self._param_value(spec.name))
                 link.param_cursor = stop if stop < len(self.params) else None
-        self.commander.supervise(now_s)
         self._forward_events()
         state = (self.commander.armed, self.commander.mode)
         if state != self.announced:  # a mode or arming change is told at once, not within 1 s

@@ -164,6 +164,9 @@ SETTINGS = (
     ParamSpec("NAV_ACC_RAD", 0.5, 0.05, 50.0, "m", "waypoint acceptance radius"),
     ParamSpec("COM_OF_LOSS_T", 0.5, 0.05, 60.0, "s", "offboard setpoint loss timeout (then hold)"),
     ParamSpec("COM_DL_LOSS_T", 5.0, 0.5, 300.0, "s", "ground-station heartbeat loss timeout"),
+    ParamSpec("AP_LINK_SIMTIME", 0, 0, 1, "", "link timeouts count 0: the lesser of wall and "
+              "simulated time, 1: simulated time alone (a client on the held clock)",
+              integer=True),
     ParamSpec("NAV_GCS_ACT", 0, 0, 3, "", "ground-station loss action: 0 none, 1 hold, 2 land, "
               "3 return", integer=True),
     ParamSpec("COM_SNS_LOSS_ACT", 2, 0, 2, "", "sensor-stream loss action: 0 none, 1 hold, 2 land",

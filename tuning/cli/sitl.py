@@ -146,9 +146,10 @@ def _home(home: Home) -> str:
 
 def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[str]:
     """``python -m plant`` for one vehicle."""
-    # no spinning for the answer: the CPU is better left to the autopilots and the clients
+    # the plant polls for the autopilot's answer (it comes within tens of us; waking from a
+    # sleep costs as much again), yielding the CPU to the clients between polls
     argv = [sys.executable, "-m", "plant", "--port", str(ports.plant), "--airframe", args.airframe,
-            "--actuator", args.actuator, "--seed", str(args.seed), "--spin-us", "0", "--home",
+            "--actuator", args.actuator, "--seed", str(args.seed), "--spin-us", "500", "--home",
             _home(home)]
     argv += ["--realtime"] if args.realtime else ["--pace", _number(args.speed)]
     # each vehicle its own sensors: the seed counts up from --sensor-seed with the instance
