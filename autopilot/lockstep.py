@@ -12,8 +12,9 @@ do itself: a datagram that is not a plain sample (HIL_GPS, a HEARTBEAT, anything
 tick the commander is to be asked at (every ``commander_every``-th, or past the reference
 table it was given), and it returns when nothing arrived within ``spin_ns`` or at the wall
 time ``until_ns`` (the ground stations are due) or, while it waits, as soon as one of the
-sockets ``wake_fds`` (the ground stations') has a datagram: on a held clock the plant sends
-nothing while the test talks to the vehicle, and its requests are answered at once. Datagrams
+sockets ``wake_on`` (``link.csocket.poll_set``: the ground stations') has a datagram: on a
+held clock the plant sends nothing while the test talks to the vehicle, and its requests are
+answered at once. Datagrams
 from other senders are counted here, as ``link.mavlink.UdpEndpoint`` counts them.
 """
 
@@ -24,8 +25,8 @@ import numpy as np
 from autopilot.control.layout import O_PITCH_SP, O_ROLL_SP
 from autopilot.sensing import sense_and_estimate
 from autopilot.tick import ACTUATORS_CRC, ACTUATORS_ID, control_and_answer
-from link.csocket import (EAGAIN, address_of, monotonic_ns, readable, receive, same_sender, send,
-                          sockaddr, yield_cpu)
+from link.csocket import (EAGAIN, address_of, monotonic_ns, poll_set, readable, receive,
+                          same_sender, send, sockaddr, yield_cpu)
 from link.hotpath import decode_sample
 from link.hil_sensors import W_GPS_NEW
 from link.jit import kernel
@@ -40,7 +41,7 @@ N_COUNTERS = 4
 
 @kernel
 def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_ns: int,
-                wake_fds: np.ndarray, peek: np.ndarray, rx: np.ndarray, sender: np.ndarray, sender_len: np.ndarray,
+                wake_on: np.ndarray, rx: np.ndarray, sender: np.ndarray, sender_len: np.ndarray,
                 counters: np.ndarray, first_foreign: np.ndarray, tick_us: int,
                 use_filter: bool, read_sensors: bool, table: np.ndarray, table_first: int,
                 commanded: np.ndarray, commanded_at_us: int, commander_every: int,
@@ -80,7 +81,7 @@ def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_n
                 return ticks, IDLE, 0
             if now > until_ns:
                 return ticks, DUE, 0
-            if readable(wake_fds, peek):
+            if readable(wake_on):
                 return ticks, WOKEN, 0
             yield_cpu()
             continue
@@ -165,8 +166,7 @@ class CompiledLoop:
         self.no_table, self.no_filter = np.zeros((0, 18)), np.zeros(1)
         self.fresh, self.sensor_stamp = np.zeros(13), np.zeros(1, np.int64)
         self.seq, self.clock = np.zeros(1, np.int64), np.zeros(2, np.int64)
-        self.wake_fds = np.array([sock.fileno() for sock in process.wake_on], np.int64)
-        self.peek = np.zeros(1, np.uint8)
+        self.wake_on = poll_set(process.wake_on)
         self.compute_ns = np.zeros(RUN_TICKS, np.int64)
         self.arrival_ns = np.zeros(RUN_TICKS, np.int64)
         n = RUN_TICKS if process.log_path is not None else 0
@@ -219,7 +219,7 @@ class CompiledLoop:
         log = self.log
         out = serve_ticks(
             max_ticks, link.sock.fileno(), self.peer, spin_ns, until_ns,
-            self.wake_fds, self.peek, self.rx,
+            self.wake_on, self.rx,
             self.sender, self.sender_len, self.counters, self.first_foreign, p.tick_us,
             p.estimator == "ekf", bool(p.ground_stations), table,
             getattr(p.commander, "first", 0), ref, at, p.commander_every, position_control,

@@ -11,6 +11,9 @@ Figures printed:
   ``--seconds`` simulated seconds, as wall time per control tick, against the lockstep scenario
   pair of ``quadsitl fly`` (hover-esc, the SITL evaluator's pair) and the UDP round trip between
   two processes (busy-polled and blocking sockets) of the same run;
+* ``examples/mavsdk_flight.py`` (MAVSDK-Python) flying ``quadsitl sitl --speed 20``, and two
+  of them flying the two vehicles of ``quadsitl sitl --speed 10 --count 2`` at once: each
+  plant's real-time factor, against the lockstep pair's tick;
 * ``--uses N``: N fixture uses (a pytest run of one test parametrized N times), then the
   processes and UDP ports left behind (0 and 0 is the pass);
 * ``--runs N``: N consecutive runs of ``pytest examples/flight_tests --sitl-speed 20``, the
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -93,6 +97,37 @@ def api_flight(zygote: Zygote, workdir: Path, speed: float | None, seconds: floa
         return (time.perf_counter() - began) / ((vehicle.t_s - began_s) * TICK_HZ)
     finally:
         vehicle.close()
+
+
+def mavsdk_flights(speed: float, count: int, workdir: Path) -> list[float]:
+    """``examples/mavsdk_flight.py`` flown against each vehicle of ``quadsitl sitl --speed
+    SPEED --count COUNT`` at once: each plant's real-time factor (simulated over wall time,
+    from its truth log), s/s."""
+    logs = workdir / f"mavsdk-{speed:g}x{count}"
+    logs.mkdir()
+    r, w = os.pipe()
+    sitl = subprocess.Popen([sys.executable, "-m", "tuning.cli", "sitl", "--speed", repr(speed),
+                             "--count", str(count), "--truth-log", str(logs / "truth.npz"),
+                             "--ready-fd", str(w)], pass_fds=(w,), cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(w)
+    try:
+        wait_ready(r, 600.0)
+        flights = [subprocess.Popen([sys.executable, "examples/mavsdk_flight.py", "--port",
+                                     str(14540 + i)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL) for i in range(count)]
+        codes = [flight.wait(timeout=900) for flight in flights]
+    finally:
+        sitl.send_signal(signal.SIGINT)
+        sitl.wait(timeout=60)
+    if any(codes):
+        raise SystemExit(f"examples/mavsdk_flight.py failed at --speed {speed:g} (exit codes "
+                         f"{codes})")
+    factors = []
+    for log in sorted(logs.glob("truth*.npz")):
+        with np.load(log) as truth:
+            factors.append(truth["t_us"].shape[0] / TICK_HZ / float(truth["stats_wall_s"]))
+    return factors
 
 
 def lockstep_pair_tick_s(seconds: float) -> float:
@@ -228,6 +263,12 @@ def main() -> None:
                   f"tick")
     finally:
         zygote.close()
+    for speed, count in ((20.0, 1), (10.0, 2)):
+        factors = mavsdk_flights(speed, count, workdir)
+        print(f"examples/mavsdk_flight.py on quadsitl sitl --speed {speed:g}, {count} "
+              f"vehicle{'s' if count > 1 else ''}: " + ", ".join(
+                  f"{f:.1f}x real time ({1 / (f * TICK_HZ) / pair:.1f}x the lockstep pair's "
+                  f"tick)" for f in factors))
     if args.uses:
         processes, ports = leftovers(args.uses, workdir)
         print(f"{args.uses} fixture uses: {processes} processes and {ports} UDP ports left behind")

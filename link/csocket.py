@@ -1,5 +1,5 @@
 """UDP datagrams and the monotonic clock from compiled code: libc's ``recvfrom``, ``sendto``,
-``clock_gettime`` and ``sched_yield``, called by name from numba kernels.
+``poll``, ``clock_gettime`` and ``sched_yield``, called by name from numba kernels.
 
 A lockstep tick is a few microseconds of compiled work around one datagram each way; entered
 from Python, each socket call and each kernel call costs about as much as that work again (the
@@ -15,6 +15,7 @@ passed as integers (``array.ctypes.data``). Only Linux (and POSIX systems with t
 from __future__ import annotations
 
 import errno
+import select
 import socket
 
 import numpy as np
@@ -26,7 +27,6 @@ from numba.extending import intrinsic
 from link.jit import kernel
 
 MSG_DONTWAIT = getattr(socket, "MSG_DONTWAIT", 0x40)
-MSG_PEEK = getattr(socket, "MSG_PEEK", 0x2)
 EAGAIN = errno.EAGAIN
 CLOCK_MONOTONIC = getattr(__import__("time"), "CLOCK_MONOTONIC", 1)
 SOCKADDR_IN = 16  # bytes of a struct sockaddr_in
@@ -79,6 +79,15 @@ def _clock_gettime(typingctx, clock, timespec):
 
 
 @intrinsic
+def _poll(typingctx, fds, count, timeout_ms):
+    def codegen(context, builder, signature, args):
+        out = _call(builder, "poll", _I32, [_ptr(builder, args[0]), (_I64, args[1]),
+                                            _int(builder, args[2])])
+        return builder.sext(out, _I64)
+    return types.int64(types.int64, types.int64, types.int64), codegen
+
+
+@intrinsic
 def _sched_yield(typingctx):
     def codegen(context, builder, signature, args):
         return builder.sext(_call(builder, "sched_yield", _I32, []), _I64)
@@ -105,14 +114,11 @@ def receive(fd: int, buf: np.ndarray, sender: np.ndarray, sender_len: np.ndarray
 
 
 @kernel
-def readable(fds: np.ndarray, scratch: np.ndarray) -> bool:
-    """Whether one of the sockets ``fds`` (int64) has a datagram (or an error) to read, without
-    waiting or reading it (``MSG_PEEK``); ``scratch``: 1 uint8."""
-    for fd in fds:
-        n = _recvfrom(fd, scratch.ctypes.data, 1, MSG_DONTWAIT | MSG_PEEK, 0, 0)
-        if n >= 0 or _errno() != EAGAIN:
-            return True
-    return False
+def readable(pollfds: np.ndarray) -> bool:
+    """Whether one of the sockets of ``pollfds`` (``poll_set``) has a datagram or an error to
+    read, without waiting: libc's ``poll``, which takes nothing off a socket (a recvfrom with
+    MSG_PEEK would clear a pending error, which its owner must still see)."""
+    return pollfds.shape[0] > 0 and _poll(pollfds.ctypes.data, pollfds.shape[0], 0) > 0
 
 
 @kernel
@@ -143,6 +149,15 @@ def same_sender(a: np.ndarray, b: np.ndarray) -> bool:
         if a[i] != b[i]:
             return False
     return True
+
+
+def poll_set(sockets) -> np.ndarray:
+    """The ``struct pollfd`` array of ``sockets`` for ``readable``: per socket its descriptor
+    and ``POLLIN`` (int32, then two int16 of events and returned events)."""
+    out = np.zeros((len(sockets), 2), np.int32)
+    out[:, 0] = [sock.fileno() for sock in sockets]
+    out[:, 1] = select.POLLIN  # events in the low half (little-endian), returned events 0
+    return out
 
 
 def sockaddr(address: tuple[str, int]) -> np.ndarray:

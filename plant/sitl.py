@@ -17,8 +17,8 @@ datagram's stamp.
 * Paced lockstep (``pace``): lockstep, but never faster than ``pace`` times the wall clock, for
   ground stations and people watching.
 * Held clock (``plant.held_clock``): lockstep whose time passes only as far as the process's
-  parent grants it (a flight test holds it while it talks to the vehicle); the pace counts
-  from the end of each hold.
+  parent grants it (a flight test holds it while it talks to the vehicle); the time held
+  counts toward the pace of the step granted next, up to that step's time at pace.
 
 Link impairments (``sensor_link``, ``actuator_link``: delay, jitter, loss per direction, seeded
 by ``link_seed``) act at the plant's edge: in lockstep in simulated time, so a seed gives the
@@ -405,6 +405,17 @@ class PlantProcess:
             self.stopping = True
         return time.monotonic() - began
 
+    def _pace_credit(self, held_s: float) -> float:
+        """How far a hold of ``held_s`` (wall s) moves the pace's schedule on (s): the parent's
+        time to think counts toward the granted step's time at pace, so a test that thinks
+        for less than the granted step takes at pace still flies at ``pace``; what it
+        thinks beyond that is not made up for by a sprint."""
+        until_us = self.clock.until_us
+        if not self.config.pace or until_us is None:
+            return held_s
+        granted_s = max(0.0, (until_us - self.tick * self.tick_us) * 1e-6)
+        return held_s - min(held_s, granted_s / self.config.pace)
+
     # -- the loop ---------------------------------------------------------------------------
 
     def run(self) -> dict:
@@ -438,7 +449,7 @@ class PlantProcess:
             if self.clock is not None and self.clock.until_us is None and self.tick % 50 == 0:
                 self.clock.wait(0.0)  # running free: a new grant holds it again
             if self.clock is not None and self.clock.holds_at(self.tick * self.tick_us):
-                start += self._hold()  # the pace counts from the end of the hold
+                start += self._pace_credit(self._hold())
                 if self.stopping:
                     break
             if self.fast is not None and self.handed_back is None:
