@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import socket
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
+from udp_floor import udp_round_trip_s  # bench/, the script's folder
 
 
 def gains_file(directory: Path, inner_hz: float, outer_hz: float) -> str:
@@ -44,32 +43,6 @@ def per_us(fn, n: int = 2000) -> float:
     for _ in range(n):
         fn()
     return (time.perf_counter() - began) / n * 1e6
-
-
-def udp_ping_pong_us(n: int = 3000) -> float:
-    a = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    b = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    a.bind(("127.0.0.1", 0))
-    b.bind(("127.0.0.1", 0))
-    pid = os.fork()
-    if pid == 0:
-        try:
-            while True:
-                data, _ = b.recvfrom(2048)
-                if data == b"q":
-                    break
-                b.sendto(data, a.getsockname())
-        finally:
-            os._exit(0)
-    payload = b"x" * 300
-    began = time.perf_counter()
-    for _ in range(n):
-        a.sendto(payload, b.getsockname())
-        a.recvfrom(2048)
-    elapsed = time.perf_counter() - began
-    a.sendto(b"q", b.getsockname())
-    os.waitpid(pid, 0)
-    return elapsed / n * 1e6
 
 
 def breakdown() -> dict[str, float]:
@@ -100,7 +73,7 @@ def breakdown() -> dict[str, float]:
         "control": per_us(lambda: controller.update(0, odom, ref, True)),
         "encode answer": per_us(lambda: hot.actuator_packet(1, np.full(4, 0.4), True, True)),
         "decode answer": per_us(lambda: hot.actuators(answer)),
-        "UDP ping-pong (socket floor)": udp_ping_pong_us(),
+        "UDP ping-pong (socket floor)": udp_round_trip_s(False, payload=b"x" * 300) * 1e6,
     }
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     parser = mavlink.MAVLink(None)

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -43,6 +42,7 @@ sys.path.insert(0, str(ROOT))
 from flighttest.launch import VehicleConfig, Zygote  # noqa: E402
 from flighttest.vehicle import SitlVehicle  # noqa: E402
 from link.readiness import wait_ready  # noqa: E402
+from udp_floor import udp_round_trip_s  # noqa: E402  (bench/, the script's folder)
 
 TICK_HZ = 500.0
 
@@ -142,40 +142,6 @@ def lockstep_pair_tick_s(seconds: float) -> float:
     scenario = dataclasses.replace(load_scenario("hover-esc"), duration_s=seconds)
     stats = fly_over_link(FlightSetup.of(scenario, load_gains("pd-esc-pso")))[1]
     return stats["round_trip_p50_s"]
-
-
-def udp_round_trip_s(busy: bool, n: int = 3000) -> float:
-    a, b = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
-    a.bind(("127.0.0.1", 0))
-    b.bind(("127.0.0.1", 0))
-    pid = os.fork()
-    if pid == 0:
-        b.setblocking(not busy)
-        while True:
-            try:
-                data, sender = b.recvfrom(64)
-            except BlockingIOError:
-                continue
-            if data == b"q":
-                os._exit(0)
-            b.sendto(data, sender)
-    a.setblocking(not busy)
-    target = b.getsockname()
-    began = None
-    for i in range(n + 200):
-        if i == 200:
-            began = time.perf_counter()
-        a.sendto(b"x", target)
-        while True:
-            try:
-                a.recvfrom(64)
-                break
-            except BlockingIOError:
-                continue
-    elapsed = time.perf_counter() - began
-    a.sendto(b"q", target)
-    os.waitpid(pid, 0)
-    return elapsed / n
 
 
 def leftovers(uses: int, workdir: Path) -> tuple[int, int]:

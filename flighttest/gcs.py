@@ -11,36 +11,17 @@ answering, never a slow flight.
 from __future__ import annotations
 
 import math
-import struct
 import time
 from dataclasses import dataclass
 
 from link.mavlink import PEER_ONLY, UdpEndpoint, mavlink
+from link.param_encoding import param_from_wire, param_to_wire
 
 LINK_TIMEOUT_S = 10.0
 SYSTEM_ID, COMPONENT_ID = 255, mavlink.MAV_COMP_ID_MISSIONPLANNER
 UNUSED_INT = 2**31 - 1  # COMMAND_INT's x, y: "here"
 RESULTS = {v: k.removeprefix("MAV_RESULT_") for k, v in vars(mavlink).items()
            if k.startswith("MAV_RESULT_") and isinstance(v, int) and k != "MAV_RESULT_ENUM_END"}
-
-
-INTEGER_TYPES = (mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_UINT8,
-                 mavlink.MAV_PARAM_TYPE_INT16, mavlink.MAV_PARAM_TYPE_UINT16,
-                 mavlink.MAV_PARAM_TYPE_INT32, mavlink.MAV_PARAM_TYPE_UINT32)
-
-
-def param_from_wire(raw: float, param_type: int) -> float:
-    """A parameter's value from PARAM_VALUE's float: integers are carried bytewise (PX4)."""
-    if param_type in INTEGER_TYPES:
-        return float(struct.unpack("<i", struct.pack("<f", raw))[0])
-    return float(raw)
-
-
-def param_to_wire(value: float, param_type: int) -> float:
-    """The float that carries ``value`` of type ``param_type`` in PARAM_SET."""
-    if param_type in INTEGER_TYPES:
-        return struct.unpack("<f", struct.pack("<i", int(round(value))))[0]
-    return float(value)
 
 
 class CommandRefused(AssertionError):

@@ -280,3 +280,21 @@ def test_docs_parameters_md_is_the_generated_table(capsys):
     assert committed == listed(capsys, "--format", "markdown"), (
         "docs/parameters.md is stale: quadsitl autopilot --list-params --format markdown "
         "> docs/parameters.md")
+
+
+@pytest.mark.parametrize(("value", "param_type"), [
+    (0, mavlink.MAV_PARAM_TYPE_INT32), (3, mavlink.MAV_PARAM_TYPE_UINT8),
+    (-7, mavlink.MAV_PARAM_TYPE_INT16), (2**24 + 1, mavlink.MAV_PARAM_TYPE_INT32),
+    (2**31 - 1, mavlink.MAV_PARAM_TYPE_INT32), (0.1, mavlink.MAV_PARAM_TYPE_REAL32),
+    (-81.015, mavlink.MAV_PARAM_TYPE_REAL32)])
+def test_a_parameter_value_travels_bytewise_for_integers_and_as_itself_for_reals(value,
+                                                                                param_type):
+    import numpy as np
+
+    from link.param_encoding import param_from_wire, param_to_wire
+    wire = param_to_wire(value, param_type)
+    if param_type == mavlink.MAV_PARAM_TYPE_REAL32:
+        assert wire == value
+    else:  # the float's four bytes are the integer's (numpy's view, not struct)
+        assert np.float32(wire).view(np.int32) == value
+    assert param_from_wire(float(np.float32(wire)), param_type) == pytest.approx(value, rel=1e-7)

@@ -317,7 +317,8 @@ def test_a_port_in_use_is_reported_with_the_plants_words():
 
 @pytest.mark.parametrize(("flags", "message"), [
     (["--count", "0"], "--count must be at least 1, got 0"),
-    (["--speed", "0"], "--speed must be > 0, got 0"),
+    (["--speed", "0"], "--speed: must be a factor > 0 or max, got '0'"),
+    (["--speed", "fast"], "--speed: must be a factor > 0 or max, got 'fast'"),
     (["--instance", "250", "--count", "2"], "must lie in 0..250, got 250..251"),
     (["--home", "91,8,400"], "latitude must lie in -90..90 deg"),
 ])

@@ -30,9 +30,10 @@ from autopilot.commander.events import MissionEvent, StatusText, Verdict, offboa
 from autopilot.gcs.command_checks import invalid_parameter
 from autopilot.gcs.commands import Command, execute
 from autopilot.gcs.mission_protocol import MissionTransfer
-from autopilot.gcs.parameters import Parameters, decode_value, encode_value
+from autopilot.gcs.parameters import Parameters
 from autopilot.gcs.telemetry import VehicleView
 from link.mavlink import UdpEndpoint
+from link.param_encoding import param_from_wire, param_to_wire
 from link.signing import setup_signing_reply
 
 M = mavlink
@@ -338,8 +339,9 @@ class GroundStations:
     def _param_value(self, name: str):
         i = self.params.index[name]
         spec = self.params.specs[i]
-        return M.MAVLink_param_value_message(name.encode(), encode_value(self.params.values[i], spec.integer),
-                                             spec.param_type, len(self.params), i)
+        return M.MAVLink_param_value_message(
+            name.encode(), param_to_wire(self.params.values[i], spec.param_type), spec.param_type,
+            len(self.params), i)
 
     def _parameter(self, link: GroundStationLink, msg) -> None:
         kind = msg.get_type()
@@ -357,7 +359,7 @@ class GroundStations:
                 link.send(M.MAVLink_statustext_message(  # ascii(): quoted, non-ASCII escaped
                     PARAM_REFUSED_SEVERITY, f"unknown parameter {ascii(msg.param_id)}"[:50].encode(), 0, 0))
                 return
-            value = decode_value(msg.param_value, msg.param_type)
+            value = param_from_wire(msg.param_value, msg.param_type)
             reason = self.params.refusal(spec.name, value)
             if reason:  # told before the unchanged PARAM_VALUE, so a client has it on its answer
                 self._broadcast_text(StatusText.of(PARAM_REFUSED_SEVERITY, reason))

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import struct
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Callable, Iterable
@@ -300,22 +299,6 @@ def ekf_specs(params: EkfParams) -> list[ParamSpec]:
                          read_only=m["px4"] == "EKF2_MAG_DECL")
         specs.append(spec)
     return specs
-
-
-def encode_value(value: float, integer: bool) -> float:
-    """The float that carries ``value`` in PARAM_VALUE / PARAM_SET (INT32 bytewise)."""
-    if integer:
-        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
-    return float(value)
-
-
-def decode_value(raw: float, param_type: int) -> float:
-    """The value a PARAM_SET carries in its float field for its ``param_type``."""
-    if param_type in (mavlink.MAV_PARAM_TYPE_INT32, mavlink.MAV_PARAM_TYPE_UINT32,
-                      mavlink.MAV_PARAM_TYPE_INT16, mavlink.MAV_PARAM_TYPE_UINT16,
-                      mavlink.MAV_PARAM_TYPE_INT8, mavlink.MAV_PARAM_TYPE_UINT8):
-        return float(struct.unpack("<i", struct.pack("<f", raw))[0])
-    return float(raw)
 
 
 class Parameters:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -54,9 +55,9 @@ def add_parser(sub) -> None:
                         '"gust_force_std_n": 0.5}\' (default calm)')
     p.add_argument("--seed", type=int, default=0, help="wind seed (default 0)")
     clock = p.add_mutually_exclusive_group()
-    clock.add_argument("--speed", type=float, default=1.0, metavar="FACTOR",
+    clock.add_argument("--speed", type=speed_argument, default=1.0, metavar="FACTOR|max",
                        help="lockstep at most FACTOR times real time (default 1, as PX4's "
-                            "PX4_SIM_SPEED_FACTOR)")
+                            "PX4_SIM_SPEED_FACTOR), or max: as fast as it goes")
     clock.add_argument("--realtime", action="store_true",
                        help="plant and autopilot on the wall clock instead of lockstep")
     p.add_argument("--instance", type=int, default=0, help="the first vehicle's instance number")
@@ -113,6 +114,19 @@ class Ports:
         return 1 + self.instance
 
 
+def speed_argument(text: str) -> float | None:
+    """``--speed``: a factor of real time > 0, or ``max`` (None: unpaced lockstep)."""
+    if text.strip().lower() == "max":
+        return None
+    try:
+        speed = float(text)
+    except ValueError:
+        speed = math.nan
+    if not speed > 0 or not math.isfinite(speed):
+        raise argparse.ArgumentTypeError(f"must be a factor > 0 or max, got {text!r}")
+    return speed
+
+
 def _check(args: argparse.Namespace) -> None:
     if args.count < 1:
         raise ConfigError(f"--count must be at least 1, got {args.count}")
@@ -123,8 +137,6 @@ def _check(args: argparse.Namespace) -> None:
         raise ConfigError(f"--sensor-seed must be >= 0, got {args.sensor_seed}")
     load_sensors(args.sensors)  # a bad profile or tuning stops here, before any process starts
     load_ekf_params(args.ekf)
-    if not args.speed > 0:
-        raise ConfigError(f"--speed must be > 0, got {args.speed:g}")
     if args.signing_key is not None:
         read_key_file(args.signing_key)  # a bad file stops here, before any process starts
     elif args.api_unsigned:
@@ -151,7 +163,10 @@ def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[st
     argv = [sys.executable, "-m", "plant", "--port", str(ports.plant), "--airframe", args.airframe,
             "--actuator", args.actuator, "--seed", str(args.seed), "--spin-us", "500", "--home",
             _home(home)]
-    argv += ["--realtime"] if args.realtime else ["--pace", _number(args.speed)]
+    if args.realtime:
+        argv += ["--realtime"]
+    elif args.speed is not None:
+        argv += ["--pace", _number(args.speed)]
     # each vehicle its own sensors: the seed counts up from --sensor-seed with the instance
     argv += ["--sensors", args.sensors, "--sensor-seed",
              str(args.sensor_seed + ports.instance - args.instance)]
@@ -204,6 +219,7 @@ def vehicles(args: argparse.Namespace) -> list[tuple[Ports, Home]]:
 def describe(args: argparse.Namespace, fleet: list[tuple[Ports, Home]]) -> str:
     """What to connect to, in words (printed once every process is up)."""
     clock = ("on the wall clock" if args.realtime else
+             "in lockstep as fast as it goes" if args.speed is None else
              f"in lockstep at up to {args.speed:g}x real time")
     if args.gains:
         flown = f"gains {args.gains}"
