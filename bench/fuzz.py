@@ -50,6 +50,7 @@ sys.path.insert(0, str(ROOT))
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from link.fastcodec import split_packets
 from link.hotpath import HotPath
 from link.fuzz import Fuzzer, Mix
 from link.fuzz_grammars import AutopilotPlantPort, GroundStationPort, Intruder, PlantPort
@@ -264,7 +265,9 @@ class Rig:
     def _telemetry(self, link: str, data: bytes, sender) -> None:
         if self.vehicle[link] is None:
             self.vehicle[link] = sender
-        if len(data) >= 12 and data[0] == 0xFD and data[5] == 1 and data[7:10] == b"\0\0\0":
+        # a datagram may carry several packets (the vehicle batches a poll's answers)
+        if any(len(one) >= 12 and one[0] == 0xFD and one[5] == 1 and one[7:10] == b"\0\0\0"
+               for one in split_packets(data)):
             now = time.monotonic()
             last = self.beats[link]
             if self.phase is not None and last is not None:
