@@ -79,6 +79,13 @@ def _height_above_home(cmd: Command, commander: VehicleCommander) -> float | Non
     return alt - home_amsl
 
 
+# commands that only read the vehicle (or set up the link that asked): the view of the vehicle
+# built for their answers stays valid for the rest of the poll
+READ_ONLY = frozenset((mavlink.MAV_CMD_REQUEST_MESSAGE,
+                       mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+                       mavlink.MAV_CMD_GET_HOME_POSITION, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL))
+
+
 def execute(cmd: Command, commander: VehicleCommander, link, now_s: float) -> tuple[Verdict, list[int]]:
     """Run ``cmd``; returns (its verdict, ids of messages to send after the ACK).
 

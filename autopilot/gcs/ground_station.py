@@ -28,7 +28,7 @@ from autopilot.gcs import telemetry
 from autopilot.commander.commander import VehicleCommander
 from autopilot.commander.events import MissionEvent, StatusText, Verdict, offboard_setpoint
 from autopilot.gcs.command_checks import invalid_parameter
-from autopilot.gcs.commands import Command, execute
+from autopilot.gcs.commands import READ_ONLY, Command, execute
 from autopilot.gcs.mission_protocol import MissionTransfer
 from autopilot.gcs.parameters import Parameters
 from autopilot.gcs.telemetry import VehicleView
@@ -181,14 +181,10 @@ class GroundStations:
     # --- the ground-station hook of autopilot.sitl --------------------------------------------
 
     def poll(self, now_s: float, odometry: np.ndarray | None) -> None:
-        """Serve what arrived, forward the commander's events, send the streams that are due;
-        what a pass sends to a link goes in as few datagrams as fit (``UdpEndpoint.batched``)."""
-        with contextlib.ExitStack() as stack:
-            for link in self.links:
-                stack.enter_context(link.endpoint.batched())
-            self._poll(now_s, odometry)
-
-    def _poll(self, now_s: float, odometry: np.ndarray | None) -> None:
+        """Serve what arrived, forward the commander's events, send the streams that are due.
+        The answers to one request go in one datagram, and so does the rest of a pass to a
+        link (``UdpEndpoint.batched``): a client reads the first answers while the next are
+        built."""
         if odometry is not None and odometry is not self.odometry:
             self.odometry, self.odometry_s = odometry, now_s
         self.view = None
@@ -197,10 +193,20 @@ class GroundStations:
             # excess) while the streams that are due, HEARTBEAT first, still go out
             for msg in link.endpoint.receive(0.0, max_datagrams=DATAGRAMS_PER_PASS)[:MESSAGES_PER_PASS]:
                 try:
-                    self._dispatch(link, msg, now_s)
+                    with link.endpoint.batched():
+                        self._dispatch(link, msg, now_s)
                 except Exception as exc:  # a malformed request must not take the vehicle down
                     print(f"autopilot: {link.config.name} link: {msg.get_type()} failed: {exc!r}",
                           file=sys.stderr, flush=True)
+        with contextlib.ExitStack() as stack:
+            for link in self.links:
+                stack.enter_context(link.endpoint.batched())
+            self._send_due(now_s)
+
+    def _send_due(self, now_s: float) -> None:
+        """What a pass sends unasked: mission and parameter transfers under way, the
+        commander's events, a changed mode or home, the streams that are due."""
+        for link in self.links:
             if link.endpoint.first_foreign is not None and not link.foreign_reported:
                 host, port = link.endpoint.first_foreign
                 peer_host, peer_port = link.endpoint.peer
@@ -301,6 +307,8 @@ class GroundStations:
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._command(link, msg, now_s)
+            if msg.command in READ_ONLY:
+                return
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             setpoint = offboard_setpoint(msg, now_s)
             if setpoint is not None:
