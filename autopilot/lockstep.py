@@ -8,14 +8,15 @@ filter and for ground stations), a repeated stamp answered from the cache, the f
 in the same order: the flight is bit for bit the one of the Python loop.
 
 The loop hands back to Python (``autopilot.sitl``), with the datagram, whatever it does not
-do itself: a datagram that is not a plain sample (HIL_GPS, a HEARTBEAT, anything invalid), a
-tick the commander is to be asked at (every ``commander_every``-th, or past the reference
-table it was given), and it returns when nothing arrived within ``spin_ns`` or at the wall
-time ``until_ns`` (the ground stations are due) or, while it waits, as soon as one of the
-sockets ``wake_on`` (``link.csocket.poll_set``: the ground stations') has a datagram: on a
-held clock the plant sends nothing while the test talks to the vehicle, and its requests are
-answered at once. Datagrams
-from other senders are counted here, as ``link.mavlink.UdpEndpoint`` counts them.
+do itself: a datagram that is not a plain sample (HIL_GPS, a HEARTBEAT, anything invalid) or
+a tick past the reference table it was given. At a tick the commander is to be asked at
+(every ``commander_every``-th) it pauses, the tick read and filtered, while Python asks the
+commander, then goes on with that tick. It returns when nothing arrived within ``spin_ns``,
+at the wall time ``until_ns`` (the ground stations are due) or, while it waits, as soon as
+one of the sockets ``wake_on`` (``link.csocket.poll_set``: the ground stations') has a
+datagram: on a held clock the plant sends nothing while the test talks to the vehicle, and
+its requests are answered at once. Datagrams from other senders are counted here, as
+``link.mavlink.UdpEndpoint`` counts them.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from link.hil_sensors import W_GPS_NEW
 from link.jit import kernel
 
 # why a run ended
-DONE, IDLE, HANDED_BACK, DUE, WOKEN = range(5)
+DONE, IDLE, HANDED_BACK, DUE, WOKEN, COMMANDER = range(6)
 RUN_TICKS = 250  # ticks a compiled run serves at most: a stop is seen within one
 # counters (int64), added to by each run
 C_TICKS, C_REPEATS, C_FOREIGN, C_HEARD = range(4)
@@ -58,9 +59,14 @@ def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_n
                 compute_ns: np.ndarray, arrival_ns: np.ndarray, log_t_us: np.ndarray,
                 log_odometry: np.ndarray, log_reference: np.ndarray,
                 log_attitude: np.ndarray, log_u: np.ndarray, log_command: np.ndarray,
-                clock: np.ndarray) -> tuple[int, int, int]:
-    """Serve the plant for up to ``max_ticks`` control ticks; (ticks controlled, reason,
-    length of the datagram handed back in ``rx``).
+                clock: np.ndarray, first: int, paused: np.ndarray) -> tuple[int, int, int]:
+    """Serve the plant for up to ``max_ticks`` control ticks, counting from ``first``; (ticks
+    controlled so far, reason, length of the datagram handed back in ``rx``).
+
+    At a commander's tick the loop returns ``COMMANDER`` with the tick read and filtered, and
+    its stamp and arrival (ns) in ``paused`` (2 int64): the caller asks its commander (with
+    ``odometry``), then calls again with the new ``commanded`` and the same ``paused``, ticks
+    as ``first``, and that tick is controlled and answered first (``paused[0]`` < 0: none).
 
     ``odometry`` (1, 13): what was flown last (the truth, or the filter's estimate; ``fresh``
     (13,) is scratch for a datagram's ODOMETRY until it is found plain);
@@ -71,53 +77,59 @@ def serve_ticks(max_ticks: int, fd: int, peer: np.ndarray, spin_ns: int, until_n
     and the log rows when the log arrays have rows. ``clock``: 2 int64 of scratch.
     """
     logging = log_t_us.shape[0] > 0
-    ticks = 0
+    ticks = first
     spin_from = monotonic_ns(clock)
     while ticks < max_ticks:
-        got = receive(fd, rx, sender, sender_len)
-        if got < 0:
-            now = monotonic_ns(clock)
-            if got != -EAGAIN or now - spin_from > spin_ns:
-                return ticks, IDLE, 0
-            if now > until_ns:
-                return ticks, DUE, 0
-            if readable(wake_on):
-                return ticks, WOKEN, 0
-            yield_cpu()
-            continue
-        arrived = monotonic_ns(clock)
-        if not same_sender(sender, peer):
-            counters[C_FOREIGN] += 1
-            if first_foreign[0] == 0:
-                first_foreign[:] = sender
-            continue
-        plain, stamp = decode_sample(rx[:got], not use_filter, use_filter or read_sensors,
-                                     fresh, decoded)
-        if not plain:
-            return ticks, HANDED_BACK, got
-        counters[C_HEARD] += 1
-        if stamp == answered[0]:  # a resent tick: the cached answer
-            send(fd, cache, answered[1], peer)
-            counters[C_REPEATS] += 1
-            spin_from = monotonic_ns(clock)
-            continue
+        if paused[0] >= 0:  # the commander has been asked: control its tick
+            stamp, arrived = paused[0], paused[1]
+            paused[0] = -1
+        else:
+            got = receive(fd, rx, sender, sender_len)
+            if got < 0:
+                now = monotonic_ns(clock)
+                if got != -EAGAIN or now - spin_from > spin_ns:
+                    return ticks, IDLE, 0
+                if now > until_ns:
+                    return ticks, DUE, 0
+                if readable(wake_on):
+                    return ticks, WOKEN, 0
+                yield_cpu()
+                continue
+            arrived = monotonic_ns(clock)
+            if not same_sender(sender, peer):
+                counters[C_FOREIGN] += 1
+                if first_foreign[0] == 0:
+                    first_foreign[:] = sender
+                continue
+            plain, stamp = decode_sample(rx[:got], not use_filter, use_filter or read_sensors,
+                                         fresh, decoded)
+            if not plain:
+                return ticks, HANDED_BACK, got
+            counters[C_HEARD] += 1
+            if stamp == answered[0]:  # a resent tick: the cached answer
+                send(fd, cache, answered[1], peer)
+                counters[C_REPEATS] += 1
+                spin_from = monotonic_ns(clock)
+                continue
+            tick = stamp // tick_us
+            if table.shape[0] > 0 and not 0 <= tick - table_first < table.shape[0]:
+                return ticks, HANDED_BACK, got
+            if use_filter or read_sensors:
+                wire[0, :W_GPS_NEW] = decoded[:W_GPS_NEW]
+                wire[0, W_GPS_NEW] = 0.0
+                sensor_stamp[0] = stamp
+            if use_filter:
+                sense_and_estimate(tick, stamp / 1e6, wire, origin, failure_table, failures,
+                                   ekf_inputs, ekf_params, ekf_memory, estimate,
+                                   estimator_status)
+                odometry[0, :] = estimate[0]
+            else:
+                odometry[0, :] = fresh
+            if table.shape[0] == 0 and tick % commander_every == 0:
+                paused[0], paused[1] = stamp, arrived
+                return ticks, COMMANDER, 0
         tick = stamp // tick_us
         row = tick - table_first
-        if table.shape[0] > 0:
-            if not 0 <= row < table.shape[0]:
-                return ticks, HANDED_BACK, got
-        elif tick % commander_every == 0:
-            return ticks, HANDED_BACK, got
-        if use_filter or read_sensors:
-            wire[0, :W_GPS_NEW] = decoded[:W_GPS_NEW]
-            wire[0, W_GPS_NEW] = 0.0
-            sensor_stamp[0] = stamp
-        if use_filter:
-            sense_and_estimate(tick, stamp / 1e6, wire, origin, failure_table, failures,
-                               ekf_inputs, ekf_params, ekf_memory, estimate, estimator_status)
-            odometry[0, :] = estimate[0]
-        else:
-            odometry[0, :] = fresh
         head[0], head[1] = stamp, 1
         if table.shape[0] > 0:
             reference, ahead_s = table[row], 0.0
@@ -167,6 +179,7 @@ class CompiledLoop:
         self.fresh, self.sensor_stamp = np.zeros(13), np.zeros(1, np.int64)
         self.seq, self.clock = np.zeros(1, np.int64), np.zeros(2, np.int64)
         self.wake_on = poll_set(process.wake_on)
+        self.paused = np.array([-1, 0], np.int64)  # a commander's tick: its stamp, arrival
         self.compute_ns = np.zeros(RUN_TICKS, np.int64)
         self.arrival_ns = np.zeros(RUN_TICKS, np.int64)
         n = RUN_TICKS if process.log_path is not None else 0
@@ -186,8 +199,14 @@ class CompiledLoop:
         # lockstep); at real-time pace it would burn a quarter of a core for nothing
         periods = p.stats["periods_s"]
         spin_ns = int(p.spin_s * 1e9) if periods and periods[-1] <= p.spin_s else 0
-        ticks, self.reason, length = self.run(p.controller, RUN_TICKS, int(until_s * 1e9),
-                                              odometry, spin_ns)
+        ticks = 0
+        while True:
+            ticks, self.reason, length = self.run(p.controller, RUN_TICKS, int(until_s * 1e9),
+                                                  odometry, spin_ns, ticks)
+            if self.reason != COMMANDER:
+                break
+            stamp, arrived_ns = self.paused
+            p.ask_commander(int(stamp), odometry[0].copy(), arrived_ns * 1e-9)
         if ticks:
             p.odometry = odometry[0]
             self._count(ticks)
@@ -206,10 +225,10 @@ class CompiledLoop:
         return heard, (self.rx[:length].tobytes() if self.reason == HANDED_BACK else None)
 
     def run(self, controller, max_ticks: int, until_ns: int, odometry: np.ndarray,
-            spin_ns: int = 0) -> tuple[int, int, int]:
+            spin_ns: int = 0, first: int = 0) -> tuple[int, int, int]:
         """One call of ``serve_ticks`` with ``controller`` (the process's, or a scratch one:
-        ``max_ticks`` = 0 only loads the kernel), polling ``spin_ns`` for a sample; its
-        result."""
+        ``max_ticks`` = 0 only loads the kernel), polling ``spin_ns`` for a sample, its ticks
+        counted from ``first``; its result."""
         p = self.process
         table = getattr(p.commander, "table", self.no_table)
         at, ref, position_control = p.commanded or (0, np.zeros(18), True)
@@ -231,7 +250,7 @@ class CompiledLoop:
             self.no_filter if p.ekf_params is None else p.ekf_params, p.ekf_memory, p.estimate,
             p.estimator_status, self.sensor_stamp, self.compute_ns, self.arrival_ns,
             log["t_us"], log["odometry"], log["reference"], log["attitude_ref"], log["u"],
-            log["command"], self.clock)
+            log["command"], self.clock, first, self.paused)
         link.mav.seq = int(self.seq[0])
         p.sensor_stamp_us = int(self.sensor_stamp[0])
         return out

@@ -186,6 +186,14 @@ class AutopilotProcess:
     def stop(self, *_args) -> None:
         self.stopping = True
 
+    def ask_commander(self, stamp: int, odom: np.ndarray, now: float) -> None:
+        """The commander's setpoint for the tick of ``stamp`` (us) flown on ``odom``, and its
+        link failsafes (wall time ``now``): at a simulated moment, not a ground station's poll."""
+        ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
+        self.commanded = (stamp, ref, position_control)
+        if self.supervise is not None:
+            self.supervise(now)
+
     def _control(self, stamp: int, odom: np.ndarray, now: float) -> None:
         if stamp == self.answered[0]:
             self.plant.send_bytes(self.cache[:self.answered[1]].tobytes())
@@ -194,10 +202,7 @@ class AutopilotProcess:
         tick = stamp // self.tick_us
         self.odometry = odom
         if self.commanded is None or tick % self.commander_every == 0:
-            ref, position_control = self.commander.setpoint(stamp / 1e6, odom)
-            self.commanded = (stamp, ref, position_control)
-            if self.supervise is not None:  # at a simulated moment, not a ground station's poll
-                self.supervise(now)
+            self.ask_commander(stamp, odom, now)
         at, ref, position_control = self.commanded
         c, hot = self.controller, self.plant.hot
         hot.head[0], hot.head[1] = stamp, 1
