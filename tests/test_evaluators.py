@@ -72,7 +72,10 @@ def test_sitl_objective_matches_the_batch_flight(warm, problem):
 
 
 def test_a_hanging_pair_is_killed_at_the_timeout(warm, problem):
-    evaluation = evaluate(problem, np.array([[100.0, 3.21], [50.0, 2.0]]), "sitl", timeout_s=0.05)
+    # an hour of flight: minutes of wall time on any machine, never done within the timeout
+    hour = dataclasses.replace(problem, scenario=dataclasses.replace(problem.scenario,
+                                                                     duration_s=3600.0))
+    evaluation = evaluate(hour, np.array([[100.0, 3.21], [50.0, 2.0]]), "sitl", timeout_s=0.5)
     assert evaluation.status == ("timeout", "timeout")
     assert (evaluation.objective == DIVERGED_PENALTY).all()
     assert _children() == []
