@@ -75,7 +75,9 @@ class UdpEndpoint:
         if accept == PEER_ONLY and peer is None:
             raise ValueError("an endpoint that accepts only its peer needs a peer")
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        # no SO_REUSEADDR: with it Linux gives a port-0 bind a port another such socket holds
+        # (seen: a flight test's ground station and another test's plant on one port), and a
+        # fixed port in use would be shared silently instead of refused
         self.sock.bind(bind)
         self.sock.setblocking(False)
         try:
