@@ -213,12 +213,8 @@ class CompiledLoop:
         counters, link = self.counters, p.plant
         p.stats["repeats"] += int(counters[C_REPEATS])
         heard = int(counters[C_HEARD])
-        if heard:
-            link.peer_heard_s = link.clock()
-        if counters[C_FOREIGN]:
-            link.foreign += int(counters[C_FOREIGN])
-            if link.first_foreign is None:
-                link.first_foreign = address_of(self.first_foreign)
+        foreign = int(counters[C_FOREIGN])
+        link.credit(heard, foreign, address_of(self.first_foreign) if foreign else None)
         counters[:] = 0
         if self.reason == IDLE:  # perhaps for an error: a refusal by the plant's port
             link.read_errors()

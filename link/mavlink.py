@@ -226,6 +226,17 @@ class UdpEndpoint:
         """True when the peer's port refused a datagram and nothing was heard from it since."""
         return self.peer_refused_s > self.peer_heard_s
 
+    def credit(self, heard: int, foreign: int, first_foreign: Address | None) -> None:
+        """Count what a compiled loop (``plant.lockstep``, ``autopilot.lockstep``) read from this
+        socket itself: ``heard`` datagrams from the peer, ``foreign`` from other senders (the
+        first of them ``first_foreign``), as ``receive`` counts its own."""
+        if heard:
+            self.peer_heard_s = self.clock()
+        if foreign:
+            self.foreign += foreign
+            if self.first_foreign is None:
+                self.first_foreign = first_foreign
+
     def read_errors(self) -> None:
         """Empty the socket's error queue; a refusal by the peer's address sets ``peer_refused_s``."""
         while True:

@@ -205,12 +205,9 @@ class CompiledLoop:
         p.stats["sensor_messages"] += int(counters[C_SENT]) - (reason >= SENT_WAITING)
         p.stats["actuator_messages"] += int(counters[C_ANSWERS])
         p.stats["stale_actuator_messages"] += int(counters[C_STALE])
-        if counters[C_HEARD]:
-            link.peer_heard_s = link.clock()
-        if counters[C_FOREIGN]:
-            link.foreign += int(counters[C_FOREIGN])
-            if link.first_foreign is None:
-                link.first_foreign = address_of(self.first_foreign)
+        foreign = int(counters[C_FOREIGN])
+        link.credit(int(counters[C_HEARD]), foreign,
+                    address_of(self.first_foreign) if foreign else None)
         counters[:] = 0
         if reason == SENT_WAITING:  # perhaps for an error: a refusal by the autopilot's port
             link.read_errors()
