@@ -150,3 +150,19 @@ def mavutil_connection(vehicle_port: int):
     from gcs_helpers import mavutil
     return mavutil.mavlink_connection(f"udpout:127.0.0.1:{vehicle_port}", source_system=254,
                                       source_component=190)
+
+
+def test_an_endpoint_never_shares_a_port_with_another():
+    """A port one endpoint holds is refused to the next (no SO_REUSEADDR: with it, Linux hands
+    a port-0 bind a port another such socket holds, and two processes share it silently)."""
+    first = UdpEndpoint(("127.0.0.1", 0))
+    try:
+        with pytest.raises(OSError, match="Address already in use"):
+            UdpEndpoint(first.address)
+        others = [UdpEndpoint(("127.0.0.1", 0)) for _ in range(200)]
+        ports = {first.address[1]} | {e.address[1] for e in others}
+        assert len(ports) == 201
+        for e in others:
+            e.close()
+    finally:
+        first.close()
