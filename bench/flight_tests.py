@@ -240,11 +240,15 @@ def main() -> None:
         print(f"{args.uses} fixture uses: {processes} processes and {ports} UDP ports left behind")
     if args.runs:
         failures = 0
-        for _ in range(args.runs):
-            failures += subprocess.run(
+        for run in range(args.runs):
+            done = subprocess.run(
                 [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-n", "2",
                  "examples/flight_tests", "--sitl-speed", "20"], cwd=ROOT,
-                stdout=subprocess.DEVNULL).returncode != 0
+                capture_output=True, text=True)
+            if done.returncode != 0:
+                failures += 1
+                print(f"run {run + 1} failed:\n" + "\n".join(
+                    line for line in done.stdout.splitlines() if line.startswith("FAILED")))
         print(f"{args.runs} runs of examples/flight_tests at --sitl-speed 20: {failures} failed")
 
 
