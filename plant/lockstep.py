@@ -31,7 +31,8 @@ from plant.sensors.suite import ERROR_BLOCK, sense_tick
 
 # why a run of ticks ended; from SENT on, the tick's sample is sent and its answer not yet in
 DONE, CHECK, GPS_FIX, PACE, SENT_WAITING, SENT_OTHER = range(6)
-RUN_TICKS = 250  # ticks a compiled run flies at most: a stop is seen within one
+RUN_TICKS = 50  # a compiled run ends at each multiple of it (0.1 s at 500 Hz), where the
+# plant's loop looks for a stop, a diverged state and a new grant of its held clock
 # counters (int64), added to by each run
 C_SENT, C_ANSWERS, C_STALE, C_FOREIGN, C_HEARD = range(5)
 N_COUNTERS = 5
@@ -145,13 +146,13 @@ class CompiledLoop:
         self.clock = np.zeros(2, np.int64)
 
     def fly(self, end_tick: int | None, start_s: float) -> int:
-        """Fly whole ticks (up to ``end_tick``, the held clock's next hold, ``RUN_TICKS``
-        and the end of the sensors' error block) paced from the wall time ``start_s``; the
-        ticks flown. A tick handed back half done is left in the process's ``handed_back``
-        for its ``_lockstep_tick`` to finish."""
+        """Fly whole ticks (up to ``end_tick``, the held clock's next hold, the next multiple
+        of ``RUN_TICKS`` and the end of the sensors' error block) paced from the wall time
+        ``start_s``; the ticks flown. A tick handed back half done is left in the process's
+        ``handed_back`` for its ``_lockstep_tick`` to finish."""
         p = self.process
         k = p.tick
-        n = min(RUN_TICKS, ERROR_BLOCK - k % ERROR_BLOCK)
+        n = min(RUN_TICKS - k % RUN_TICKS, ERROR_BLOCK - k % ERROR_BLOCK)
         if end_tick is not None:
             n = min(n, end_tick - k)
         if p.clock is not None and p.clock.until_us is not None:

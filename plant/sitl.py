@@ -439,14 +439,15 @@ class PlantProcess:
         while not self.stopping and (end_tick is None or self.tick < end_tick):
             x = self.plant.state[0]
             unsendable = sendable_state(x)  # every tick: the autopilot drops such a state
-            if unsendable or (self.tick % 50 == 0
+            if unsendable or (self.tick % lockstep.RUN_TICKS == 0
                               and not (np.isfinite(x).all() and np.abs(x[:6]).max() < DIVERGED)):
                 why = f" (its ODOMETRY would carry {PROBLEMS[unsendable]})" if unsendable else ""
                 print(f"plant: the vehicle diverged at t = {self.time_s:.3f} s{why}; flight ended",
                       file=sys.stderr, flush=True)
                 self.stats["diverged"] = True
                 break
-            if self.clock is not None and self.clock.until_us is None and self.tick % 50 == 0:
+            checked = self.tick % lockstep.RUN_TICKS == 0  # where a compiled run ends
+            if self.clock is not None and self.clock.until_us is None and checked:
                 self.clock.wait(0.0)  # running free: a new grant holds it again
             if self.clock is not None and self.clock.holds_at(self.tick * self.tick_us):
                 start += self._pace_credit(self._hold())

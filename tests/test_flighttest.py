@@ -136,15 +136,16 @@ def test_a_vehicle_that_dies_fails_the_wait_within_two_seconds_with_its_last_lin
     assert "gcs link on udp:" in text  # what it printed
 
 
-def test_free_running_lets_a_clients_own_ground_station_fly_the_clock(make):
-    """Inside ``free_running`` the vehicle runs on its own: a pymavlink ground station of the
-    test's (``mavproxy_address``, a udpout client) sees its clock pass 2 s; after the block
-    the API holds it again where it got to."""
+@pytest.mark.parametrize("speed", [4.0, None])
+def test_free_running_lets_a_clients_own_ground_station_fly_the_clock(make, speed):
+    """Inside ``free_running`` the vehicle runs on its own (paced, or as fast as it goes): a
+    pymavlink ground station of the test's (``mavproxy_address``, a udpout client) sees its
+    clock pass 2 s; after the block the API holds it again where it got to."""
     from pymavlink.dialects.v20 import common as mavlink
 
     from link.mavlink import PEER_ONLY, UdpEndpoint, parse_address
 
-    vehicle = make(speed=4.0)
+    vehicle = make(speed=speed)
     client = UdpEndpoint(("127.0.0.1", 0), parse_address(vehicle.mavproxy_address), 254, 190,
                          accept=PEER_ONLY)
     seen_ms = 0
