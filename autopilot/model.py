@@ -9,6 +9,7 @@ or other inertias, gives a model-mismatch flight (``--model FILE``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,3 +63,15 @@ class VehicleModel:
 def load_model(name_or_path: str | Path = DEFAULT_MODEL) -> VehicleModel:
     """Load a built-in model by name (``st450``) or a model file; errors name file and key."""
     return load(VehicleModel, resolve(name_or_path, MODEL_DIR, "vehicle model", "models"))
+
+
+def scaled_model(model: VehicleModel, mass_scale: float, inertia_scale: float) -> VehicleModel:
+    """``model`` believing ``mass_scale`` times its mass and ``inertia_scale`` times each of its
+    inertias (a model-mismatch flight: 0.7 is a belief 30 % below the truth); ``model`` itself
+    (same name too) when both are 1."""
+    if mass_scale == 1.0 and inertia_scale == 1.0:
+        return model
+    return dataclasses.replace(
+        model, name=f"{model.name}, mass x{mass_scale:g}, inertia x{inertia_scale:g}",
+        mass_kg=model.mass_kg * mass_scale,
+        inertia_kg_m2=tuple(j * inertia_scale for j in model.inertia_kg_m2))

@@ -47,7 +47,7 @@ def test_the_believed_model_scales_mass_and_each_inertia(vehicle_model):
                                                  rel=1e-15)
     assert dataclasses.replace(scaled, name=vehicle_model.name, mass_kg=vehicle_model.mass_kg,
                                inertia_kg_m2=vehicle_model.inertia_kg_m2) == vehicle_model
-    assert scaled.name == "ST-450, mass +30 %, inertia -30 %"
+    assert scaled.name == "ST-450, mass x1.3, inertia x0.7"
 
 
 def test_zero_error_is_the_plain_flight_exactly(airframe, vehicle_model):

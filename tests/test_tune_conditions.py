@@ -24,7 +24,9 @@ from tuning.search.evaluators import evaluate_batch, evaluate_sitl
 from tuning.analysis.objective import flight_objective
 from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
-from tuning.search.problem import DIVERGED_PENALTY, LOOPS, TuningProblem
+from tuning.search.defaults import actuator_defaults
+from tuning.search.problem import (DIVERGED_PENALTY, LOOPS, SATURATION_WEIGHT, TuningProblem,
+                                   saturated_time_s)
 from tuning.search.tuner import TuneConfig
 from tuning.scenarios import load_scenario
 
@@ -111,9 +113,13 @@ def test_bad_link_flags_exit_2_with_the_flag_named(tmp_path):
      "delays_s": [0.0, 0.01], "jitter_s": 0.001, "losses": [0.05], "combine": "worst",
      "weights": {"effort": 0.002}, "population": 12, "max_generations": 5, "verify_top": 2,
      "options": ["saturation=airframe", "mixer=airmode", "tilt_limit_deg=30"],
-     "start_from_base": True, "search_span": 4.0, "objective": "total",
+     "start": "smc-esc-ga", "search_span": 4.0, "objective": "total",
      "validate": ["helix-esc", "triangle-esc"], "validate_links": 3,
-     "validate_objective": "nrmse"},
+     "validate_objective": "nrmse", "mass_scales": [0.7, 1.3], "inertia_scales": [0.7, 1.0]},
+    {"actuator": "esc", "loop": "all", "evaluator": "batch", "seed": 5, "trials": 1,
+     **actuator_defaults("esc")},
+    {"actuator": "esc", "loop": "all", **actuator_defaults("esc"), "integral": False,
+     "bounds": "paper", "scenarios": ["roll=hover-esc"], "losses": [0.0]},
 ])
 def test_the_command_of_a_run_makes_the_same_run(changes):
     made = config(**changes)
@@ -204,8 +210,33 @@ def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_mo
                                sum(terms.values()), rtol=1e-12)
     np.testing.assert_allclose(evaluate_batch(problem, candidates).objective, terms["roll"],
                                rtol=1e-12)
-    with pytest.raises(ValueError, match="objective must be one of loop, total, nrmse"):
+    with pytest.raises(ValueError, match="objective must be one of loop, total, vehicle, nrmse"):
         dataclasses.replace(problem, objective="sum")
+
+
+def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits(airframe, vehicle_model):
+    """J of ``vehicle`` = the total + SATURATION_WEIGHT x the time at a speed limit, that time
+    counted here rotor by rotor and tick by tick (a rectangle rule, against the problem's
+    trapezoid: equal to within one tick); a log held at the floor counts its whole duration."""
+    scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
+    problem = TuningProblem(load_gains("pd-esc"), "roll", scenario, airframe, vehicle_model,
+                            objective="vehicle")
+    candidates = np.array([[6.0, 0.02], [1.0, 0.2]])
+    log = simulate(problem.setup(), n_vehicles=2, gain_matrix=problem.gain_matrix(candidates))
+    total = sum(flight_objective(log, problem.weights, LOOPS).values())
+    floor = vehicle_model.rotor_speed_min_rad_s / vehicle_model.rotor_speed_max_rad_s
+    dt = log.t_s[1] - log.t_s[0]
+    counted = np.zeros(2)
+    for k in range(log.t_s.size - 1):
+        for v in range(2):
+            counted[v] += dt * sum(c <= floor + 1e-6 or c >= 1 - 1e-6
+                                   for c in log.command[k, v]) / 4
+    j = evaluate_batch(problem, candidates).objective
+    np.testing.assert_allclose(j - total, SATURATION_WEIGHT * counted, atol=SATURATION_WEIGHT * dt)
+    assert counted[0] > counted[1] + 0.3  # the swinging candidate rides its limits longer
+    held = dataclasses.replace(log, command=np.full_like(log.command, floor))
+    np.testing.assert_allclose(saturated_time_s(held, vehicle_model),
+                               log.t_s[-1] - log.t_s[0], rtol=1e-12)
 
 
 def test_the_nrmse_objective_is_100_less_the_worst_axis_goodness(airframe, vehicle_model):

@@ -11,14 +11,13 @@ Errors at 0 give the model itself, so that row is the plain flight of the gains.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from autopilot.control.gains import Gains
-from autopilot.model import VehicleModel
+from autopilot.model import VehicleModel, scaled_model
 from plant.airframe import Airframe
 from tuning.analysis.scoring import score
 from tuning.flights.log import FlightLog
@@ -60,12 +59,7 @@ def parse_errors(text: str, flag: str) -> list[float]:
 def believed_model(model: VehicleModel, mass_error: float, inertia_error: float) -> VehicleModel:
     """``model`` with its mass scaled by (1 + ``mass_error``) and each inertia by
     (1 + ``inertia_error``); the model itself (same name too) when both are 0."""
-    if mass_error == 0.0 and inertia_error == 0.0:
-        return model
-    return dataclasses.replace(
-        model, name=f"{model.name}, mass {mass_error * 100:+g} %, inertia {inertia_error * 100:+g} %",
-        mass_kg=model.mass_kg * (1.0 + mass_error),
-        inertia_kg_m2=tuple(j * (1.0 + inertia_error) for j in model.inertia_kg_m2))
+    return scaled_model(model, 1.0 + mass_error, 1.0 + inertia_error)
 
 
 def setup_of(scenario: Scenario, gains_name: str, gains: Gains, airframe: Airframe,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 
@@ -12,9 +13,11 @@ from link.config import ConfigError, build
 from link.process import exit_unless_stopped_within
 from tuning.analysis.latency_sweep import parse_durations, parse_fractions
 from tuning.cli.options import add_sensing_options, add_vehicle_options
+from tuning.search.bounds import BOUNDS
 from tuning.search.config import ALGORITHMS, TuneConfig
+from tuning.search.defaults import actuator_defaults
 from tuning.search.evaluators import EVALUATORS
-from tuning.search.problem import COMBINE, LOOPS
+from tuning.search.problem import COMBINE, LOOPS, OBJECTIVES
 from tuning.search.tuner import TuningRun
 
 
@@ -32,51 +35,76 @@ def add_parser(sub) -> None:
     tune.add_argument("--trials", type=int, default=10, help="independent trials (default 10)")
     tune.add_argument("--seed", type=int, default=0, help="seed of the whole study (default 0)")
     tune.add_argument("--budget", type=int, metavar="EVALS",
-                      help="most evaluations per trial (default: the optimizer's stop rules)")
+                      help="most evaluations per trial and loop (default: the optimizer's stop "
+                           "rules; with --actuator esc 200)")
     tune.add_argument("--evaluator", choices=EVALUATORS, default="sitl",
                       help="sitl: a forked plant-autopilot pair per candidate (default); "
                            "batch: the population as one in-process flight")
-    tune.add_argument("--gains", help="base gains (preset or file); default CONTROLLER-ga")
+    tune.add_argument("--gains", help="base gains (preset or file): the options and the loops "
+                      "not tuned yet; default: the --start gains, else with --bounds vehicle the "
+                      "box's design point, else CONTROLLER-ga")
     add_vehicle_options(tune)
     add_sensing_options(tune)
     tune.add_argument("--actuator", choices=("esc", "ideal"),
-                      help="fly every loop's scenario with this actuator (default: the scenario's)")
-    tune.add_argument("--scenario", action="append", default=[], metavar="LOOP=FILE[,FILE]",
+                      help="fly every loop's scenario with this actuator (default: the "
+                           "scenario's); esc also sets the defaults the vehicle needs "
+                           "(docs/tuning.md): the trajectory starts, 0,10ms + 1ms + 5%%, "
+                           "--combine worst, --objective vehicle, --bounds vehicle, "
+                           "--integral, validation on helix-esc,triangle-esc")
+    tune.add_argument("--scenario", action="append", metavar="LOOP=FILE[,FILE]",
                       help="replace a loop's tuning scenario (repeatable), e.g. "
                            "roll=step-roll-esc; several files: each candidate flies all, J "
                            "combined as over --delays")
-    tune.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+    tune.add_argument("--option", action="append", metavar="KEY=VALUE",
                       help="replace an option of the base gains (repeatable), e.g. "
                            "saturation=airframe, mixer=airmode")
-    tune.add_argument("--delays", default="0", metavar="LIST",
+    tune.add_argument("--delays", metavar="LIST",
                       help="one-way link delays each candidate flies, both directions, e.g. "
                            "0,10ms (default 0: no link model)")
-    tune.add_argument("--jitter", default="0ms", help="extra delay, uniform in [0, J], e.g. 1ms")
-    tune.add_argument("--loss", default="0", help="loss per direction, e.g. 5%% or 0,5%%")
-    tune.add_argument("--combine", choices=COMBINE, default="mean",
-                      help="J over the link conditions: mean (default) or worst")
+    tune.add_argument("--jitter", help="extra delay, uniform in [0, J], e.g. 1ms (default 0)")
+    tune.add_argument("--loss", help="loss per direction, e.g. 5%% or 0,5%% (default 0)")
+    tune.add_argument("--mass", metavar="LIST",
+                      help="factors of the autopilot's believed mass against the plant's, "
+                           "e.g. 0.7,1,1.3: every one with every --inertia is a further case "
+                           "(default 1)")
+    tune.add_argument("--inertia", metavar="LIST",
+                      help="factors of the believed inertias (all three), e.g. 0.7,1,1.3 "
+                           "(default 1)")
+    tune.add_argument("--combine", choices=COMBINE,
+                      help="J over the cases (scenarios, models, link conditions): mean "
+                           "(default) or worst")
     tune.add_argument("--effort-weight", type=float, default=1e-4,
                       help="weight w of U^2 in J (default 1e-4, docs/tuning.md)")
     tune.add_argument("--population", type=int,
-                      help="GA population / swarm size (default: Table 3, 50 / 10 per gain)")
+                      help="GA population / swarm size (default: Table 3, 50 / 10 per gain; "
+                           "with --actuator esc 20)")
     tune.add_argument("--max-generations", type=int,
                       help="GA generations / MPSO iterations (default: Table 3, 100 / 200 per gain)")
     tune.add_argument("--timeout-s", type=float,
                       help="kill a SITL pair after this long (default 10 s + the flight)")
-    tune.add_argument("--start-from-base", action="store_true",
-                      help="make the base gains of each loop the first member of every trial's "
-                           "initial population (MATLAB's InitialPopulationMatrix)")
-    tune.add_argument("--objective", choices=("loop", "total"), default="loop",
-                      help="J of a candidate: the tuned loop's term of eq. (56) (default, the "
-                           "paper's procedure) or the sum of every loop's (for trajectories)")
+    tune.add_argument("--start", metavar="bounds|FILE",
+                      help="bounds (default): every trial's first population uniform in the "
+                           "bounds, as MATLAB's ga and particleswarm; a preset or gain file: its "
+                           "gains of the loop are the first member (InitialPopulationMatrix)")
+    tune.add_argument("--bounds", choices=BOUNDS,
+                      help="paper: every gain in [0, 100]; vehicle: the gains whose closed-loop "
+                           "poles the vehicle can follow (default with --actuator esc)")
+    tune.add_argument("--integral", action=argparse.BooleanOptionalAction,
+                      help="the position stage also tunes x.ki and y.ki (default with "
+                           "--actuator esc)")
+    tune.add_argument("--objective", choices=OBJECTIVES,
+                      help="J of a candidate: loop, the tuned loop's term of eq. (56) (default, "
+                           "the paper's procedure); total, the sum of every loop's; vehicle, "
+                           "total plus 10 per second of all rotors at a speed limit (default "
+                           "with --actuator esc)")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--validate", metavar="FILE[,FILE]",
                       help="pick each loop's best trial by J on these scenarios (e.g. the full "
                            "helix-esc,triangle-esc), flown under the same --delays")
-    tune.add_argument("--validate-links", type=int, default=1, metavar="N",
+    tune.add_argument("--validate-links", type=int, metavar="N",
                       help="link realizations (seeds) each validation flight flies (default 1)")
-    tune.add_argument("--validate-objective", choices=("loop", "total", "nrmse"),
+    tune.add_argument("--validate-objective", choices=OBJECTIVES,
                       help="judge the validation flights by this objective (default: "
                            "--objective's; nrmse: the worst of x, y, z, 100 - goodness)")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
@@ -94,32 +122,65 @@ def add_parser(sub) -> None:
 
 
 def _config(args: argparse.Namespace) -> TuneConfig:
+    """The run's configuration: the flags given, else the actuator's defaults
+    (``tuning.search.defaults``), else ``TuneConfig``'s."""
     missing = [f"--{k}" for k in ("controller", "loop", "algo") if getattr(args, k) is None]
     if missing:
         raise ConfigError(f"tune: {', '.join(missing)} required (or --resume RUN_DIR)")
+    given = {"scenarios": args.scenario, "options": args.option, "combine": args.combine,
+             "budget": args.budget, "population": args.population, "start": args.start,
+             "bounds": args.bounds, "integral": args.integral, "objective": args.objective,
+             "validate": args.validate.split(",") if args.validate else None,
+             "validate_links": args.validate_links,
+             "validate_objective": args.validate_objective}
     try:
-        delays, jitter = parse_durations(args.delays), parse_durations(args.jitter)
-        losses = parse_fractions(args.loss)
+        for flag, name in (("delays", "delays_s"), ("jitter", "jitter_s")):
+            text = getattr(args, flag)
+            if text is not None:
+                given[name] = parse_durations(text)
+        if args.loss is not None:
+            given["losses"] = parse_fractions(args.loss)
+        for flag, name in (("mass", "mass_scales"), ("inertia", "inertia_scales")):
+            text = getattr(args, flag)
+            if text is not None:
+                given[name] = parse_factors(text, f"--{flag}")
     except ValueError as exc:
         raise ConfigError(f"tune: {exc}") from None
-    if len(jitter) != 1:
-        raise ConfigError(f"tune: --jitter takes one duration, got {args.jitter!r}")
+    if "jitter_s" in given:
+        if len(given["jitter_s"]) != 1:
+            raise ConfigError(f"tune: --jitter takes one duration, got {args.jitter!r}")
+        given["jitter_s"] = given["jitter_s"][0]
+    actuator = args.actuator or "scenario"
+    values = {**actuator_defaults(actuator),
+              **{k: v for k, v in given.items() if v is not None}}
     return build(TuneConfig, {
-        "actuator": args.actuator or "scenario", "scenarios": args.scenario, "options": args.option,
-        "delays_s": delays, "jitter_s": jitter[0], "losses": losses, "combine": args.combine,
+        **values, "actuator": actuator,
         "controller": args.controller, "loop": args.loop, "algo": args.algo,
-        "trials": args.trials, "seed": args.seed, "budget": args.budget,
+        "trials": args.trials, "seed": args.seed,
         "evaluator": args.evaluator, "gains": args.gains, "airframe": args.airframe,
         "model": args.model,
         "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
-        "verify_top": args.verify_top, "population": args.population,
-        "max_generations": args.max_generations, "start_from_base": args.start_from_base,
-        "search_span": args.search_span, "objective": args.objective,
-        "validate": args.validate.split(",") if args.validate else [],
-        "validate_links": args.validate_links, "validate_objective": args.validate_objective,
+        "verify_top": args.verify_top, "max_generations": args.max_generations,
+        "search_span": args.search_span,
         "sensors": args.sensors, "sensor_seed": args.sensor_seed, "estimator": args.estimator,
         "ekf": args.ekf},
         source="quadsitl tune")
+
+
+def parse_factors(text: str, flag: str) -> list[float]:
+    """``0.7,1,1.3`` as positive finite factors, each given once (ValueError naming ``flag``)."""
+    out = []
+    for item in (t.strip() for t in text.split(",")):
+        try:
+            value = float(item)
+        except ValueError:
+            raise ValueError(f"{flag}: not a factor: {item!r} (use e.g. 0.7,1,1.3)") from None
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{flag}: {item} is out of range (accepted: a finite factor > 0)")
+        out.append(value)
+    if len(set(out)) != len(out):
+        raise ValueError(f"{flag}: a value given twice in {text!r}")
+    return out
 
 
 def _executor(args: argparse.Namespace):

@@ -10,7 +10,7 @@ import numpy as np
 import yaml
 
 from autopilot.control.gains import CONTROLLERS, Gains, Options, default_preset, load_gains
-from autopilot.model import DEFAULT_MODEL, VehicleModel
+from autopilot.model import DEFAULT_MODEL, VehicleModel, load_model
 from autopilot.sitl import ESTIMATORS
 from link.config import ConfigError, build, limits
 from link.shaping import Impairment
@@ -18,6 +18,8 @@ from plant.airframe import DEFAULT_AIRFRAME, Airframe
 from tuning.analysis.objective import Weights
 from tuning.flights.setup import DEFAULT_EKF, Sensing
 from tuning.scenarios import Scenario, load_scenario
+from tuning.search.bounds import BOUNDS, design_point, vehicle_box
+from tuning.search.defaults import VEHICLE_OPTIONS, actuator_defaults
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.search.optimizer import Optimizer
@@ -42,12 +44,19 @@ class TuneConfig:
     ``jitter_s``, applied to both directions and seeded by ``seed``; their J combined by
     ``combine`` (``tuning.search.problem``). ``options``: ``KEY=VALUE`` entries replacing the
     base gains' options (e.g. ``saturation=airframe``, ``mixer=airmode`` for the ESC vehicle).
-    ``start_from_base``: each trial's initial population holds the loop's base gains (the rest
-    is drawn as without it), so a trial never ends worse than the base; on the ESC vehicle,
-    whose stable attitude gains fill well under 0.1 % of the [0, 100]^2 box, a small budget
-    otherwise often finds no stable candidate at all. ``search_span``: each gain searches
-    [base / F, base * F] (within [0, 100]) instead of the whole box. ``objective``: ``loop``
-    (the tuned loop's term of eq. 56, the paper's procedure) or ``total`` (all loops' terms).
+    ``bounds``: ``paper`` (every gain in [0, 100]) or ``vehicle`` (the box of gains whose
+    closed-loop poles the vehicle can follow, ``tuning.search.bounds``; its design point is
+    then the base of the loops not tuned yet). ``start``: ``bounds`` draws each trial's
+    initial population uniformly in the bounds, as MATLAB's ``ga`` and ``particleswarm`` do;
+    a preset or gain file makes its gains of the loop the first member (MATLAB's
+    ``InitialPopulationMatrix``; the rest is drawn as without it) and, without ``gains``, the
+    base. ``search_span``: each gain searches [base / F, base * F] within the bounds instead.
+    ``integral``: the position stage also tunes the integral gains ``x.ki``, ``y.ki``.
+    ``mass_scales``, ``inertia_scales``: factors of the autopilot's model against the plant;
+    every combination is a further case of every candidate (model-aware tuning), combined as
+    the link conditions. ``objective``: ``loop`` (the tuned loop's term of eq. 56, the paper's
+    procedure), ``total`` (all loops' terms) or ``vehicle`` (``total`` plus the rotors' time at
+    their speed limits, ``TuningProblem.cost``).
     ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
@@ -79,7 +88,8 @@ class TuneConfig:
     losses: tuple[float, ...] = field(default=(0.0,), metadata=limits(ge=0, lt=1))
     combine: str = field(default="mean", metadata=limits(choices=COMBINE))
     options: tuple[str, ...] = ()
-    start_from_base: bool = False
+    bounds: str = field(default="paper", metadata=limits(choices=BOUNDS))
+    start: str = "bounds"
     search_span: float | None = field(default=None, metadata=limits(gt=1))
     objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
     validate: tuple[str, ...] = ()
@@ -89,13 +99,19 @@ class TuneConfig:
     sensor_seed: int = field(default=0, metadata=limits(ge=0))
     estimator: str = field(default="truth", metadata=limits(choices=ESTIMATORS))
     ekf: str = DEFAULT_EKF
+    integral: bool = False
+    mass_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
+    inertia_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
 
     def __post_init__(self) -> None:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
         for name in self.validate:
             load_scenario(name)
-        if not self.delays_s or not self.losses:
-            raise ValueError("delays_s and losses need at least one value each")
+        for name in ("delays_s", "losses", "mass_scales", "inertia_scales"):
+            if not getattr(self, name):
+                raise ValueError(f"{name} needs at least one value")
+        if self.start != "bounds":
+            self.start_gains()  # a bad --start fails when the run is made
         self.sensing()  # so does a bad sensor profile or filter tuning
 
     def sensing(self) -> Sensing:
@@ -112,6 +128,11 @@ class TuneConfig:
         return tuple(Impairment(delay_s, self.jitter_s, loss)
                      for loss in self.losses for delay_s in self.delays_s)
 
+    @property
+    def model_scales(self) -> tuple[tuple[float, float], ...]:
+        """(mass, inertia) factor of every model case: each mass with each inertia."""
+        return tuple((m, i) for m in self.mass_scales for i in self.inertia_scales)
+
     def scenario_overrides(self) -> dict[str, tuple[Scenario, ...]]:
         """{loop: scenarios} of the ``LOOP=FILE[,FILE...]`` entries (ValueError naming a bad
         one)."""
@@ -126,10 +147,16 @@ class TuneConfig:
 
     def command(self) -> str:
         """The ``quadsitl tune`` command line that makes this run (options left at their
-        defaults are left out; ``--out`` and where it runs do not change the result)."""
+        defaults, those of its actuator included, are left out; ``--out`` and where it runs do
+        not change the result)."""
         default = {f.name: f.default for f in dataclasses.fields(self)}
+        default.update(actuator_defaults(self.actuator))
+
         def ms(values: tuple[float, ...]) -> str:
             return ",".join(f"{v * 1e3:g}ms" for v in values)
+
+        def factors(values: tuple[float, ...]) -> str:
+            return ",".join(f"{v:g}" for v in values)
         flags = {"trials": str(self.trials), "seed": str(self.seed), "budget": str(self.budget),
                  "evaluator": self.evaluator, "gains": str(self.gains),
                  "airframe": self.airframe, "model": self.model,
@@ -138,8 +165,9 @@ class TuneConfig:
                  "population": str(self.population), "max-generations": str(self.max_generations),
                  "actuator": self.actuator, "delays": ms(self.delays_s),
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
-                 "combine": self.combine,
+                 "combine": self.combine, "bounds": self.bounds, "start": self.start,
                  "search-span": f"{self.search_span:g}" if self.search_span else "",
+                 "mass": factors(self.mass_scales), "inertia": factors(self.inertia_scales),
                  "objective": self.objective, "validate": ",".join(self.validate),
                  "validate-links": str(self.validate_links),
                  "validate-objective": str(self.validate_objective), "sensors": self.sensors,
@@ -147,20 +175,21 @@ class TuneConfig:
                  "ekf": self.ekf}
         names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
-                 "loss": "losses", "search-span": "search_span",
-                 "validate-links": "validate_links", "validate-objective": "validate_objective",
-                 "sensor-seed": "sensor_seed"}
+                 "loss": "losses", "search-span": "search_span", "mass": "mass_scales",
+                 "inertia": "inertia_scales", "validate-links": "validate_links",
+                 "validate-objective": "validate_objective", "sensor-seed": "sensor_seed"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
         for flag, text in flags.items():
             name = names.get(flag, flag)
             if getattr(self, name) != default[name]:
                 words += [f"--{flag}", text]
-        for flag, entries in (("--scenario", self.scenarios), ("--option", self.options)):
-            for entry in entries:
-                words += [flag, entry]
-        if self.start_from_base:
-            words.append("--start-from-base")
+        if self.integral != default["integral"]:
+            words.append("--integral" if self.integral else "--no-integral")
+        for flag, name in (("--scenario", "scenarios"), ("--option", "options")):
+            if getattr(self, name) != default[name]:
+                for entry in getattr(self, name):
+                    words += [flag, entry]
         return " ".join(words)
 
     def problem(self, base: Gains, loop: str, airframe: Airframe,
@@ -172,11 +201,16 @@ class TuneConfig:
                      or (load_scenario(LOOP_SCENARIOS[loop]),))
         if self.actuator != "scenario":
             scenarios = tuple(dataclasses.replace(s, actuator=self.actuator) for s in scenarios)
-        return TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
-                             conditions=self.conditions, link_seed=self.seed,
-                             combine=self.combine, more_scenarios=scenarios[1:],
-                             span=self.search_span, objective=self.objective,
-                             sensing=self.sensing())
+        problem = TuningProblem(base, loop, scenarios[0], airframe, model, self.weights,
+                                conditions=self.conditions, link_seed=self.seed,
+                                combine=self.combine, more_scenarios=scenarios[1:],
+                                span=self.search_span, objective=self.objective,
+                                sensing=self.sensing(), integral=self.integral,
+                                model_scales=self.model_scales)
+        if self.bounds == "vehicle":
+            box = vehicle_box(base.controller, problem.names, model)
+            problem = dataclasses.replace(problem, box=(tuple(box[0]), tuple(box[1])))
+        return problem
 
     def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
                            model: VehicleModel) -> TuningProblem:
@@ -186,11 +220,36 @@ class TuneConfig:
         return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
                                    objective=self.validate_objective or problem.objective)
 
-    def base_gains(self) -> Gains:
-        """The gains the search starts from, with the ``options`` entries applied."""
-        gains = load_gains(self.gains or default_preset(self.controller))
+    def start_gains(self) -> Gains | None:
+        """The gains of ``start`` (None for ``bounds``)."""
+        if self.start == "bounds":
+            return None
+        gains = load_gains(self.start)
         if gains.controller != self.controller:
-            raise ConfigError(f"--gains {self.gains} holds {gains.controller} gains, "
+            raise ConfigError(f"--start {self.start} holds {gains.controller} gains, "
+                              f"but --controller is {self.controller}")
+        return gains
+
+    def base_gains(self, model: VehicleModel | None = None) -> Gains:
+        """The gains of the loops not tuned (yet), and the options, with the ``options``
+        entries applied: ``gains``; else the ``start`` gains; else with ``vehicle`` bounds the
+        box's design point (``tuning.search.bounds.design_point``, about ``model``) with the
+        vehicle's options (``VEHICLE_OPTIONS``); else the controller's default preset."""
+        if self.gains or self.start != "bounds":
+            gains = load_gains(self.gains or self.start)
+            what = f"--gains {self.gains}" if self.gains else f"--start {self.start}"
+        elif self.bounds == "vehicle":
+            paper = load_gains(default_preset(self.controller))
+            gains = design_point(dataclasses.replace(
+                paper, source=f"vehicle design point ({self.controller})",
+                options=build(Options, VEHICLE_OPTIONS, source="VEHICLE_OPTIONS")),
+                model or load_model(self.model))
+            what = "the design point"
+        else:
+            gains = load_gains(default_preset(self.controller))
+            what = "the default preset"
+        if gains.controller != self.controller:
+            raise ConfigError(f"{what} holds {gains.controller} gains, "
                               f"but --controller is {self.controller}")
         if not self.options:
             return gains

@@ -41,10 +41,12 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.integrate import trapezoid
 
-from autopilot.control.gains import G_ALT, G_PITCH, G_ROLL, G_X, G_Y, G_YAW, Gains, pack_gains
-from autopilot.control.registration import GAIN_MAX, GAIN_MIN
-from autopilot.model import VehicleModel
+from autopilot.control.gains import (G_ALT, G_EXTRA, G_PITCH, G_ROLL, G_X, G_Y, G_YAW,
+                                     INNER_LOOPS, POSITION_LOOPS, Gains, pack_gains)
+from autopilot.control.registration import GAIN_MAX, GAIN_MIN, extra_field, tuned_fields
+from autopilot.model import VehicleModel, scaled_model
 from link.shaping import Impairment
 from plant.airframe import Airframe
 from tuning.analysis.metrics import tracking_metrics
@@ -63,9 +65,14 @@ LOOP_SECTIONS = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",),
                  "altitude": ("altitude",), "position": ("x", "y")}
 SECTION_COLUMN = {"roll": G_ROLL, "pitch": G_PITCH, "yaw": G_YAW, "altitude": G_ALT,
                   "x": G_X, "y": G_Y}
+SECTION_ORDER = INNER_LOOPS + POSITION_LOOPS  # the packing order of the extra settings
 DIVERGED_PENALTY = 1e9
 COMBINE = ("mean", "worst")
-OBJECTIVES = ("loop", "total", "nrmse")
+OBJECTIVES = ("loop", "total", "vehicle", "nrmse")
+#: The ``vehicle`` objective's price of rotor saturation: J per second of all four rotors at a
+#: speed limit (one rotor for 4 s costs the same). About the eq. (56) total of a good flight
+#: of a 10 s trajectory start over 0.7 s.
+SATURATION_WEIGHT = 10.0
 
 
 @dataclass(frozen=True)
@@ -73,10 +80,15 @@ class TuningProblem:
     """One loop search: the base gains, the loop whose gains vary, its scenario, the airframe
     flown and the model the autopilot believes, and the weights of J.
 
-    Bounds are the paper's [0, 100] per gain (``GAIN_MIN``, ``GAIN_MAX``, which also bound the
-    gain parameters); with ``span`` each gain searches [base / span, base * span] within them
-    instead (a base gain of 0 keeps [0, upper]). Every flight senses as ``sensing`` says (the
-    default: ideal sensors, the truth), whichever evaluator flies it.
+    The variables are each section's two tuned gains (``roll.kp``, ``roll.kd`` ...); with
+    ``integral`` the position loop's integral gains ``x.ki``, ``y.ki`` join them. Bounds are
+    the paper's [0, 100] per gain (``GAIN_MIN``, ``GAIN_MAX``, which also bound the gain
+    parameters), or ``box`` (lower, upper per variable, e.g. ``tuning.search.bounds``); with
+    ``span`` each gain searches [base / span, base * span] within them instead (a base gain of
+    0 keeps [0, upper]). ``model_scales``: (mass, inertia) factors of the autopilot's model
+    against ``model``, each a further case (model-aware tuning; (1, 1) is ``model`` itself).
+    Every flight senses as ``sensing`` says (the default: ideal sensors, the truth), whichever
+    evaluator flies it.
     """
 
     base: Gains
@@ -94,6 +106,9 @@ class TuningProblem:
     span: float | None = None
     objective: str = "loop"
     sensing: Sensing = dataclasses.field(default_factory=Sensing)
+    box: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    integral: bool = False
+    model_scales: tuple[tuple[float, float], ...] = ((1.0, 1.0),)
 
     def __post_init__(self) -> None:
         if self.loop not in LOOPS:
@@ -107,6 +122,11 @@ class TuningProblem:
                              f"got {self.objective!r}")
         if self.span is not None and not self.span > 1.0:
             raise ValueError(f"span must be above 1, got {self.span!r}")
+        if self.box is not None and not (len(self.box[0]) == len(self.box[1]) == self.n_vars):
+            raise ValueError(f"box must give {self.n_vars} lower and upper bounds, got {self.box!r}")
+        if not self.model_scales or any(not (m > 0 and i > 0) for m, i in self.model_scales):
+            raise ValueError(f"model_scales must be (mass, inertia) factors > 0, "
+                             f"got {self.model_scales!r}")
 
     @classmethod
     def for_loop(cls, base: Gains, loop: str, airframe: Airframe, model: VehicleModel,
@@ -121,19 +141,34 @@ class TuningProblem:
     def sections(self) -> tuple[str, ...]:
         return LOOP_SECTIONS[self.loop]
 
+    def _variables(self) -> list[tuple[str, str, int]]:
+        """(section, gain, column of the packed gains) of each variable, in candidate order."""
+        out = []
+        for section in self.sections:
+            loop = type(getattr(self.base, section))
+            first, second = tuned_fields(loop)
+            column = SECTION_COLUMN[section]
+            out += [(section, first.name, column), (section, second.name, column + 1)]
+            if self.integral and section in POSITION_LOOPS:
+                extra = extra_field(loop)
+                out.append((section, extra.name, G_EXTRA + SECTION_ORDER.index(section)))
+        return out
+
     @property
     def names(self) -> list[str]:
         """Names of the variables, as ``section.gain`` (``roll.kp``, ``x.kd``, ``yaw.k1``...)."""
-        return [f"{section}.{f.name}" for section in self.sections
-                for f in dataclasses.fields(getattr(self.base, section))[:2]]
+        return [f"{section}.{gain}" for section, gain, _ in self._variables()]
 
     @property
     def n_vars(self) -> int:
-        return 2 * len(self.sections)
+        return len(self._variables())
 
     @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        lower, upper = np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
+        if self.box is not None:
+            lower, upper = (np.array(b, dtype=float) for b in self.box)
+        else:
+            lower, upper = np.full(self.n_vars, self.lower), np.full(self.n_vars, self.upper)
         if self.span is None:
             return lower, upper
         base = np.clip(self._base_vector(), lower, upper)
@@ -143,26 +178,29 @@ class TuningProblem:
         return lower, upper
 
     def _base_vector(self) -> np.ndarray:
-        return np.array([getattr(getattr(self.base, section), f.name) for section in self.sections
-                         for f in dataclasses.fields(getattr(self.base, section))[:2]], dtype=float)
+        return np.array([getattr(getattr(self.base, section), gain)
+                         for section, gain, _ in self._variables()], dtype=float)
 
     def base_candidate(self) -> np.ndarray:
         """The base gains of this loop as a candidate (the inverse of ``gains``), clipped to the
         bounds."""
         return np.clip(self._base_vector(), *self.bounds)
 
+    def candidate_of(self, gains: Gains) -> np.ndarray:
+        """``gains``' values of this loop's variables as a candidate, clipped to the bounds."""
+        return np.clip(dataclasses.replace(self, base=gains)._base_vector(), *self.bounds)
+
     def gains(self, x: np.ndarray) -> Gains:
         """The base gains with this loop's gains taken from the candidate ``x``."""
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n_vars,):
             raise ValueError(f"a {self.loop} candidate has {self.n_vars} gains, got shape {x.shape}")
-        changes = {}
-        for i, section in enumerate(self.sections):
-            loop = getattr(self.base, section)
-            first, second = [f.name for f in dataclasses.fields(loop)][:2]
-            changes[section] = dataclasses.replace(loop, **{first: float(x[2 * i]),
-                                                            second: float(x[2 * i + 1])})
-        return dataclasses.replace(self.base, **changes)
+        values: dict[str, dict[str, float]] = {}
+        for (section, gain, _), value in zip(self._variables(), x):
+            values.setdefault(section, {})[gain] = float(value)
+        return dataclasses.replace(self.base, **{
+            section: dataclasses.replace(getattr(self.base, section), **changes)
+            for section, changes in values.items()})
 
     @property
     def scenarios(self) -> tuple[Scenario, ...]:
@@ -171,17 +209,26 @@ class TuningProblem:
 
     @property
     def n_cases(self) -> int:
-        """Flights per candidate: every scenario under every link condition."""
-        return len(self.scenarios) * len(self.conditions)
+        """Flights per candidate: every scenario with every model under every link condition."""
+        return len(self.scenarios) * len(self.model_scales) * len(self.conditions)
+
+    def case_of(self, case: int) -> tuple[Scenario, tuple[float, float], Impairment]:
+        """(scenario, (mass, inertia) scale, link condition) of case number ``case``:
+        scenario-major, then model, then link condition."""
+        per_scenario = len(self.model_scales) * len(self.conditions)
+        rest = case % per_scenario
+        return (self.scenarios[case // per_scenario],
+                self.model_scales[rest // len(self.conditions)],
+                self.conditions[rest % len(self.conditions)])
 
     def setup(self, gains: Gains | None = None, case: int = 0) -> FlightSetup:
-        """The flight of ``gains`` (default: the base gains) in case number ``case``: scenario
-        ``case // len(conditions)`` under link condition ``case % len(conditions)``; case 0
-        is the first scenario on the first condition; sensing as ``sensing`` says."""
+        """The flight of ``gains`` (default: the base gains) in case number ``case``
+        (``case_of``; case 0 is the first scenario, the first model scale, the first link
+        condition), sensing as ``sensing`` says."""
         gains = self.base if gains is None else gains
-        scenario = self.scenarios[case // len(self.conditions)]
-        link = self.conditions[case % len(self.conditions)]
-        return self.sensing.apply(FlightSetup(scenario, gains, self.airframe, self.model,
+        scenario, (mass, inertia), link = self.case_of(case)
+        model = scaled_model(self.model, mass, inertia)
+        return self.sensing.apply(FlightSetup(scenario, gains, self.airframe, model,
                                               gains_name=gains.source, sensor_link=link,
                                               actuator_link=link, link_seed=self.link_seed))
 
@@ -211,15 +258,15 @@ class TuningProblem:
             raise ValueError(f"{self.loop} candidates have {self.n_vars} columns, "
                              f"got {candidates.shape[1]}")
         matrix = np.tile(pack_gains(self.base), (candidates.shape[0], 1))
-        for i, section in enumerate(self.sections):
-            column = SECTION_COLUMN[section]
-            matrix[:, column:column + 2] = candidates[:, 2 * i:2 * i + 2]
+        for i, (_, _, column) in enumerate(self._variables()):
+            matrix[:, column] = candidates[:, i]
         return matrix
 
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
-        eq. (56), with ``objective`` ``total`` the sum of every loop's (position included), with
-        ``nrmse`` the largest NRMSE of x, y, z (%)."""
+        eq. (56), with ``objective`` ``total`` the sum of every loop's (position included),
+        ``vehicle`` that plus ``SATURATION_WEIGHT`` times ``saturated_time_s``, ``nrmse`` the
+        largest NRMSE of x, y, z (%)."""
         if self.objective == "nrmse":
             j = np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
                               .nrmse_pct for i in range(3))
@@ -227,5 +274,18 @@ class TuningProblem:
         else:
             loops = (self.loop,) if self.objective == "loop" else LOOPS
             j = sum(flight_objective(log, self.weights, loops).values())
+            if self.objective == "vehicle":
+                j = j + SATURATION_WEIGHT * saturated_time_s(log, self.model)
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost
+
+
+def saturated_time_s(log: FlightLog, model: VehicleModel) -> np.ndarray:
+    """Time (s) each vehicle of ``log`` spent with its rotors at a speed limit, per rotor over
+    four: integral of (rotors whose command is at the floor Omega_min / Omega_max or at 1) / 4,
+    trapezoidal on the log's grid. A rotor at a limit has no authority left in one direction:
+    on the ESC vehicle a floor held under a swinging attitude loop rectifies into climb."""
+    floor = model.rotor_speed_min_rad_s / model.rotor_speed_max_rad_s
+    command = np.nan_to_num(log.command, nan=1.0)
+    at_limit = ((command <= floor + 1e-6) | (command >= 1.0 - 1e-6)).mean(axis=2)
+    return trapezoid(at_limit, log.t_s, axis=0)

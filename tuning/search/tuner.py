@@ -40,7 +40,7 @@ from plant.airframe import load_airframe
 from tuning.analysis.tuning_report import picked_trial
 from tuning.search.config import TuneConfig
 from tuning.search.evaluators import STATUSES, fly_best
-from tuning.search.problem import LOOP_SECTIONS, TuningProblem
+from tuning.search.problem import TuningProblem
 from tuning.search.validation import validation_values
 
 STATE_VERSION = 1
@@ -77,8 +77,9 @@ class TuningRun:
         self.run_dir = Path(run_dir)
         self.config = config
         self.state = state
-        self.base, self.airframe = config.base_gains(), load_airframe(config.airframe)
         self.model = load_model(config.model)
+        self.base, self.airframe = config.base_gains(self.model), load_airframe(config.airframe)
+        self.start = config.start_gains()
 
     @classmethod
     def create(cls, run_dir: str | Path, config: TuneConfig) -> "TuningRun":
@@ -149,8 +150,9 @@ class TuningRun:
         config = self.config
         # each trial's slot on the bar is its largest number of generations
         slots = []
-        for loop in config.stages:
-            n = 2 * len(LOOP_SECTIONS[loop])
+        for stage in range(len(config.stages)):
+            n = self.config.problem(self.base, config.stages[stage], self.airframe,
+                                    self.model).n_vars
             slots.append(config.optimizer(np.zeros(n), np.ones(n), 0).max_iterations + 1)
         with tqdm(total=sum(slots) * config.trials, disable=not progress, unit="gen",
                   dynamic_ncols=True, leave=True) as bar:
@@ -198,7 +200,7 @@ class TuningRun:
             current = {"stage": stage, "trial": trial, "seed": seed, "history": [],
                        "wall_s": 0.0, "archive": [], "statuses": dict.fromkeys(STATUSES, 0),
                        "start_s": [], "messages": []}
-            initial = problem.base_candidate() if config.start_from_base else None
+            initial = None if self.start is None else problem.candidate_of(self.start)
             opt = config.optimizer(*problem.bounds, seed, initial)
         keep = max(1, config.verify_top)
         while not opt.done:

@@ -1,0 +1,55 @@
+"""What ``quadsitl tune`` does by default for the actuator chosen.
+
+With the ideal actuator (or each scenario's own) the defaults are the paper's procedure: each
+loop on its step, every gain in [0, 100], J the loop's term of eq. (56), Table 3's options.
+
+With ``--actuator esc`` they are what the vehicle as built needs (docs/tuning.md, "Tuning for
+the vehicle as built" says why each one):
+
+- every loop tuned on the two trajectory starts (``helix-start-esc``, ``triangle-start-esc``:
+  the first 10 s from hover in the paper's gusty wind) under 0 and 10 ms one way with 1 ms
+  jitter and 5 % loss each way, J the worst of those flights;
+- J the ``vehicle`` objective: eq. (56) over every loop plus the rotors' time at their speed
+  limits;
+- the ``vehicle`` bounds (``tuning.search.bounds``) with the position loop's integral gains
+  searched too, and the vehicle's autopilot options (``VEHICLE_OPTIONS``);
+- each stage's trial picked on the full ``helix-esc`` and ``triangle-esc`` over three link
+  realizations by the reports' figure (the worst axis's NRMSE);
+- a budget and population that fit the whole study (3 controllers x 2 algorithms x 10
+  trials) in 30 minutes on two cores.
+
+A flag given on the command line always wins over these.
+"""
+
+from __future__ import annotations
+
+#: The autopilot options of the vehicle as built (``autopilot.control.options.Options``):
+#: the airframe's rotor limits with the air-mode mixer, PX4-like limits on the position and
+#: altitude setpoints and the tilt rate, the derived SMC and BSC laws (Options' defaults).
+VEHICLE_OPTIONS = {
+    "inner_rate_hz": 500.0, "outer_rate_hz": 100.0, "tilt_limit_deg": 35.0,
+    "attitude_input": "torque", "saturation": "airframe", "max_thrust_to_weight": 2.0,
+    "mixer": "airmode", "tilt_rate_limit_deg_s": 90.0, "climb_rate_max_m_s": 1.0,
+    "descent_rate_max_m_s": 0.5, "vertical_accel_max_m_s2": 1.0,
+    "horizontal_speed_max_m_s": 3.0, "horizontal_accel_max_m_s2": 1.0,
+}
+
+TRAJECTORY_STARTS = "helix-start-esc,triangle-start-esc"
+_LOOPS = ("roll", "pitch", "yaw", "altitude", "position")
+
+#: ``TuneConfig`` values by ``actuator``, where they differ from the dataclass's defaults.
+ACTUATOR_DEFAULTS: dict[str, dict[str, object]] = {
+    "esc": {
+        "scenarios": tuple(f"{loop}={TRAJECTORY_STARTS}" for loop in _LOOPS),
+        "delays_s": (0.0, 0.01), "jitter_s": 0.001, "losses": (0.05,), "combine": "worst",
+        "objective": "vehicle", "bounds": "vehicle", "integral": True,
+        "validate": ("helix-esc", "triangle-esc"), "validate_links": 3,
+        "validate_objective": "nrmse",
+        "budget": 200, "population": 20,
+    },
+}
+
+
+def actuator_defaults(actuator: str) -> dict[str, object]:
+    """The ``TuneConfig`` values ``actuator`` changes from the dataclass's defaults."""
+    return dict(ACTUATOR_DEFAULTS.get(actuator, {}))
