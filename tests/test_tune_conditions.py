@@ -25,7 +25,7 @@ from tuning.analysis.objective import flight_objective
 from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.search.defaults import actuator_defaults
-from tuning.search.problem import (DIVERGED_PENALTY, LOOPS, SATURATION_WEIGHT, TuningProblem,
+from tuning.search.problem import (DIVERGED_PENALTY, LOOPS, TuningProblem,
                                    saturated_time_s)
 from tuning.search.tuner import TuneConfig
 from tuning.scenarios import load_scenario
@@ -199,6 +199,27 @@ def test_a_search_span_bounds_each_gain_around_its_base(airframe, vehicle_model)
         dataclasses.replace(problem, span=1.0)
 
 
+def test_a_candidate_lost_in_one_case_is_not_flown_again_and_j_is_unchanged(airframe,
+                                                                          vehicle_model):
+    """The batch evaluator skips a diverged candidate's later cases; J and the statuses are
+    those of flying every candidate in every case (computed here case by case)."""
+    problem = TuningProblem(load_gains("pd-esc"), "roll", load_scenario("helix-start-esc"),
+                            airframe, vehicle_model,
+                            conditions=(Impairment(), Impairment(0.01, 0.001, 0.05)),
+                            model_scales=((1.0, 1.0), (1.0, 0.7)), objective="total")
+    # the second diverges in the first case, the fourth only under the delay (second case)
+    candidates = np.array([[1.5, 0.25], [8.0, 0.02], [1.0, 0.2], [0.25, 1.2]])
+    every = [problem.cost(simulate(problem.setup(case=c), n_vehicles=4,
+                                   gain_matrix=problem.gain_matrix(candidates),
+                                   wire_float32=problem.wire_float32))
+             for c in range(problem.n_cases)]
+    j, lost = problem.combined(np.array([e[0] for e in every]), np.array([e[1] for e in every]))
+    assert lost.tolist() == [False, True, False, True]  # both kinds, so the skip is exercised
+    evaluation = evaluate_batch(problem, candidates)
+    np.testing.assert_array_equal(evaluation.objective, j)
+    assert evaluation.status == tuple("diverged" if x else "ok" for x in lost)
+
+
 def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_model):
     scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
     problem = TuningProblem(load_gains("pd-esc"), "roll", scenario, airframe, vehicle_model)
@@ -215,7 +236,7 @@ def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_mo
 
 
 def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits(airframe, vehicle_model):
-    """J of ``vehicle`` = the total + SATURATION_WEIGHT x the time at a speed limit, that time
+    """J of ``vehicle`` = the total + weights.saturation x the time at a speed limit, that time
     counted here rotor by rotor and tick by tick (a rectangle rule, against the problem's
     trapezoid: equal to within one tick); a log held at the floor counts its whole duration."""
     scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
@@ -232,7 +253,7 @@ def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits(airframe, ve
             counted[v] += dt * sum(c <= floor + 1e-6 or c >= 1 - 1e-6
                                    for c in log.command[k, v]) / 4
     j = evaluate_batch(problem, candidates).objective
-    np.testing.assert_allclose(j - total, SATURATION_WEIGHT * counted, atol=SATURATION_WEIGHT * dt)
+    np.testing.assert_allclose(j - total, problem.weights.saturation * counted, atol=problem.weights.saturation * dt)
     assert counted[0] > counted[1] + 0.3  # the swinging candidate rides its limits longer
     held = dataclasses.replace(log, command=np.full_like(log.command, floor))
     np.testing.assert_allclose(saturated_time_s(held, vehicle_model),

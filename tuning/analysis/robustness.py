@@ -15,6 +15,9 @@ import math
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
 
 from autopilot.control.gains import Gains
 from autopilot.model import VehicleModel, scaled_model
@@ -133,3 +136,46 @@ def as_records(points: Sequence[RobustnessPoint]) -> list[dict]:
              "J": finite(p.objective),
              "diverged": p.diverged,
              "goodness_pct": {a: finite(g) for a, g in p.goodness_pct.items()}} for p in points]
+
+
+def worst_goodness(point: RobustnessPoint) -> float:
+    """The point's lowest goodness over its axes (%); -inf when it diverged."""
+    values = [g for g in point.goodness_pct.values() if math.isfinite(g)]
+    return -math.inf if point.diverged or not values else min(values)
+
+
+def heatmap(points: Sequence[RobustnessPoint], path: str | Path, title: str = "") -> Path:
+    """A PNG of the grid: one panel per gains, mass error across, inertia error up, each cell
+    coloured and labelled by its worst axis's goodness (%, ``DIV`` where it diverged)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    names = list(dict.fromkeys(p.gains for p in points))
+    masses = sorted({p.mass_error for p in points})
+    inertias = sorted({p.inertia_error for p in points})
+    figure = Figure(figsize=(3.2 * len(names) + 1.2, 3.4), layout="constrained")
+    canvas = FigureCanvasAgg(figure)
+    axes = figure.subplots(1, len(names), squeeze=False)[0]
+    image = None
+    for ax, name in zip(axes, names):
+        grid = np.full((len(inertias), len(masses)), np.nan)
+        for p in points:
+            if p.gains == name:
+                grid[inertias.index(p.inertia_error), masses.index(p.mass_error)] = \
+                    worst_goodness(p)
+        shown = np.clip(np.where(np.isfinite(grid), grid, 0.0), 80.0, 100.0)
+        image = ax.imshow(shown, origin="lower", cmap="RdYlGn", vmin=80.0, vmax=100.0)
+        for (i, j), value in np.ndenumerate(grid):
+            ax.text(j, i, "DIV" if not np.isfinite(value) else f"{value:.1f}", ha="center",
+                    va="center", fontsize=9)
+        ax.set_xticks(range(len(masses)), [f"{m * 100:+g}" for m in masses])
+        ax.set_yticks(range(len(inertias)), [f"{i * 100:+g}" for i in inertias])
+        ax.set_xlabel("mass error of the model (%)")
+        ax.set_ylabel("inertia error of the model (%)")
+        ax.set_title(name, fontsize=10)
+    figure.colorbar(image, ax=list(axes), label="worst-axis goodness (%), clipped to 80-100")
+    if title:
+        figure.suptitle(title, fontsize=10)
+    path = Path(path)
+    canvas.print_png(str(path))
+    return path

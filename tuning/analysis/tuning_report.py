@@ -26,6 +26,11 @@ def picked_trial(trials: list[dict]) -> dict:
     return min(trials, key=lambda t: (t.get("validation_j", 0.0), t["best_j"], t["trial"]))
 
 
+def picked_x(trial: dict) -> list[float]:
+    """The gains a trial gives: the candidate its validation picked, else its best."""
+    return trial.get("picked_x", trial["best_x"])
+
+
 def stage_statistics(trials: list[dict]) -> dict:
     """Statistics of one stage's trials (the paper's columns, plus counts of failed flights);
     the gains, step metrics and validation J are those of the picked trial."""
@@ -41,7 +46,7 @@ def stage_statistics(trials: list[dict]) -> dict:
         "std_j": float(j.std(ddof=1)) if j.size > 1 else 0.0,
         "mean_time_min": float(np.mean([t["wall_s"] for t in trials]) / 60.0),
         "mean_evaluations": float(np.mean([t["evaluations"] for t in trials])),
-        "best_trial": best["trial"], "best_gains": dict(zip(best["names"], best["best_x"])),
+        "best_trial": best["trial"], "best_gains": dict(zip(best["names"], picked_x(best))),
         "validation_j": best.get("validation_j"),
         "validation_status": best.get("validation_status"),
         "step": step, "failed": failed,
@@ -84,7 +89,7 @@ def trials_markdown(summary: dict) -> str:
     for stage in summary["stages"]:
         failed = stage["failed"]
         lines.append(
-            f"| {stage['loop']} | {stage['best_j']:.6g} | {stage['mean_j']:.6g} "
+            f"| {stage.get('label', stage['loop'])} | {stage['best_j']:.6g} | {stage['mean_j']:.6g} "
             f"| {stage['std_j']:.3g} | {stage['mean_time_min']:.3f} "
             f"| {stage['mean_evaluations']:.0f} | " + " | ".join(_step_cells(stage["step"]))
             + f" | {failed['diverged']} diverged, {failed['timeout']} timeouts, "
@@ -92,7 +97,7 @@ def trials_markdown(summary: dict) -> str:
     lines += ["", "Best gains:", ""]
     for stage in summary["stages"]:
         gains = ", ".join(f"{k} = {v:.4g}" for k, v in stage["best_gains"].items())
-        lines.append(f"- {stage['loop']} (trial {stage['best_trial']}): {gains}")
+        lines.append(f"- {stage.get('label', stage['loop'])} (trial {stage['best_trial']}): {gains}")
     starts = [s["start_cost_s"] for s in summary["stages"] if s.get("start_cost_s")]
     if starts:
         lines += ["", "SITL pair start cost: " + "; ".join(
@@ -119,8 +124,8 @@ def convergence_plot(history: list[dict], config, path: Path) -> Path:
     import matplotlib.pyplot as plt
     stages = config.stages
     fig, axes = plt.subplots(1, len(stages), figsize=(4.5 * len(stages), 3.6), squeeze=False)
-    for ax, loop in zip(axes[0], stages):
-        rows = [r for r in history if r["loop"] == loop]
+    for ax, (stage, loop) in zip(axes[0], enumerate(stages)):
+        rows = [r for r in history if r.get("stage", stage) == stage and r["loop"] == loop]
         for trial in sorted({r["trial"] for r in rows}):
             mine = [r for r in rows if r["trial"] == trial]
             ax.plot([r["evaluations"] for r in mine], [r["best_j"] for r in mine], lw=1,
@@ -128,7 +133,7 @@ def convergence_plot(history: list[dict], config, path: Path) -> Path:
         ax.set_yscale("log")
         ax.set_xlabel("evaluations")
         ax.set_ylabel("best J")
-        ax.set_title(f"{config.controller.upper()}-{config.algo.upper()} {loop}")
+        ax.set_title(f"{config.controller.upper()}-{config.algo.upper()} {config.stage_label(stage)}")
         ax.grid(True, which="both", alpha=0.3)
     if len(history) and config.trials <= 10:
         axes[0][0].legend(fontsize=7)

@@ -53,6 +53,8 @@ def add_parser(sub) -> None:
                       help="fly each point as a lockstep plant-autopilot pair over UDP")
     robust.add_argument("--jobs", type=int, default=2,
                         help="with --lockstep, pairs flown at once (default 2)")
+    robust.add_argument("--png", metavar="FILE",
+                        help="also draw the grid as a heat map of the worst axis's goodness")
     robust.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -78,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
     points = rb.robustness(scenario, gains, airframe, model, masses, inertias,
                            lockstep=args.lockstep, jobs=args.jobs, sensing=sensing)
     how = "lockstep over UDP" if args.lockstep else "in-process"
+    if args.png:
+        rb.heatmap(points, args.png, f"{scenario.name} (seed {scenario.seed}), {how}")
     if args.json:
         print(json.dumps({"scenario": scenario.name, "seed": scenario.seed, "model": model.name,
                           "airframe": args.airframe, "mode": "lockstep" if args.lockstep

@@ -75,6 +75,12 @@ def add_parser(sub) -> None:
                            "(default) or worst")
     tune.add_argument("--effort-weight", type=float, default=1e-4,
                       help="weight w of U^2 in J (default 1e-4, docs/tuning.md)")
+    tune.add_argument("--saturation-weight", type=float, default=1.0,
+                      help="J per second of all four rotors at a speed limit, added by "
+                           "--objective vehicle (default 1)")
+    tune.add_argument("--passes", type=int, metavar="N",
+                      help="run the stages N times, each later pass re-tuning every loop with "
+                           "the others at their latest gains (default 1)")
     tune.add_argument("--population", type=int,
                       help="GA population / swarm size (default: Table 3, 50 / 10 per gain; "
                            "with --actuator esc 20)")
@@ -92,11 +98,15 @@ def add_parser(sub) -> None:
     tune.add_argument("--integral", action=argparse.BooleanOptionalAction,
                       help="the position stage also tunes x.ki and y.ki (default with "
                            "--actuator esc)")
+    tune.add_argument("--symmetric", action=argparse.BooleanOptionalAction,
+                      help="the roll stage tunes roll and pitch alike (rp.kp ..., the same "
+                           "poles) and the position stage x and y alike (xy.kp ...); default "
+                           "with --actuator esc")
     tune.add_argument("--objective", choices=OBJECTIVES,
                       help="J of a candidate: loop, the tuned loop's term of eq. (56) (default, "
                            "the paper's procedure); total, the sum of every loop's; vehicle, "
-                           "total plus 10 per second of all rotors at a speed limit (default "
-                           "with --actuator esc)")
+                           "total plus --saturation-weight per second of all rotors at a speed "
+                           "limit (default with --actuator esc)")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--validate", metavar="FILE[,FILE]",
@@ -104,6 +114,9 @@ def add_parser(sub) -> None:
                            "helix-esc,triangle-esc), flown under the same --delays")
     tune.add_argument("--validate-links", type=int, metavar="N",
                       help="link realizations (seeds) each validation flight flies (default 1)")
+    tune.add_argument("--validate-top", type=int, metavar="K",
+                      help="validate each trial's K best distinct candidates and give the best "
+                           "of them (default 1: the trial's best)")
     tune.add_argument("--validate-objective", choices=OBJECTIVES,
                       help="judge the validation flights by this objective (default: "
                            "--objective's; nrmse: the worst of x, y, z, 100 - goodness)")
@@ -128,10 +141,11 @@ def _config(args: argparse.Namespace) -> TuneConfig:
     if missing:
         raise ConfigError(f"tune: {', '.join(missing)} required (or --resume RUN_DIR)")
     given = {"scenarios": args.scenario, "options": args.option, "combine": args.combine,
-             "budget": args.budget, "population": args.population, "start": args.start,
-             "bounds": args.bounds, "integral": args.integral, "objective": args.objective,
+             "budget": args.budget, "population": args.population, "passes": args.passes, "start": args.start,
+             "bounds": args.bounds, "integral": args.integral,
+             "symmetric": args.symmetric, "objective": args.objective,
              "validate": args.validate.split(",") if args.validate else None,
-             "validate_links": args.validate_links,
+             "validate_links": args.validate_links, "validate_top": args.validate_top,
              "validate_objective": args.validate_objective}
     try:
         for flag, name in (("delays", "delays_s"), ("jitter", "jitter_s")):
@@ -159,7 +173,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "trials": args.trials, "seed": args.seed,
         "evaluator": args.evaluator, "gains": args.gains, "airframe": args.airframe,
         "model": args.model,
-        "weights": {"effort": args.effort_weight}, "timeout_s": args.timeout_s,
+        "weights": {"effort": args.effort_weight, "saturation": args.saturation_weight},
+        "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "max_generations": args.max_generations,
         "search_span": args.search_span,
         "sensors": args.sensors, "sensor_seed": args.sensor_seed, "estimator": args.estimator,

@@ -42,14 +42,14 @@ POLE_CEILING_RAD_S = {"roll": 20.0, "pitch": 20.0, "yaw": 10.0, "altitude": 10.0
 #: caps the correction (k2 / B) and chatters the ESCs.
 SMC_BOUNDARY = 2.0
 BOUNDS = ("paper", "vehicle")
-_AXIS = {"roll": 0, "pitch": 1, "yaw": 2}
+_AXIS = {"roll": 0, "rp": 0, "pitch": 1, "yaw": 2}
 
 
 def _pole_gains(controller: str, section: str, model: VehicleModel, p: float,
                 boundary: float) -> dict[str, float]:
     """Every gain of ``section`` (``roll`` ... ``altitude``, ``x``, ``y``) with all its
     closed-loop poles at ``-p``."""
-    if section in ("x", "y"):
+    if section in ("x", "y", "xy"):
         return {"kp": 3.0 * p * p, "kd": 3.0 * p, "ki": p ** 3}
     if controller == "pd":
         scale = model.mass_kg if section == "altitude" else model.inertia_kg_m2[_AXIS[section]]
@@ -62,12 +62,14 @@ def _pole_gains(controller: str, section: str, model: VehicleModel, p: float,
 
 
 def _loop_of(section: str) -> str:
-    return "position" if section in ("x", "y") else section
+    return {"x": "position", "y": "position", "xy": "position", "rp": "roll"}.get(section,
+                                                                                  section)
 
 
 def vehicle_box(controller: str, names: list[str], model: VehicleModel,
                 boundary: float = SMC_BOUNDARY) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) of the ``vehicle`` bounds for the variables ``names`` (``section.gain``):
+    """(lower, upper) of the ``vehicle`` bounds for the variables ``names`` (``section.gain``,
+    ``rp`` for a variable of roll and pitch, ``xy`` of x and y):
     0 to each gain with every pole of its loop at the loop's ceiling."""
     upper = []
     for name in names:

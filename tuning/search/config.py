@@ -23,7 +23,7 @@ from tuning.search.defaults import VEHICLE_OPTIONS, actuator_defaults
 from tuning.search.evaluators import EVALUATORS
 from tuning.search.ga import GaOptions, GeneticAlgorithm
 from tuning.search.optimizer import Optimizer
-from tuning.search.problem import COMBINE, INNER, LOOP_SCENARIOS, LOOPS, OBJECTIVES, TuningProblem
+from tuning.search.problem import COMBINE, LOOP_SCENARIOS, LOOPS, OBJECTIVES, TuningProblem
 from tuning.search.pso import ParticleSwarm, PsoOptions
 
 ALGORITHMS = ("ga", "mpso")
@@ -52,6 +52,10 @@ class TuneConfig:
     ``InitialPopulationMatrix``; the rest is drawn as without it) and, without ``gains``, the
     base. ``search_span``: each gain searches [base / F, base * F] within the bounds instead.
     ``integral``: the position stage also tunes the integral gains ``x.ki``, ``y.ki``.
+    ``symmetric``: the roll stage tunes roll and pitch alike (no pitch stage), the position
+    stage one set of gains that x and y both fly (``TuningProblem``).
+    ``passes``: how many times the stages run; a later pass re-tunes each loop with every
+    other loop at its latest gains, its initial population holding the loop's latest gains.
     ``mass_scales``, ``inertia_scales``: factors of the autopilot's model against the plant;
     every combination is a further case of every candidate (model-aware tuning), combined as
     the link conditions. ``objective``: ``loop`` (the tuned loop's term of eq. 56, the paper's
@@ -60,7 +64,8 @@ class TuneConfig:
     ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
-    ``validate_objective``: what they are judged by (default: the tuning ``objective``;
+    ``validate_top``: how many of each trial's best candidates (distinct) fly the validation;
+    the trial gives the best of them. ``validate_objective``: what they are judged by (default: the tuning ``objective``;
     ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure). ``sensors``,
     ``sensor_seed``, ``estimator``, ``ekf``: what every flight of the run senses and flies on
     (``tuning.flights.setup.Sensing``; names or files, as ``--sensors`` ... ``--ekf``).
@@ -94,12 +99,15 @@ class TuneConfig:
     objective: str = field(default="loop", metadata=limits(choices=OBJECTIVES))
     validate: tuple[str, ...] = ()
     validate_links: int = field(default=1, metadata=limits(ge=1))
+    validate_top: int = field(default=1, metadata=limits(ge=1))
     validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
     sensors: str = "ideal"
     sensor_seed: int = field(default=0, metadata=limits(ge=0))
     estimator: str = field(default="truth", metadata=limits(choices=ESTIMATORS))
     ekf: str = DEFAULT_EKF
     integral: bool = False
+    symmetric: bool = False
+    passes: int = field(default=1, metadata=limits(ge=1))
     mass_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
     inertia_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
 
@@ -120,7 +128,15 @@ class TuneConfig:
 
     @property
     def stages(self) -> tuple[str, ...]:
-        return INNER + ("position",) if self.loop == "all" else (self.loop,)
+        """The loop of each stage: the loop, or with ``all`` roll, pitch, yaw, altitude, then
+        position (``symmetric``: pitch with roll); all of it ``passes`` times."""
+        loops = ("roll", "yaw", "altitude", "position") if self.symmetric else LOOPS
+        return (loops if self.loop == "all" else (self.loop,)) * self.passes
+
+    def stage_label(self, stage: int) -> str:
+        """``roll``, or ``roll (pass 2)`` for a later pass."""
+        n = len(self.stages) // self.passes
+        return self.stages[stage] + (f" (pass {stage // n + 1})" if stage >= n else "")
 
     @property
     def conditions(self) -> tuple[Impairment, ...]:
@@ -160,9 +176,11 @@ class TuneConfig:
         flags = {"trials": str(self.trials), "seed": str(self.seed), "budget": str(self.budget),
                  "evaluator": self.evaluator, "gains": str(self.gains),
                  "airframe": self.airframe, "model": self.model,
-                 "effort-weight": f"{self.weights.effort:g}", "timeout-s": f"{self.timeout_s:g}"
+                 "effort-weight": f"{self.weights.effort:g}",
+                 "saturation-weight": f"{self.weights.saturation:g}", "timeout-s": f"{self.timeout_s:g}"
                  if self.timeout_s else "", "verify-top": str(self.verify_top),
-                 "population": str(self.population), "max-generations": str(self.max_generations),
+                 "population": str(self.population), "passes": str(self.passes),
+                 "max-generations": str(self.max_generations),
                  "actuator": self.actuator, "delays": ms(self.delays_s),
                  "jitter": ms((self.jitter_s,)), "loss": ",".join(f"{v * 100:g}%" for v in self.losses),
                  "combine": self.combine, "bounds": self.bounds, "start": self.start,
@@ -170,22 +188,27 @@ class TuneConfig:
                  "mass": factors(self.mass_scales), "inertia": factors(self.inertia_scales),
                  "objective": self.objective, "validate": ",".join(self.validate),
                  "validate-links": str(self.validate_links),
+                 "validate-top": str(self.validate_top),
                  "validate-objective": str(self.validate_objective), "sensors": self.sensors,
                  "sensor-seed": str(self.sensor_seed), "estimator": self.estimator,
                  "ekf": self.ekf}
-        names = {"effort-weight": "weights", "timeout-s": "timeout_s", "verify-top": "verify_top",
+        names = {"effort-weight": "effort", "saturation-weight": "saturation", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span", "mass": "mass_scales",
                  "inertia": "inertia_scales", "validate-links": "validate_links",
-                 "validate-objective": "validate_objective", "sensor-seed": "sensor_seed"}
+                 "validate-top": "validate_top", "validate-objective": "validate_objective",
+                 "sensor-seed": "sensor_seed"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
+        weights = dataclasses.asdict(self.weights)
+        default.update(dataclasses.asdict(default["weights"]))
         for flag, text in flags.items():
             name = names.get(flag, flag)
-            if getattr(self, name) != default[name]:
+            if weights.get(name, getattr(self, name, None)) != default[name]:
                 words += [f"--{flag}", text]
-        if self.integral != default["integral"]:
-            words.append("--integral" if self.integral else "--no-integral")
+        for flag in ("integral", "symmetric"):
+            if getattr(self, flag) != default[flag]:
+                words.append(f"--{flag}" if getattr(self, flag) else f"--no-{flag}")
         for flag, name in (("--scenario", "scenarios"), ("--option", "options")):
             if getattr(self, name) != default[name]:
                 for entry in getattr(self, name):
@@ -206,6 +229,7 @@ class TuneConfig:
                                 combine=self.combine, more_scenarios=scenarios[1:],
                                 span=self.search_span, objective=self.objective,
                                 sensing=self.sensing(), integral=self.integral,
+                                symmetric=self.symmetric,
                                 model_scales=self.model_scales)
         if self.bounds == "vehicle":
             box = vehicle_box(base.controller, problem.names, model)

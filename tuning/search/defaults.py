@@ -11,8 +11,9 @@ the vehicle as built" says why each one):
   jitter and 5 % loss each way, J the worst of those flights;
 - J the ``vehicle`` objective: eq. (56) over every loop plus the rotors' time at their speed
   limits;
-- the ``vehicle`` bounds (``tuning.search.bounds``) with the position loop's integral gains
-  searched too, and the vehicle's autopilot options (``VEHICLE_OPTIONS``);
+- the ``vehicle`` bounds (``tuning.search.bounds``), the position loop's integral gain searched
+  too and one set of position gains for x and y, and the vehicle's autopilot options
+  (``VEHICLE_OPTIONS``);
 - each stage's trial picked on the full ``helix-esc`` and ``triangle-esc`` over three link
   realizations by the reports' figure (the worst axis's NRMSE);
 - a budget and population that fit the whole study (3 controllers x 2 algorithms x 10
@@ -43,6 +44,7 @@ ACTUATOR_DEFAULTS: dict[str, dict[str, object]] = {
         "scenarios": tuple(f"{loop}={TRAJECTORY_STARTS}" for loop in _LOOPS),
         "delays_s": (0.0, 0.01), "jitter_s": 0.001, "losses": (0.05,), "combine": "worst",
         "objective": "vehicle", "bounds": "vehicle", "integral": True,
+        "symmetric": True,
         "validate": ("helix-esc", "triangle-esc"), "validate_links": 3,
         "validate_objective": "nrmse",
         "budget": 200, "population": 20,

@@ -64,19 +64,26 @@ def default_timeout_s(problem: TuningProblem) -> float:
 
 def evaluate_batch(problem: TuningProblem, candidates: np.ndarray) -> Evaluation:
     """J of every candidate, flown together as one vectorized in-process flight per case
-    (scenario and link condition; with the odometry and commands rounded to float32 as the wire
-    does when a condition is impaired or the autopilot flies its filter, so that J is the one a
-    SITL pair gives: ``TuningProblem.wire_float32``)."""
+    (scenario, model and link condition; with the odometry and commands rounded to float32 as
+    the wire does when a condition is impaired or the autopilot flies its filter, so that J is
+    the one a SITL pair gives: ``TuningProblem.wire_float32``). A candidate that diverged in
+    one case is not flown in the later ones: a divergence anywhere gives the penalty."""
     t0 = time.perf_counter()
     candidates = np.atleast_2d(candidates)
     matrix = problem.gain_matrix(candidates)
     wire = problem.wire_float32
-    costs = [problem.cost(simulate(problem.setup(case=c), n_vehicles=matrix.shape[0],
-                                   gain_matrix=matrix, wire_float32=wire))
-             for c in range(problem.n_cases)]
-    j, diverged = problem.combined([c[0] for c in costs], [c[1] for c in costs])
-    return Evaluation(j, tuple("diverged" if d else "ok" for d in diverged),
-                      np.full(j.size, math.nan), time.perf_counter() - t0)
+    j = np.zeros((problem.n_cases, matrix.shape[0]))
+    lost = np.zeros((problem.n_cases, matrix.shape[0]), dtype=bool)
+    flying = np.arange(matrix.shape[0])
+    for c in range(problem.n_cases):
+        if flying.size:
+            j[c, flying], lost[c, flying] = problem.cost(simulate(
+                problem.setup(case=c), n_vehicles=flying.size, gain_matrix=matrix[flying],
+                wire_float32=wire))
+        flying = flying[~lost[c, flying]]
+    total, diverged = problem.combined(j, lost)
+    return Evaluation(total, tuple("diverged" if d else "ok" for d in diverged),
+                      np.full(total.size, math.nan), time.perf_counter() - t0)
 
 
 def fly_candidate_sitl(problem: TuningProblem, x: np.ndarray, timeout_s: float | None = None,

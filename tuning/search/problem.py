@@ -69,10 +69,7 @@ SECTION_ORDER = INNER_LOOPS + POSITION_LOOPS  # the packing order of the extra s
 DIVERGED_PENALTY = 1e9
 COMBINE = ("mean", "worst")
 OBJECTIVES = ("loop", "total", "vehicle", "nrmse")
-#: The ``vehicle`` objective's price of rotor saturation: J per second of all four rotors at a
-#: speed limit (one rotor for 4 s costs the same). About the eq. (56) total of a good flight
-#: of a 10 s trajectory start over 0.7 s.
-SATURATION_WEIGHT = 10.0
+
 
 
 @dataclass(frozen=True)
@@ -81,7 +78,10 @@ class TuningProblem:
     flown and the model the autopilot believes, and the weights of J.
 
     The variables are each section's two tuned gains (``roll.kp``, ``roll.kd`` ...); with
-    ``integral`` the position loop's integral gains ``x.ki``, ``y.ki`` join them. Bounds are
+    ``integral`` the position loop's integral gains ``x.ki``, ``y.ki`` join them; with
+    ``symmetric`` the roll problem sets roll and pitch alike (``rp.kp`` ..., the same poles
+    for both: the ST-450's inertias differ by 3.5 %) and the position problem x and y
+    (``xy.kp`` ...: its law is an acceleration law, the same along either axis). Bounds are
     the paper's [0, 100] per gain (``GAIN_MIN``, ``GAIN_MAX``, which also bound the gain
     parameters), or ``box`` (lower, upper per variable, e.g. ``tuning.search.bounds``); with
     ``span`` each gain searches [base / span, base * span] within them instead (a base gain of
@@ -108,6 +108,7 @@ class TuningProblem:
     sensing: Sensing = dataclasses.field(default_factory=Sensing)
     box: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     integral: bool = False
+    symmetric: bool = False
     model_scales: tuple[tuple[float, float], ...] = ((1.0, 1.0),)
 
     def __post_init__(self) -> None:
@@ -141,23 +142,42 @@ class TuningProblem:
     def sections(self) -> tuple[str, ...]:
         return LOOP_SECTIONS[self.loop]
 
-    def _variables(self) -> list[tuple[str, str, int]]:
-        """(section, gain, column of the packed gains) of each variable, in candidate order."""
+    def _variables(self) -> list[tuple[str, tuple[tuple[str, str, int, float], ...]]]:
+        """(name, targets) of each variable in candidate order; a target is (section, gain,
+        column of the packed gains, factor): the section's gain is the variable times the
+        factor. With ``symmetric`` one variable sets roll and pitch (``rp.kp`` ...; PD's
+        pitch gains scaled by the model's pitch over roll inertia, so that both loops have the
+        same poles) and one sets x and y (``xy.kp`` ...)."""
+        tied = {"roll": ("rp", ("roll", "pitch")), "position": ("xy", ("x", "y"))}
+        if self.symmetric and self.loop in tied:
+            label, targets = tied[self.loop]
+            groups = [(label, targets)]
+        else:
+            groups = [(section, (section,)) for section in self.sections]
         out = []
-        for section in self.sections:
-            loop = type(getattr(self.base, section))
-            first, second = tuned_fields(loop)
-            column = SECTION_COLUMN[section]
-            out += [(section, first.name, column), (section, second.name, column + 1)]
-            if self.integral and section in POSITION_LOOPS:
-                extra = extra_field(loop)
-                out.append((section, extra.name, G_EXTRA + SECTION_ORDER.index(section)))
+        for label, targets in groups:
+            loop = type(getattr(self.base, targets[0]))
+            fields = [f.name for f in tuned_fields(loop)]
+            if self.integral and targets[0] in POSITION_LOOPS:
+                fields.append(extra_field(loop).name)
+            for gain in fields:
+                out.append((f"{label}.{gain}", tuple(
+                    (t, gain, _column(t, gain, loop), self._factor(targets[0], t))
+                    for t in targets)))
         return out
+
+    def _factor(self, first: str, section: str) -> float:
+        """What a tied variable of ``first`` is multiplied by for ``section``: PD's torque
+        gains scale with the inertia for equal poles; every other gain is a rate."""
+        if first == section or self.base.controller != "pd" or section != "pitch":
+            return 1.0
+        return self.model.inertia_kg_m2[1] / self.model.inertia_kg_m2[0]
 
     @property
     def names(self) -> list[str]:
-        """Names of the variables, as ``section.gain`` (``roll.kp``, ``x.kd``, ``yaw.k1``...)."""
-        return [f"{section}.{gain}" for section, gain, _ in self._variables()]
+        """Names of the variables, as ``section.gain`` (``roll.kp``, ``x.kd``, ``yaw.k1``...;
+        ``xy.kp`` when one sets x and y)."""
+        return [name for name, _ in self._variables()]
 
     @property
     def n_vars(self) -> int:
@@ -178,8 +198,9 @@ class TuningProblem:
         return lower, upper
 
     def _base_vector(self) -> np.ndarray:
-        return np.array([getattr(getattr(self.base, section), gain)
-                         for section, gain, _ in self._variables()], dtype=float)
+        """The base's value of each variable (of its first target)."""
+        return np.array([getattr(getattr(self.base, targets[0][0]), targets[0][1])
+                         for _, targets in self._variables()], dtype=float)
 
     def base_candidate(self) -> np.ndarray:
         """The base gains of this loop as a candidate (the inverse of ``gains``), clipped to the
@@ -196,8 +217,9 @@ class TuningProblem:
         if x.shape != (self.n_vars,):
             raise ValueError(f"a {self.loop} candidate has {self.n_vars} gains, got shape {x.shape}")
         values: dict[str, dict[str, float]] = {}
-        for (section, gain, _), value in zip(self._variables(), x):
-            values.setdefault(section, {})[gain] = float(value)
+        for (_, targets), value in zip(self._variables(), x):
+            for section, gain, _, factor in targets:
+                values.setdefault(section, {})[gain] = float(value) * factor
         return dataclasses.replace(self.base, **{
             section: dataclasses.replace(getattr(self.base, section), **changes)
             for section, changes in values.items()})
@@ -258,14 +280,15 @@ class TuningProblem:
             raise ValueError(f"{self.loop} candidates have {self.n_vars} columns, "
                              f"got {candidates.shape[1]}")
         matrix = np.tile(pack_gains(self.base), (candidates.shape[0], 1))
-        for i, (_, _, column) in enumerate(self._variables()):
-            matrix[:, column] = candidates[:, i]
+        for i, (_, targets) in enumerate(self._variables()):
+            for _, _, column, factor in targets:
+                matrix[:, column] = candidates[:, i] * factor
         return matrix
 
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
         eq. (56), with ``objective`` ``total`` the sum of every loop's (position included),
-        ``vehicle`` that plus ``SATURATION_WEIGHT`` times ``saturated_time_s``, ``nrmse`` the
+        ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s``, ``nrmse`` the
         largest NRMSE of x, y, z (%)."""
         if self.objective == "nrmse":
             j = np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
@@ -275,9 +298,16 @@ class TuningProblem:
             loops = (self.loop,) if self.objective == "loop" else LOOPS
             j = sum(flight_objective(log, self.weights, loops).values())
             if self.objective == "vehicle":
-                j = j + SATURATION_WEIGHT * saturated_time_s(log, self.model)
+                j = j + self.weights.saturation * saturated_time_s(log, self.model)
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost
+
+
+def _column(section: str, gain: str, loop: type) -> int:
+    """Column of ``section.gain`` in the packed gains (layout ``G_*``)."""
+    if gain in [f.name for f in tuned_fields(loop)]:
+        return SECTION_COLUMN[section] + [f.name for f in tuned_fields(loop)].index(gain)
+    return G_EXTRA + SECTION_ORDER.index(section)
 
 
 def saturated_time_s(log: FlightLog, model: VehicleModel) -> np.ndarray:

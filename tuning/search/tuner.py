@@ -37,7 +37,7 @@ from autopilot.control.gains import Gains, gains_mapping, write_gains
 from autopilot.model import load_model
 from link.config import ConfigError, build
 from plant.airframe import load_airframe
-from tuning.analysis.tuning_report import picked_trial
+from tuning.analysis.tuning_report import picked_trial, picked_x
 from tuning.search.config import TuneConfig
 from tuning.search.evaluators import STATUSES, fly_best
 from tuning.search.problem import TuningProblem
@@ -66,8 +66,20 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(tmp, path)
 
 
-HISTORY_COLUMNS = ("loop", "trial", "generation", "evaluations", "best_j", "mean_j", "failed",
+HISTORY_COLUMNS = ("stage", "loop", "trial", "generation", "evaluations", "best_j", "mean_j", "failed",
                    "wall_s")
+
+
+def _offered(trial: dict, top: int) -> list[tuple[float, ...]]:
+    """The candidates a trial offers to the validation: its best, then its archive's next
+    best, ``top`` distinct ones at most."""
+    out = [tuple(trial["best_x"])]
+    for _, x in trial["archive"]:
+        if len(out) >= top:
+            break
+        if tuple(x) not in out:
+            out.append(tuple(x))
+    return out[:top]
 
 
 class TuningRun:
@@ -124,10 +136,9 @@ class TuningRun:
         """The problem of stage ``stage``: the base gains with the earlier stages' best gains."""
         base = self.base
         for earlier in range(stage):
-            best = self.best_trial(earlier)
             problem = self.config.problem(base, self.config.stages[earlier], self.airframe,
                                           self.model)
-            base = problem.gains(np.array(best["best_x"]))
+            base = problem.gains(np.array(picked_x(self.best_trial(earlier))))
         return self.config.problem(base, self.config.stages[stage], self.airframe, self.model)
 
     def trials_of(self, stage: int) -> list[dict]:
@@ -140,7 +151,7 @@ class TuningRun:
     def best_gains(self) -> Gains:
         """The base gains with every stage's best gains applied."""
         last = len(self.config.stages) - 1
-        return self.stage_problem(last).gains(np.array(self.best_trial(last)["best_x"]))
+        return self.stage_problem(last).gains(np.array(picked_x(self.best_trial(last))))
 
     # -- running -------------------------------------------------------------------------
     def run(self, executor, progress: bool = True) -> dict:
@@ -168,24 +179,28 @@ class TuningRun:
         return self.finish(executor)
 
     def _validate(self, stage: int, executor) -> None:
-        """Validate each distinct trial best of ``stage`` once; checkpointed in the trials."""
+        """Validate the ``validate_top`` best candidates of each trial of ``stage`` (each
+        distinct one once); a trial's value is its best candidate's, whose gains it then gives
+        (``picked_x``). Checkpointed in the trials."""
         trials = self.trials_of(stage)
         if all("validation_j" in t for t in trials):
             return
         config = self.config
         problem = config.validation_problem(self.stage_problem(stage).base, config.stages[stage],
                                             self.airframe, self.model)
-        distinct = sorted({tuple(t["best_x"]) for t in trials})
+        offered = [_offered(t, config.validate_top) for t in trials]
+        distinct = sorted({x for xs in offered for x in xs})
         t0 = time.perf_counter()
         combined, failed = validation_values(problem, np.array(distinct), config.validate_links,
                                              config.seed, executor, config.evaluator,
                                              config.timeout_s)
         wall = (time.perf_counter() - t0) / len(trials)
-        for t in trials:
-            i = distinct.index(tuple(t["best_x"]))
+        for t, xs in zip(trials, offered):
+            i = min((distinct.index(x) for x in xs), key=lambda i: (combined[i], distinct[i]))
             t["validation_j"] = float(combined[i])
             t["validation_status"] = "ok" if not failed[i] else "failed"
             t["validation_wall_s"] = wall
+            t["picked_x"] = list(distinct[i])
         self.save()
 
     def _run_trial(self, stage: int, trial: int, executor, bar) -> int:
@@ -200,9 +215,12 @@ class TuningRun:
             current = {"stage": stage, "trial": trial, "seed": seed, "history": [],
                        "wall_s": 0.0, "archive": [], "statuses": dict.fromkeys(STATUSES, 0),
                        "start_s": [], "messages": []}
-            initial = None if self.start is None else problem.candidate_of(self.start)
+            if stage >= len(config.stages) // config.passes:  # a later pass: from the latest
+                initial = problem.base_candidate()
+            else:
+                initial = None if self.start is None else problem.candidate_of(self.start)
             opt = config.optimizer(*problem.bounds, seed, initial)
-        keep = max(1, config.verify_top)
+        keep = max(1, config.verify_top, config.validate_top)
         while not opt.done:
             t0 = time.perf_counter()
             candidates = opt.ask()
@@ -223,7 +241,7 @@ class TuningRun:
                                             zip(evaluation.objective, candidates, ok) if good]
             current["archive"] = sorted(archive, key=lambda a: a[0])[:keep]
             values = evaluation.objective[ok]
-            row = {"loop": config.stages[stage], "trial": trial, "generation": opt.iteration,
+            row = {"stage": stage, "loop": config.stages[stage], "trial": trial, "generation": opt.iteration,
                    "evaluations": opt.evaluations, "best_j": float(opt.best_f),
                    "mean_j": float(values.mean()) if values.size else math.nan,
                    "failed": int((~ok).sum()), "wall_s": wall}
@@ -232,12 +250,13 @@ class TuningRun:
             self.state["current"] = current
             self.save()
             bar.update(1)
-            bar.set_postfix_str(f"{config.stages[stage]} trial {trial + 1}/{config.trials} "
+            bar.set_postfix_str(f"{config.stage_label(stage)} trial {trial + 1}/{config.trials} "
                                 f"gen {row['generation']} best J {opt.best_f:.4g} "
                                 f"{len(candidates) / max(wall, 1e-9):.0f} eval/s")
         metrics = executor.call(fly_best, problem, opt.best_x, config.evaluator, config.timeout_s)
         starts = np.array(current["start_s"])
-        record = {"stage": stage, "loop": config.stages[stage], "trial": trial,
+        record = {"stage": stage, "loop": config.stages[stage],
+                  "label": config.stage_label(stage), "trial": trial,
                   "seed": current["seed"], "best_j": float(opt.best_f),
                   "best_x": opt.best_x.tolist(), "names": problem.names,
                   "evaluations": opt.evaluations, "generations": opt.iteration,
@@ -267,7 +286,8 @@ class TuningRun:
                     self.run_dir / "best-gains.yaml", header)
         stages = []
         for stage, loop in enumerate(config.stages):
-            entry = {"loop": loop, **stage_statistics(self.trials_of(stage))}
+            entry = {"loop": loop, "label": config.stage_label(stage),
+                     **stage_statistics(self.trials_of(stage))}
             if config.verify_top and executor is not None:
                 entry["verify"] = self._verify(stage, executor)
             stages.append(entry)
@@ -302,7 +322,7 @@ class TuningRun:
             writer.writerow(["loop", "trial", "seed", "best_j", "gains", "evaluations",
                              "generations", "stop_reason", "wall_s", "failed"])
             for t in self.state["completed"]:
-                gains = " ".join(f"{n}={v:.6g}" for n, v in zip(t["names"], t["best_x"]))
+                gains = " ".join(f"{n}={v:.6g}" for n, v in zip(t["names"], picked_x(t)))
                 failed = sum(v for k, v in t["statuses"].items() if k != "ok")
                 writer.writerow([t["loop"], t["trial"], t["seed"], repr(t["best_j"]), gains,
                                  t["evaluations"], t["generations"], t["stop_reason"],
