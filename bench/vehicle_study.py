@@ -13,7 +13,8 @@ whose defaults for ``--actuator esc`` are the study (``tuning.search.defaults``)
 bounds, latency- and model-aware, each stage's trial picked on the full tracks. All six runs
 share one pool of workers (``--workers``, default one per core) or a Dask cluster
 (``--scheduler``, as ``quadsitl tune``). Prints first the batch evaluator's throughput on all
-workers against one, measured in the same run, then the wall time of each tuning and of the
+workers against one (one local worker, or one worker of the same Dask cluster), measured in
+the same run, then the wall time of each tuning and of the
 whole study. A run directory that holds a checkpoint is resumed. ``--presets`` copies each
 run's best gains to ``autopilot/presets/C-esc-{ga,pso}.yaml``; each file's header gives the
 command that made it.
@@ -92,12 +93,16 @@ def main() -> int:
                                             dask_local=None))
     try:
         if not args.no_throughput and executor.workers > 1:
-            from tuning.search.executors import LocalExecutor
-            with LocalExecutor(1) as one:
-                alone = throughput(one, executor.workers)
+            if args.scheduler:  # one worker of the same cluster against all of them
+                one = executor.restricted(1)
+            else:
+                from tuning.search.executors import LocalExecutor
+                one = LocalExecutor(1)
+            alone = throughput(one, executor.workers)
+            one.close()
             many = throughput(executor, executor.workers)
             print(f"batch evaluator, roll stage of the study, {executor.workers} tasks of 50:\n"
-                  f"  1 local worker: {alone:6.1f} evaluations/s; {executor.description}: "
+                  f"  {one.description}: {alone:6.1f} evaluations/s; {executor.description}: "
                   f"{many:6.1f} evaluations/s; ratio {many / alone:.2f}x", flush=True)
         began = time.perf_counter()
         for controller in CONTROLLERS:

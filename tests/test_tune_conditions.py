@@ -235,10 +235,13 @@ def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_mo
         dataclasses.replace(problem, objective="sum")
 
 
-def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits(airframe, vehicle_model):
-    """J of ``vehicle`` = the total + weights.saturation x the time at a speed limit, that time
-    counted here rotor by rotor and tick by tick (a rectangle rule, against the problem's
-    trapezoid: equal to within one tick); a log held at the floor counts its whole duration."""
+def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits_and_the_worst_nrmse(
+        airframe, vehicle_model):
+    """J of ``vehicle`` = the total + weights.saturation x the time at a speed limit +
+    weights.tracking x the worst axis's NRMSE; the time counted here rotor by rotor and tick by
+    tick (a rectangle rule, against the problem's trapezoid: equal to within one tick), the
+    NRMSE as eq. (60) prints it, ||e|| / ||x_d - mean(x_d)||; a log held at the floor counts
+    its whole duration."""
     scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
     problem = TuningProblem(load_gains("pd-esc"), "roll", scenario, airframe, vehicle_model,
                             objective="vehicle")
@@ -252,8 +255,14 @@ def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits(airframe, ve
         for v in range(2):
             counted[v] += dt * sum(c <= floor + 1e-6 or c >= 1 - 1e-6
                                    for c in log.command[k, v]) / 4
+    ref = log.reference[:, :3]
+    nrmse = np.array([max(100 * np.sqrt(np.sum((ref[:, i] - log.odometry[:, v, i]) ** 2)
+                                        / np.sum((ref[:, i] - ref[:, i].mean()) ** 2))
+                          for i in range(3)) for v in range(2)])
     j = evaluate_batch(problem, candidates).objective
-    np.testing.assert_allclose(j - total, problem.weights.saturation * counted, atol=problem.weights.saturation * dt)
+    weights = problem.weights
+    np.testing.assert_allclose(j - total - weights.tracking * nrmse,
+                               weights.saturation * counted, atol=weights.saturation * dt)
     assert counted[0] > counted[1] + 0.3  # the swinging candidate rides its limits longer
     held = dataclasses.replace(log, command=np.full_like(log.command, floor))
     np.testing.assert_allclose(saturated_time_s(held, vehicle_model),

@@ -1,4 +1,5 @@
-# Base gains of the physical-vehicle study (bench/vehicle_study.py) for BSC: the closed loop
+# Hand-made base gains the physical-vehicle study started from until it tuned from the bounds
+# (docs/tuning.md); kept as a comparison and for tests. For BSC: the closed loop
 # of the PD base made critically damped at the PD base's natural frequency w = sqrt(kp / I):
 # c1 = c2 = sqrt(w^2 - 1), so that e'' + (c1 + c2) e' + (1 + c1 c2) e = e'' + 2 sqrt(w^2 - 1) e'
 # + w^2 e = 0. Position loop and options are the PD base's.

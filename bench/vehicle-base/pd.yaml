@@ -1,5 +1,7 @@
-# Base gains of the physical-vehicle study (bench/vehicle_study.py) for PD: where every
-# tuning trial starts (--start-from-base) and the centre of its search box (--search-span).
+# Hand-made base gains the physical-vehicle study started from until it tuned from the bounds
+# (docs/tuning.md); kept as a comparison and for tests. For PD: where every
+# tuning trial started (the old --start-from-base, now --start FILE) and the centre of its
+# search box (--search-span).
 # Made by hand from pd-esc: attitude softened to (1.5, 0.25), altitude (20, 8), position
 # (10, 5) with integral 10, air-mode mixer, tilt rate limited to 90 deg/s (docs/tuning.md has
 # the scans). In process it flies helix-esc at 99.17 / 99.35 / 99.23 % and triangle-esc at

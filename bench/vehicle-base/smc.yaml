@@ -1,4 +1,5 @@
-# Base gains of the physical-vehicle study (bench/vehicle_study.py) for SMC: the closed loop
+# Hand-made base gains the physical-vehicle study started from until it tuned from the bounds
+# (docs/tuning.md); kept as a comparison and for tests. For SMC: the closed loop
 # of the PD base made critically damped at the PD base's natural frequency w = sqrt(kp / I)
 # (inertia or mass of the loop): k1 = w, boundary 2, k2 = 2 w, so that inside the layer the
 # error obeys e'' + (k1 + k2 / boundary) e' + k1 k2 / boundary e = 0 = e'' + 2 w e' + w^2 e.

@@ -332,10 +332,14 @@ def tracking_metrics(reference: ArrayLike, measured: ArrayLike) -> TrackingMetri
 
     err = xd - x
     mse = float(np.mean(err * err))
-    denom = float(np.linalg.norm(xd - np.mean(xd)))
+    # numpy's pairwise sum, not BLAS's dot (np.linalg.norm): the dot's rounding depends on the
+    # array's alignment in memory, so one vehicle's figure could differ in its last digit
+    # between two batches, and a tuner's pick between two runs of the same seed
+    centred = xd - np.mean(xd)
+    denom = float(np.sqrt(np.sum(centred * centred)))
     # a constant reference leaves only rounding in the denominator
     if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
         nrmse = float("nan")
     else:
-        nrmse = 100.0 * float(np.linalg.norm(err)) / denom
+        nrmse = 100.0 * float(np.sqrt(np.sum(err * err))) / denom
     return TrackingMetrics(mse=mse, nrmse_pct=nrmse, goodness_pct=100.0 - nrmse)

@@ -50,12 +50,14 @@ NON_FINITE = 1e6
 class Weights:
     """Weight ``effort`` of the squared inputs against the time-weighted errors, and how U1
     enters (``u1``: ``absolute`` or ``hover_relative``). The defaults are the tuner's.
-    ``saturation``: J per second of all four rotors at a speed limit, which only the tuner's
-    ``vehicle`` objective adds (``tuning.search.problem.saturated_time_s``)."""
+    ``saturation``: J per second of all four rotors at a speed limit, and ``tracking``: J per
+    percent of the worst axis's NRMSE (eq. 60), which only the tuner's ``vehicle`` objective
+    adds (``tuning.search.problem``)."""
 
     effort: float = field(default=1e-4, metadata=limits(ge=0))
     u1: str = field(default="hover_relative", metadata=limits(choices=U1_CONVENTIONS))
     saturation: float = field(default=1.0, metadata=limits(ge=0))
+    tracking: float = field(default=4.0, metadata=limits(ge=0))
 
 
 #: Eq. (56) as printed: unit effort weight, U1 absolute.

@@ -36,7 +36,7 @@ def add_parser(sub) -> None:
     tune.add_argument("--seed", type=int, default=0, help="seed of the whole study (default 0)")
     tune.add_argument("--budget", type=int, metavar="EVALS",
                       help="most evaluations per trial and loop (default: the optimizer's stop "
-                           "rules; with --actuator esc 200)")
+                           "rules; with --actuator esc 300)")
     tune.add_argument("--evaluator", choices=EVALUATORS, default="sitl",
                       help="sitl: a forked plant-autopilot pair per candidate (default); "
                            "batch: the population as one in-process flight")
@@ -78,12 +78,15 @@ def add_parser(sub) -> None:
     tune.add_argument("--saturation-weight", type=float, default=1.0,
                       help="J per second of all four rotors at a speed limit, added by "
                            "--objective vehicle (default 1)")
+    tune.add_argument("--tracking-weight", type=float, default=4.0,
+                      help="J per %% of the worst axis's NRMSE (eq. 60), added by --objective "
+                           "vehicle (default 4)")
     tune.add_argument("--passes", type=int, metavar="N",
                       help="run the stages N times, each later pass re-tuning every loop with "
                            "the others at their latest gains (default 1)")
     tune.add_argument("--population", type=int,
                       help="GA population / swarm size (default: Table 3, 50 / 10 per gain; "
-                           "with --actuator esc 20)")
+                           "with --actuator esc 30)")
     tune.add_argument("--max-generations", type=int,
                       help="GA generations / MPSO iterations (default: Table 3, 100 / 200 per gain)")
     tune.add_argument("--timeout-s", type=float,
@@ -106,7 +109,8 @@ def add_parser(sub) -> None:
                       help="J of a candidate: loop, the tuned loop's term of eq. (56) (default, "
                            "the paper's procedure); total, the sum of every loop's; vehicle, "
                            "total plus --saturation-weight per second of all rotors at a speed "
-                           "limit (default with --actuator esc)")
+                           "limit plus --tracking-weight per %% of the worst axis's NRMSE "
+                           "(default with --actuator esc); nrmse, that NRMSE alone")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--validate", metavar="FILE[,FILE]",
@@ -173,7 +177,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
         "trials": args.trials, "seed": args.seed,
         "evaluator": args.evaluator, "gains": args.gains, "airframe": args.airframe,
         "model": args.model,
-        "weights": {"effort": args.effort_weight, "saturation": args.saturation_weight},
+        "weights": {"effort": args.effort_weight, "saturation": args.saturation_weight,
+                    "tracking": args.tracking_weight},
         "timeout_s": args.timeout_s,
         "verify_top": args.verify_top, "max_generations": args.max_generations,
         "search_span": args.search_span,

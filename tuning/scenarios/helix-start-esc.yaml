@@ -1,6 +1,6 @@
 name: helix-start-esc
-description: the first 10 s of helix-esc (start from hover onto the moving helix), for tuning
-duration_s: 10.0
+description: the first 20 s of helix-esc (start from hover onto the moving helix), for tuning
+duration_s: 20.0
 physics_rate_hz: 1000
 actuator: esc
 seed: 1

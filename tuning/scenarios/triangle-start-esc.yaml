@@ -1,6 +1,6 @@
 name: triangle-start-esc
-description: the first 10 s of triangle-esc (from hover onto the curved triangle), for tuning
-duration_s: 10.0
+description: the first 20 s of triangle-esc (from hover onto the curved triangle), for tuning
+duration_s: 20.0
 physics_rate_hz: 1000
 actuator: esc
 seed: 1

@@ -17,14 +17,19 @@ the value it takes when all poles sit at ``-p``:
 
 The ceilings come from the vehicle as built: the ESC-driven rotors slow down at only about
 140 rad/s^2 and the link may add 10 ms each way, so roll and pitch poles much beyond
-20 rad/s cannot be followed; yaw, altitude and position each sit a factor of 2-5 below the
-loop they command, as cascaded loops must. Within these boxes 40-70 % of uniformly drawn
-gains fly the trajectory starts without diverging (measured: docs/tuning.md); the box still
-holds every gain set the study ever found, and gains outside it at 2x the ceiling diverge.
+10 rad/s cannot be followed, and each outer loop must stay a few times slower than the loop it
+commands. They were set on the design point (below) of the trajectory starts under 10 ms,
+varying one loop's pole at a time (J of the study's objective, the others at the design
+point; docs/tuning.md has the table): a roll and pitch double pole is good from 7.5 to
+10 rad/s, rings at 12.5 (J x60) and diverges at 15; the position loop's triple pole is good up
+to 1.5 rad/s and rings at 2 (its velocity gain 3 p then nears the attitude bandwidth); yaw and
+altitude are flat from 2.5 to 10 rad/s. So each box reaches past the good region, as a search
+box must, without being mostly unstable.
 
 ``design_point`` is the box's centre in pole terms: every pole at ``-p / 2`` (a critically
 damped loop at half the ceiling). It is what a loop flies while the tuner has not reached it
-yet (stages run roll, pitch, yaw, altitude, position); no gain of the tuner's result is it.
+yet (stages run roll, pitch, yaw, altitude, position); with ``--start bounds`` it is never a
+member of a population, so no gain of the tuner's result is it.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from autopilot.control.gains import INNER_LOOPS, POSITION_LOOPS, Gains
 from autopilot.model import VehicleModel
 
 #: Fastest closed-loop pole (rad/s) of each loop of the vehicle as built.
-POLE_CEILING_RAD_S = {"roll": 20.0, "pitch": 20.0, "yaw": 10.0, "altitude": 10.0, "position": 4.0}
+POLE_CEILING_RAD_S = {"roll": 20.0, "pitch": 20.0, "yaw": 10.0, "altitude": 10.0, "position": 3.0}
 #: Boundary-layer width of SMC on the vehicle (rad/s or m/s, units of S): a narrower layer
 #: caps the correction (k2 / B) and chatters the ESCs.
 SMC_BOUNDARY = 2.0

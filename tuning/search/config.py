@@ -129,8 +129,11 @@ class TuneConfig:
     @property
     def stages(self) -> tuple[str, ...]:
         """The loop of each stage: the loop, or with ``all`` roll, pitch, yaw, altitude, then
-        position (``symmetric``: pitch with roll); all of it ``passes`` times."""
-        loops = ("roll", "yaw", "altitude", "position") if self.symmetric else LOOPS
+        position (the paper's order: inner loops first); ``symmetric``: roll (with pitch),
+        yaw, position, then altitude (the track's loops outer first: an altitude loop tuned
+        against the untuned position loop's design point takes gains too stiff for the
+        position loop tuned after it, docs/tuning.md); all of it ``passes`` times."""
+        loops = ("roll", "yaw", "position", "altitude") if self.symmetric else LOOPS
         return (loops if self.loop == "all" else (self.loop,)) * self.passes
 
     def stage_label(self, stage: int) -> str:
@@ -177,7 +180,8 @@ class TuneConfig:
                  "evaluator": self.evaluator, "gains": str(self.gains),
                  "airframe": self.airframe, "model": self.model,
                  "effort-weight": f"{self.weights.effort:g}",
-                 "saturation-weight": f"{self.weights.saturation:g}", "timeout-s": f"{self.timeout_s:g}"
+                 "saturation-weight": f"{self.weights.saturation:g}",
+                 "tracking-weight": f"{self.weights.tracking:g}", "timeout-s": f"{self.timeout_s:g}"
                  if self.timeout_s else "", "verify-top": str(self.verify_top),
                  "population": str(self.population), "passes": str(self.passes),
                  "max-generations": str(self.max_generations),
@@ -192,7 +196,8 @@ class TuneConfig:
                  "validate-objective": str(self.validate_objective), "sensors": self.sensors,
                  "sensor-seed": str(self.sensor_seed), "estimator": self.estimator,
                  "ekf": self.ekf}
-        names = {"effort-weight": "effort", "saturation-weight": "saturation", "timeout-s": "timeout_s", "verify-top": "verify_top",
+        names = {"effort-weight": "effort", "saturation-weight": "saturation",
+                 "tracking-weight": "tracking", "timeout-s": "timeout_s", "verify-top": "verify_top",
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span", "mass": "mass_scales",
                  "inertia": "inertia_scales", "validate-links": "validate_links",
@@ -238,11 +243,18 @@ class TuneConfig:
 
     def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
                            model: VehicleModel) -> TuningProblem:
-        """``problem`` with the ``validate`` scenarios in place of the tuning scenarios."""
+        """``problem`` with the ``validate`` scenarios in place of the tuning scenarios, flown
+        under the perfect link too when the run's conditions impair it (a vehicle flies the
+        perfect link first; gains that flew 1 ms of jitter and 5 % loss have lost the helix on
+        it)."""
         scenarios = tuple(load_scenario(name) for name in self.validate)
         problem = self.problem(base, loop, airframe, model)
+        conditions = problem.conditions
+        if Impairment() not in conditions:
+            conditions = (Impairment(),) + conditions
         return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
-                                   objective=self.validate_objective or problem.objective)
+                                   objective=self.validate_objective or problem.objective,
+                                   conditions=conditions)
 
     def start_gains(self) -> Gains | None:
         """The gains of ``start`` (None for ``bounds``)."""

@@ -7,17 +7,19 @@ With ``--actuator esc`` they are what the vehicle as built needs (docs/tuning.md
 the vehicle as built" says why each one):
 
 - every loop tuned on the two trajectory starts (``helix-start-esc``, ``triangle-start-esc``:
-  the first 10 s from hover in the paper's gusty wind) under 0 and 10 ms one way with 1 ms
+  the first 20 s from hover in the paper's gusty wind) under 0 and 10 ms one way with 1 ms
   jitter and 5 % loss each way, J the worst of those flights;
 - J the ``vehicle`` objective: eq. (56) over every loop plus the rotors' time at their speed
-  limits;
+  limits plus the worst axis's NRMSE (the reports' figure);
 - the ``vehicle`` bounds (``tuning.search.bounds``), the position loop's integral gain searched
   too and one set of position gains for x and y, and the vehicle's autopilot options
   (``VEHICLE_OPTIONS``);
-- each stage's trial picked on the full ``helix-esc`` and ``triangle-esc`` over three link
-  realizations by the reports' figure (the worst axis's NRMSE);
-- a budget and population that fit the whole study (3 controllers x 2 algorithms x 10
-  trials) in 30 minutes on two cores.
+- the stages roll (with pitch), yaw, position, then altitude;
+- each trial's five best candidates flown on the full ``helix-esc`` and ``triangle-esc`` over
+  three link realizations and on the perfect link, the stage's gains the best of them by
+  the reports' figure (the worst axis's NRMSE);
+- a budget (300 evaluations per stage) and a population (30) with which a single trial of
+  every controller and algorithm found gains that fly both tracks (docs/tuning.md).
 
 A flag given on the command line always wins over these.
 """
@@ -45,9 +47,9 @@ ACTUATOR_DEFAULTS: dict[str, dict[str, object]] = {
         "delays_s": (0.0, 0.01), "jitter_s": 0.001, "losses": (0.05,), "combine": "worst",
         "objective": "vehicle", "bounds": "vehicle", "integral": True,
         "symmetric": True,
-        "validate": ("helix-esc", "triangle-esc"), "validate_links": 3,
+        "validate": ("helix-esc", "triangle-esc"), "validate_links": 3, "validate_top": 5,
         "validate_objective": "nrmse",
-        "budget": 200, "population": 20,
+        "budget": 300, "population": 30,
     },
 }
 

@@ -16,6 +16,7 @@ cluster with the same number of workers give the same tuning result.
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import multiprocessing
 import os
@@ -156,14 +157,28 @@ class DaskExecutor:
             self.client = Client(scheduler, timeout="10s")
         self.client.register_plugin(WarmTemplatePlugin())
         self.workers = max(1, sum(self.client.nthreads().values()))
+        self.only: list[str] | None = None  # the worker addresses tasks go to (None: any)
         where = "LocalCluster" if self.cluster is not None else scheduler
         self.description = f"dask ({where}), {self.workers} worker thread{'s' if self.workers > 1 else ''}"
+
+    def restricted(self, n: int) -> "DaskExecutor":
+        """This executor with its tasks sent to the cluster's first ``n`` workers only (for
+        throughput against the number of workers on one cluster); it shares the client, so
+        closing it closes nothing."""
+        view = copy.copy(self)
+        view.only = sorted(self.client.nthreads())[:n]
+        view.workers = sum(self.client.nthreads()[w] for w in view.only)
+        view.description = f"{self.description.split(',')[0]}, {n} of its workers"
+        view.close = lambda: None
+        return view
 
     def evaluate(self, problem: TuningProblem, candidates: np.ndarray, evaluator: str,
                  timeout_s: float | None = None) -> Evaluation:
         t0 = time.perf_counter()
         tasks = split_population(np.asarray(candidates, dtype=float), evaluator, self.workers)
-        futures = [self.client.submit(evaluate, problem, task, evaluator, timeout_s, pure=False)
+        where = {} if self.only is None else {"workers": self.only, "allow_other_workers": False}
+        futures = [self.client.submit(evaluate, problem, task, evaluator, timeout_s, pure=False,
+                                      **where)
                    for task in tasks]
         parts = self.client.gather(futures)
         return Evaluation.concatenate(parts, time.perf_counter() - t0)

@@ -288,17 +288,16 @@ class TuningProblem:
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
         eq. (56), with ``objective`` ``total`` the sum of every loop's (position included),
-        ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s``, ``nrmse`` the
-        largest NRMSE of x, y, z (%)."""
+        ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s`` plus
+        ``weights.tracking`` times the largest NRMSE of x, y, z (%), ``nrmse`` that NRMSE."""
         if self.objective == "nrmse":
-            j = np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
-                              .nrmse_pct for i in range(3))
-                          for v in range(log.odometry.shape[1])])
+            j = worst_nrmse_pct(log)
         else:
             loops = (self.loop,) if self.objective == "loop" else LOOPS
             j = sum(flight_objective(log, self.weights, loops).values())
             if self.objective == "vehicle":
-                j = j + self.weights.saturation * saturated_time_s(log, self.model)
+                j = (j + self.weights.saturation * saturated_time_s(log, self.model)
+                     + self.weights.tracking * worst_nrmse_pct(log))
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost
 
@@ -308,6 +307,15 @@ def _column(section: str, gain: str, loop: type) -> int:
     if gain in [f.name for f in tuned_fields(loop)]:
         return SECTION_COLUMN[section] + [f.name for f in tuned_fields(loop)].index(gain)
     return G_EXTRA + SECTION_ORDER.index(section)
+
+
+def worst_nrmse_pct(log: FlightLog) -> np.ndarray:
+    """The largest NRMSE of x, y and z (eq. 60, %) of each vehicle of ``log``: 100 minus its
+    worst axis's goodness of fit, the figure the reports judge a track by."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
+                             .nrmse_pct for i in range(3))
+                         for v in range(log.odometry.shape[1])])
 
 
 def saturated_time_s(log: FlightLog, model: VehicleModel) -> np.ndarray:

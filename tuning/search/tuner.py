@@ -70,6 +70,17 @@ HISTORY_COLUMNS = ("stage", "loop", "trial", "generation", "evaluations", "best_
                    "wall_s")
 
 
+def _distinct_best(archive: list, keep: int) -> list:
+    """The ``keep`` lowest-J entries [J, x] of ``archive``, each x once (a GA's elite and a
+    swarm's unmoved particles are flown again every generation)."""
+    out, seen = [], set()
+    for j, x in sorted(archive, key=lambda a: a[0]):
+        if tuple(x) not in seen:
+            seen.add(tuple(x))
+            out.append([j, x])
+    return out[:keep]
+
+
 def _offered(trial: dict, top: int) -> list[tuple[float, ...]]:
     """The candidates a trial offers to the validation: its best, then its archive's next
     best, ``top`` distinct ones at most."""
@@ -239,7 +250,7 @@ class TuningRun:
             ok = ~evaluation.failed
             archive = current["archive"] + [[float(j), x.tolist()] for j, x, good in
                                             zip(evaluation.objective, candidates, ok) if good]
-            current["archive"] = sorted(archive, key=lambda a: a[0])[:keep]
+            current["archive"] = _distinct_best(archive, keep)
             values = evaluation.objective[ok]
             row = {"stage": stage, "loop": config.stages[stage], "trial": trial, "generation": opt.iteration,
                    "evaluations": opt.evaluations, "best_j": float(opt.best_f),

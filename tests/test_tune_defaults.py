@@ -1,0 +1,116 @@
+"""What ``quadsitl tune --actuator esc`` sets, the tied (symmetric) variables, the start and
+the model cases of a tuning problem."""
+
+from __future__ import annotations
+
+import dataclasses
+import shlex
+
+import numpy as np
+import pytest
+
+from autopilot.control.gains import load_gains, pack_gains
+from autopilot.model import load_model
+from link.config import ConfigError, build
+from plant.airframe import load_airframe
+from tuning.cli import _parser
+from tuning.cli.tune import _config
+from tuning.search.bounds import design_point
+from tuning.search.config import TuneConfig
+from tuning.search.defaults import actuator_defaults
+from tuning.search.tuner import TuningRun
+
+PLAIN = ("tune --controller smc --loop all --algo mpso --actuator esc --delays 0,10ms "
+         "--jitter 1ms --evaluator batch --trials 1 --seed 5")
+
+
+def plain(extra: str = "") -> TuneConfig:
+    return _config(_parser().parse_args(shlex.split(PLAIN + " " + extra)))
+
+
+def test_the_esc_actuator_sets_the_study_defaults_and_a_flag_wins():
+    config = plain()
+    for name, value in actuator_defaults("esc").items():
+        got = getattr(config, name)
+        assert (tuple(got) if isinstance(got, (list, tuple)) else got) == \
+            (tuple(value) if isinstance(value, (list, tuple)) else value), name
+    assert config.stages == ("roll", "yaw", "position", "altitude")
+    assert plain("--combine mean --no-symmetric --budget 50").combine == "mean"
+    assert plain("--no-symmetric").stages == ("roll", "pitch", "yaw", "altitude", "position")
+    # the command written into a run's files is the plain one
+    assert config.command() == ("quadsitl tune --controller smc --loop all --algo mpso "
+                                "--trials 1 --seed 5 --evaluator batch --actuator esc")
+    ideal = _config(_parser().parse_args(shlex.split(
+        "tune --controller pd --loop roll --algo ga")))
+    assert (ideal.bounds, ideal.objective, ideal.combine) == ("paper", "loop", "mean")
+
+
+@pytest.mark.parametrize("controller", ["pd", "smc", "bsc"])
+def test_tied_variables_set_both_loops_with_the_same_poles(controller):
+    config = build(TuneConfig, {"controller": controller, "loop": "all", "algo": "ga",
+                                **actuator_defaults("esc"), "actuator": "esc"}, source="test")
+    model = load_model()
+    base = config.base_gains(model)
+    assert base == design_point(base, model)  # the loops not tuned yet fly the design point
+    roll = config.problem(base, "roll", load_airframe(), model)
+    position = config.problem(base, "position", load_airframe(), model)
+    assert roll.names[0].startswith("rp.") and position.names == ["xy.kp", "xy.kd", "xy.ki"]
+    x = roll.base_candidate() * 1.3
+    gains = roll.gains(x)
+    scale = model.inertia_kg_m2[1] / model.inertia_kg_m2[0] if controller == "pd" else 1.0
+    first, second = roll.names[0].split(".")[1], roll.names[1].split(".")[1]
+    assert getattr(gains.pitch, first) == pytest.approx(getattr(gains.roll, first) * scale)
+    assert getattr(gains.pitch, second) == pytest.approx(getattr(gains.roll, second) * scale)
+    np.testing.assert_array_equal(roll.gain_matrix(x[None])[0], pack_gains(gains))
+    y = position.base_candidate() * 0.8
+    moved = position.gains(y)
+    assert moved.x == moved.y and moved.x.ki == pytest.approx(y[2])
+    np.testing.assert_array_equal(position.gain_matrix(y[None])[0], pack_gains(moved))
+    lower, upper = position.bounds
+    assert np.all(lower == 0) and np.all(position.base_candidate() <= upper)
+
+
+def test_start_file_seeds_every_trial_and_a_wrong_controller_is_refused(tmp_path):
+    config = plain("--start smc-esc-pso --budget 2 --population 2")
+    run = TuningRun(tmp_path, config, {"completed": [], "current": None, "history": []})
+    problem = run.stage_problem(0)
+    seeded = config.optimizer(*problem.bounds, 0, problem.candidate_of(run.start))
+    np.testing.assert_allclose(seeded.ask()[0], problem.candidate_of(load_gains("smc-esc-pso")))
+    assert run.base == load_gains("smc-esc-pso")  # without --gains the start is the base too
+    with pytest.raises(ConfigError, match="--start pd-esc-ga holds pd gains, but --controller "
+                                          "is smc"):
+        plain("--start pd-esc-ga")
+
+
+def test_model_cases_scale_the_believed_model_every_combination():
+    config = plain("--mass 0.7,1.3 --inertia 0.7,1")
+    assert config.model_scales == ((0.7, 0.7), (0.7, 1.0), (1.3, 0.7), (1.3, 1.0))
+    model = load_model()
+    problem = config.problem(config.base_gains(model), "yaw", load_airframe(), model)
+    assert problem.n_cases == 2 * 4 * 2  # scenarios x models x link conditions
+    believed = [problem.setup(case=c).model for c in range(problem.n_cases)]
+    assert believed[2].mass_kg == pytest.approx(0.7 * model.mass_kg)  # scenario 0, model 1
+    assert believed[2].inertia_kg_m2 == pytest.approx(model.inertia_kg_m2)
+    assert believed[4].inertia_kg_m2 == pytest.approx(tuple(0.7 * i for i in model.inertia_kg_m2))
+    assert problem.setup(case=9).scenario.name == "triangle-start-esc"
+    with pytest.raises(ConfigError, match="--mass: 0 is out of range"):
+        plain("--mass 0,1")
+    with pytest.raises(ConfigError, match="--inertia: a value given twice"):
+        plain("--inertia 1,1")
+
+
+def test_validation_offers_each_trials_best_distinct_candidates():
+    from tuning.search.tuner import _offered
+    trial = {"best_x": [1.0, 2.0], "archive": [[0.1, [1.0, 2.0]], [0.2, [1.0, 2.5]],
+                                                [0.3, [1.0, 2.5]], [0.4, [3.0, 2.0]]]}
+    assert _offered(trial, 1) == [(1.0, 2.0)]
+    assert _offered(trial, 3) == [(1.0, 2.0), (1.0, 2.5), (3.0, 2.0)]
+    assert dataclasses.replace(plain(), validate_top=2).validate_top == 2
+
+
+def test_the_archive_keeps_each_candidate_once():
+    from tuning.search.tuner import _distinct_best
+    archive = [[0.5, [1.0, 2.0]], [0.5, [1.0, 2.0]], [0.7, [2.0, 2.0]], [0.4, [3.0, 1.0]],
+               [0.5, [1.0, 2.0]]]
+    assert _distinct_best(archive, 2) == [[0.4, [3.0, 1.0]], [0.5, [1.0, 2.0]]]
+    assert len(_distinct_best(archive, 5)) == 3
