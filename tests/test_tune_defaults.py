@@ -114,3 +114,38 @@ def test_the_archive_keeps_each_candidate_once():
                [0.5, [1.0, 2.0]]]
     assert _distinct_best(archive, 2) == [[0.4, [3.0, 1.0]], [0.5, [1.0, 2.0]]]
     assert len(_distinct_best(archive, 5)) == 3
+
+
+class _Scored:
+    """An executor whose every candidate scores its distance to ``best`` (no flights): the
+    validation's bookkeeping alone."""
+
+    workers = 1
+
+    def __init__(self, best):
+        self.best = np.asarray(best, dtype=float)
+
+    def evaluate(self, problem, candidates, evaluator, timeout_s=None):
+        from tuning.search.evaluators import Evaluation
+        j = np.linalg.norm(np.atleast_2d(candidates) - self.best, axis=1)
+        return Evaluation(j, ("ok",) * j.size, np.full(j.size, np.nan), 0.0)
+
+
+@pytest.mark.parametrize("incoming_wins", [True, False])
+def test_a_stage_keeps_its_incoming_gains_when_no_trial_validates_better(tmp_path,
+                                                                       incoming_wins):
+    config = plain("--trials 2 --loop yaw")
+    run = TuningRun(tmp_path, config, {"completed": [], "current": None, "history": []})
+    problem = run.stage_problem(0)
+    incoming = problem.base_candidate()
+    tried = [incoming * 1.5, incoming * 0.4]
+    run.state["completed"] = [
+        {"stage": 0, "loop": "yaw", "trial": k, "best_j": 1.0 + k, "best_x": x.tolist(),
+         "archive": [[1.0 + k, x.tolist()]], "names": problem.names} for k, x in enumerate(tried)]
+    run._validate(0, _Scored(incoming if incoming_wins else tried[1]))
+    if incoming_wins:
+        assert run.state["kept"]["0"]["x"] == pytest.approx(incoming.tolist())
+        np.testing.assert_allclose(run.stage_x(0), incoming)
+    else:
+        assert "kept" not in run.state
+        np.testing.assert_allclose(run.stage_x(0), tried[1])

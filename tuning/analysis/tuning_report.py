@@ -97,7 +97,10 @@ def trials_markdown(summary: dict) -> str:
     lines += ["", "Best gains:", ""]
     for stage in summary["stages"]:
         gains = ", ".join(f"{k} = {v:.4g}" for k, v in stage["best_gains"].items())
-        lines.append(f"- {stage.get('label', stage['loop'])} (trial {stage['best_trial']}): {gains}")
+        source = (f"kept the gains it came in with: no trial validated better "
+                  f"({stage['kept']['validation_j']:.4g})" if stage.get("kept")
+                  else f"trial {stage['best_trial']}")
+        lines.append(f"- {stage.get('label', stage['loop'])} ({source}): {gains}")
     starts = [s["start_cost_s"] for s in summary["stages"] if s.get("start_cost_s")]
     if starts:
         lines += ["", "SITL pair start cost: " + "; ".join(

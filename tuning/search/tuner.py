@@ -149,7 +149,7 @@ class TuningRun:
         for earlier in range(stage):
             problem = self.config.problem(base, self.config.stages[earlier], self.airframe,
                                           self.model)
-            base = problem.gains(np.array(picked_x(self.best_trial(earlier))))
+            base = problem.gains(np.array(self.stage_x(earlier)))
         return self.config.problem(base, self.config.stages[stage], self.airframe, self.model)
 
     def trials_of(self, stage: int) -> list[dict]:
@@ -162,7 +162,13 @@ class TuningRun:
     def best_gains(self) -> Gains:
         """The base gains with every stage's best gains applied."""
         last = len(self.config.stages) - 1
-        return self.stage_problem(last).gains(np.array(picked_x(self.best_trial(last))))
+        return self.stage_problem(last).gains(np.array(self.stage_x(last)))
+
+    def stage_x(self, stage: int) -> list[float]:
+        """The gains stage ``stage`` gives: its picked trial's, or the gains it came in with
+        when the validation found those better than every trial's (``kept``)."""
+        kept = self.state.get("kept", {}).get(str(stage))
+        return kept["x"] if kept else picked_x(self.best_trial(stage))
 
     # -- running -------------------------------------------------------------------------
     def run(self, executor, progress: bool = True) -> dict:
@@ -192,7 +198,9 @@ class TuningRun:
     def _validate(self, stage: int, executor) -> None:
         """Validate the ``validate_top`` best candidates of each trial of ``stage`` (each
         distinct one once); a trial's value is its best candidate's, whose gains it then gives
-        (``picked_x``). Checkpointed in the trials."""
+        (``picked_x``). The gains the loop came in with fly too: when they validate better
+        than every trial, the stage keeps them (``kept``), so that a stage never makes the
+        full tracks worse. Checkpointed in the trials and the state."""
         trials = self.trials_of(stage)
         if all("validation_j" in t for t in trials):
             return
@@ -200,7 +208,8 @@ class TuningRun:
         problem = config.validation_problem(self.stage_problem(stage).base, config.stages[stage],
                                             self.airframe, self.model)
         offered = [_offered(t, config.validate_top) for t in trials]
-        distinct = sorted({x for xs in offered for x in xs})
+        incoming = tuple(problem.base_candidate().tolist())  # what the loop flew before
+        distinct = sorted({x for xs in offered for x in xs} | {incoming})
         t0 = time.perf_counter()
         combined, failed = validation_values(problem, np.array(distinct), config.validate_links,
                                              config.seed, executor, config.evaluator,
@@ -212,6 +221,10 @@ class TuningRun:
             t["validation_status"] = "ok" if not failed[i] else "failed"
             t["validation_wall_s"] = wall
             t["picked_x"] = list(distinct[i])
+        i = distinct.index(incoming)
+        if combined[i] < min(t["validation_j"] for t in trials):
+            self.state.setdefault("kept", {})[str(stage)] = {
+                "x": list(incoming), "validation_j": float(combined[i])}
         self.save()
 
     def _run_trial(self, stage: int, trial: int, executor, bar) -> int:
@@ -299,6 +312,10 @@ class TuningRun:
         for stage, loop in enumerate(config.stages):
             entry = {"loop": loop, "label": config.stage_label(stage),
                      **stage_statistics(self.trials_of(stage))}
+            kept = self.state.get("kept", {}).get(str(stage))
+            if kept:
+                entry["kept"] = kept
+                entry["best_gains"] = dict(zip(self.trials_of(stage)[0]["names"], kept["x"]))
             if config.verify_top and executor is not None:
                 entry["verify"] = self._verify(stage, executor)
             stages.append(entry)
