@@ -59,14 +59,16 @@ class TuneConfig:
     ``mass_scales``, ``inertia_scales``: factors of the autopilot's model against the plant;
     every combination is a further case of every candidate (model-aware tuning), combined as
     the link conditions. ``objective``: ``loop`` (the tuned loop's term of eq. 56, the paper's
-    procedure), ``total`` (all loops' terms) or ``vehicle`` (``total`` plus the rotors' time at
-    their speed limits, ``TuningProblem.cost``).
+    procedure), ``total`` (all loops' terms), ``vehicle`` (``total`` plus the rotors' time at
+    their speed limits plus the worst axis's NRMSE, ``TuningProblem.cost``) or ``nrmse``.
     ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
     ``validate_top``: how many of each trial's best candidates (distinct) fly the validation;
-    the trial gives the best of them. ``validate_objective``: what they are judged by (default: the tuning ``objective``;
-    ``nrmse``: the worst axis's NRMSE of x, y, z, the reports' figure). ``sensors``,
+    the trial gives the best of them, and the stage keeps the gains it came in with if they
+    validate better than every trial. ``validate_objective``: what they are judged by
+    (default: the tuning ``objective``; ``nrmse``: the worst axis's NRMSE of x, y, z, the
+    reports' figure). ``sensors``,
     ``sensor_seed``, ``estimator``, ``ekf``: what every flight of the run senses and flies on
     (``tuning.flights.setup.Sensing``; names or files, as ``--sensors`` ... ``--ekf``).
     """
