@@ -66,8 +66,8 @@ def _write_json(path: Path, data: Any) -> None:
     os.replace(tmp, path)
 
 
-HISTORY_COLUMNS = ("stage", "loop", "trial", "generation", "evaluations", "best_j", "mean_j", "failed",
-                   "wall_s")
+HISTORY_COLUMNS = ("stage", "loop", "trial", "generation", "evaluations", "best_j", "mean_j",
+                   "failed", "wall_s")
 
 
 def _distinct_best(archive: list, keep: int) -> list:
@@ -84,13 +84,8 @@ def _distinct_best(archive: list, keep: int) -> list:
 def _offered(trial: dict, top: int) -> list[tuple[float, ...]]:
     """The candidates a trial offers to the validation: its best, then its archive's next
     best, ``top`` distinct ones at most."""
-    out = [tuple(trial["best_x"])]
-    for _, x in trial["archive"]:
-        if len(out) >= top:
-            break
-        if tuple(x) not in out:
-            out.append(tuple(x))
-    return out[:top]
+    first = [[-math.inf, trial["best_x"]]]
+    return [tuple(x) for _, x in _distinct_best(first + trial["archive"], top)]
 
 
 class TuningRun:
@@ -265,7 +260,8 @@ class TuningRun:
                                             zip(evaluation.objective, candidates, ok) if good]
             current["archive"] = _distinct_best(archive, keep)
             values = evaluation.objective[ok]
-            row = {"stage": stage, "loop": config.stages[stage], "trial": trial, "generation": opt.iteration,
+            row = {"stage": stage, "loop": config.stages[stage], "trial": trial,
+                   "generation": opt.iteration,
                    "evaluations": opt.evaluations, "best_j": float(opt.best_f),
                    "mean_j": float(values.mean()) if values.size else math.nan,
                    "failed": int((~ok).sum()), "wall_s": wall}
