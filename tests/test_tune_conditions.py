@@ -22,11 +22,12 @@ from tuning.cli.tune import _config
 from tuning.flights.template import warm_template
 from tuning.search.evaluators import evaluate_batch, evaluate_sitl
 from tuning.analysis.objective import flight_objective
+from tuning.analysis.metrics import tracking_metrics
 from tuning.analysis.scoring import score
 from tuning.flights.inprocess import simulate
 from tuning.search.defaults import actuator_defaults
-from tuning.search.problem import (DIVERGED_PENALTY, LOOPS, TuningProblem,
-                                   saturated_time_s)
+from tuning.search.problem import (DIVERGED_PENALTY, LOOPS, TuningProblem, axis_nrmse_pct,
+                                   saturated_time_s, summed_nrmse_pct, worst_nrmse_pct)
 from tuning.search.tuner import TuneConfig
 from tuning.scenarios import load_scenario
 
@@ -235,10 +236,10 @@ def test_the_total_objective_is_the_sum_of_every_loops_term(airframe, vehicle_mo
         dataclasses.replace(problem, objective="sum")
 
 
-def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits_and_the_worst_nrmse(
+def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits_and_the_summed_nrmse(
         airframe, vehicle_model):
     """J of ``vehicle`` = the total + weights.saturation x the time at a speed limit +
-    weights.tracking x the worst axis's NRMSE; the time counted here rotor by rotor and tick by
+    weights.tracking x the NRMSE of x, y and z summed; the time counted here rotor by rotor and tick by
     tick (a rectangle rule, against the problem's trapezoid: equal to within one tick), the
     NRMSE as eq. (60) prints it, ||e|| / ||x_d - mean(x_d)||; a log held at the floor counts
     its whole duration."""
@@ -256,7 +257,7 @@ def test_the_vehicle_objective_adds_the_rotors_time_at_their_limits_and_the_wors
             counted[v] += dt * sum(c <= floor + 1e-6 or c >= 1 - 1e-6
                                    for c in log.command[k, v]) / 4
     ref = log.reference[:, :3]
-    nrmse = np.array([max(100 * np.sqrt(np.sum((ref[:, i] - log.odometry[:, v, i]) ** 2)
+    nrmse = np.array([sum(100 * np.sqrt(np.sum((ref[:, i] - log.odometry[:, v, i]) ** 2)
                                         / np.sum((ref[:, i] - ref[:, i].mean()) ** 2))
                           for i in range(3)) for v in range(2)])
     j = evaluate_batch(problem, candidates).objective
@@ -282,3 +283,29 @@ def test_the_nrmse_objective_is_100_less_the_worst_axis_goodness(airframe, vehic
         assert row == pytest.approx(100 - min(flown.metrics[a].goodness_pct for a in "xyz"),
                                     rel=1e-9)
     assert j[0] != j[1]  # two flights, two figures: not one value broadcast
+
+
+def test_the_batched_nrmse_gives_tracking_metrics_digits_and_marks_what_has_none(
+        airframe, vehicle_model):
+    """``axis_nrmse_pct`` flies every vehicle at once; its figures are those of the reports'
+    ``tracking_metrics`` to the last digit (a tuner's pick must not depend on the batch), a
+    constant reference gives none (NaN, skipped by the worst and the sum), a non-finite state
+    inf on every axis."""
+    scenario = dataclasses.replace(load_scenario("helix-start-esc"), duration_s=2.0)
+    problem = TuningProblem(load_gains("pd-esc"), "position", scenario, airframe, vehicle_model)
+    candidates = np.array([[6.0, 3.5, 6.0, 3.5], [1.0, 1.0, 1.0, 1.0], [3.0, 2.0, 3.0, 2.0]])
+    log = simulate(problem.setup(), n_vehicles=3, gain_matrix=problem.gain_matrix(candidates))
+    got = axis_nrmse_pct(log)
+    for v in range(3):
+        for i in range(3):
+            assert got[v, i] == tracking_metrics(log.reference[:, i],
+                                                 log.odometry[:, v, i]).nrmse_pct
+    flat = log.reference.copy()
+    flat[:, 2] = flat[0, 2]
+    odometry = log.odometry.copy()
+    odometry[-1, 1, 0] = np.nan
+    broken = dataclasses.replace(log, reference=flat, odometry=odometry)
+    marked = axis_nrmse_pct(broken)
+    assert np.isnan(marked[[0, 2], 2]).all() and np.isinf(marked[1]).all()
+    np.testing.assert_array_equal(worst_nrmse_pct(broken)[[0, 2]], got[[0, 2], :2].max(axis=1))
+    np.testing.assert_array_equal(summed_nrmse_pct(broken)[[0, 2]], got[[0, 2], :2].sum(axis=1))

@@ -12,16 +12,18 @@ import pytest
 from autopilot.control.gains import load_gains, pack_gains
 from autopilot.model import load_model
 from link.config import ConfigError, build
+from link.shaping import Impairment
 from plant.airframe import load_airframe
 from tuning.cli import _parser
 from tuning.cli.tune import _config
 from tuning.search.bounds import design_point
 from tuning.search.config import TuneConfig
 from tuning.search.defaults import actuator_defaults
+from tuning.search.evaluators import Evaluation
 from tuning.search.tuner import TuningRun
+from tuning.search.validation import validation_values
 
-PLAIN = ("tune --controller smc --loop all --algo mpso --actuator esc --delays 0,10ms "
-         "--jitter 1ms --evaluator batch --trials 1 --seed 5")
+PLAIN = "tune --controller smc --loop all --algo mpso --actuator esc --evaluator batch --trials 1 --seed 5"
 
 
 def plain(extra: str = "") -> TuneConfig:
@@ -40,6 +42,9 @@ def test_the_esc_actuator_sets_the_study_defaults_and_a_flag_wins():
     # the command written into a run's files is the plain one
     assert config.command() == ("quadsitl tune --controller smc --loop all --algo mpso "
                                 "--trials 1 --seed 5 --evaluator batch --actuator esc")
+    # the issue's command names the perfect link beside 10 ms: it tunes on both
+    both = plain("--delays 0,10ms --jitter 1ms")
+    assert both.delays_s == (0.0, 0.01) and dataclasses.replace(both, delays_s=(0.01,)) == config
     ideal = _config(_parser().parse_args(shlex.split(
         "tune --controller pd --loop roll --algo ga")))
     assert (ideal.bounds, ideal.objective, ideal.combine) == ("paper", "loop", "mean")
@@ -83,7 +88,7 @@ def test_start_file_seeds_every_trial_and_a_wrong_controller_is_refused(tmp_path
 
 
 def test_model_cases_scale_the_believed_model_every_combination():
-    config = plain("--mass 0.7,1.3 --inertia 0.7,1")
+    config = plain("--mass 0.7,1.3 --inertia 0.7,1 --delays 0,10ms")
     assert config.model_scales == ((0.7, 0.7), (0.7, 1.0), (1.3, 0.7), (1.3, 1.0))
     model = load_model()
     problem = config.problem(config.base_gains(model), "yaw", load_airframe(), model)
@@ -97,6 +102,47 @@ def test_model_cases_scale_the_believed_model_every_combination():
         plain("--mass 0,1")
     with pytest.raises(ConfigError, match="--inertia: a value given twice"):
         plain("--inertia 1,1")
+
+
+def test_validation_flies_the_nominal_model_and_the_perfect_link_beside_the_run_cases():
+    config = plain()  # the defaults: the model corner only, one impaired link
+    model = load_model()
+    base = config.base_gains(model)
+    tuning = config.problem(base, "roll", load_airframe(), model)
+    assert tuning.model_scales == ((0.7, 0.7),) and Impairment() not in tuning.conditions
+    problem = config.validation_problem(base, "roll", load_airframe(), model)
+    assert problem.model_scales == ((1.0, 1.0), (0.7, 0.7))
+    assert problem.conditions == (Impairment(),) + tuning.conditions
+    assert [s.name for s in problem.scenarios] == ["helix-esc", "triangle-esc"]
+
+
+class _Recorder:
+    """An executor that records what it is asked to fly and answers J = the link seed."""
+
+    def __init__(self):
+        self.asked = []
+
+    def evaluate(self, problem, candidates, evaluator, timeout_s=None):
+        self.asked.append((problem.link_seed, problem.conditions))
+        n = len(candidates)
+        return Evaluation(np.full(n, float(problem.link_seed)), ("ok",) * n,
+                          np.full(n, np.nan), 0.0)
+
+
+def test_validation_flies_the_perfect_link_once_and_each_impaired_link_on_every_seed():
+    model = load_model()
+    config = plain()
+    problem = config.validation_problem(config.base_gains(model), "roll", load_airframe(), model)
+    recorder = _Recorder()
+    value, failed = validation_values(problem, np.zeros((2, 2)), 3, 5, recorder, "batch")
+    impaired = tuple(c for c in problem.conditions if c != Impairment())
+    assert recorder.asked == [(1005, problem.conditions), (1006, impaired), (1007, impaired)]
+    np.testing.assert_array_equal(value, [1007.0, 1007.0])  # the worst of the three
+    assert not failed.any()
+    perfect = dataclasses.replace(problem, conditions=(Impairment(),))
+    recorder = _Recorder()
+    validation_values(perfect, np.zeros((1, 2)), 3, 5, recorder, "batch")
+    assert recorder.asked == [(1005, (Impairment(),))]  # nothing to fly again
 
 
 def test_validation_offers_each_trials_best_distinct_candidates():

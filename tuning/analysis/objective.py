@@ -51,7 +51,7 @@ class Weights:
     """Weight ``effort`` of the squared inputs against the time-weighted errors, and how U1
     enters (``u1``: ``absolute`` or ``hover_relative``). The defaults are the tuner's.
     ``saturation``: J per second of all four rotors at a speed limit, and ``tracking``: J per
-    percent of the worst axis's NRMSE (eq. 60), which only the tuner's ``vehicle`` objective
+    percent of NRMSE (eq. 60) of x, y and z summed, which only the tuner's ``vehicle`` objective
     adds (``tuning.search.problem``)."""
 
     effort: float = field(default=1e-4, metadata=limits(ge=0))

@@ -79,7 +79,7 @@ def add_parser(sub) -> None:
                       help="J per second of all four rotors at a speed limit, added by "
                            "--objective vehicle (default 1)")
     tune.add_argument("--tracking-weight", type=float, default=4.0,
-                      help="J per %% of the worst axis's NRMSE (eq. 60), added by --objective "
+                      help="J per %% of NRMSE (eq. 60) of x, y and z summed, added by --objective "
                            "vehicle (default 4)")
     tune.add_argument("--passes", type=int, metavar="N",
                       help="run the stages N times, each later pass re-tuning every loop with "
@@ -109,8 +109,8 @@ def add_parser(sub) -> None:
                       help="J of a candidate: loop, the tuned loop's term of eq. (56) (default, "
                            "the paper's procedure); total, the sum of every loop's; vehicle, "
                            "total plus --saturation-weight per second of all rotors at a speed "
-                           "limit plus --tracking-weight per %% of the worst axis's NRMSE "
-                           "(default with --actuator esc); nrmse, that NRMSE alone")
+                           "limit plus --tracking-weight per %% of NRMSE of x, y and z summed "
+                           "(default with --actuator esc); nrmse, the largest NRMSE of x, y, z")
     tune.add_argument("--search-span", type=float, metavar="F",
                       help="search each gain in [base / F, base * F] instead of [0, 100]")
     tune.add_argument("--validate", metavar="FILE[,FILE]",

@@ -60,7 +60,7 @@ class TuneConfig:
     every combination is a further case of every candidate (model-aware tuning), combined as
     the link conditions. ``objective``: ``loop`` (the tuned loop's term of eq. 56, the paper's
     procedure), ``total`` (all loops' terms), ``vehicle`` (``total`` plus the rotors' time at
-    their speed limits plus the worst axis's NRMSE, ``TuningProblem.cost``) or ``nrmse``.
+    their speed limits plus the NRMSE of x, y and z summed, ``TuningProblem.cost``) or ``nrmse``.
     ``validate``: scenarios (e.g. the full ``helix-esc``, ``triangle-esc``) on which each
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
@@ -246,17 +246,20 @@ class TuneConfig:
     def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
                            model: VehicleModel) -> TuningProblem:
         """``problem`` with the ``validate`` scenarios in place of the tuning scenarios, flown
-        under the perfect link too when the run's conditions impair it (a vehicle flies the
-        perfect link first; gains that flew 1 ms of jitter and 5 % loss have lost the helix on
-        it)."""
+        under the perfect link and on the nominal model too when the run's cases leave them
+        out: the vehicle flies the perfect link first (gains that flew 1 ms of jitter and 5 %
+        loss have lost the helix on it), and its model is what it was built to (gains tuned
+        where the autopilot underestimates mass and inertia must still track on the truth)."""
         scenarios = tuple(load_scenario(name) for name in self.validate)
         problem = self.problem(base, loop, airframe, model)
-        conditions = problem.conditions
+        conditions, scales = problem.conditions, problem.model_scales
         if Impairment() not in conditions:
             conditions = (Impairment(),) + conditions
+        if (1.0, 1.0) not in scales:
+            scales = ((1.0, 1.0),) + scales
         return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
                                    objective=self.validate_objective or problem.objective,
-                                   conditions=conditions)
+                                   conditions=conditions, model_scales=scales)
 
     def start_gains(self) -> Gains | None:
         """The gains of ``start`` (None for ``bounds``)."""

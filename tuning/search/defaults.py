@@ -10,7 +10,7 @@ the vehicle as built" says why each one):
   the first 20 s from hover in the paper's gusty wind) under 0 and 10 ms one way with 1 ms
   jitter and 5 % loss each way, J the worst of those flights;
 - J the ``vehicle`` objective: eq. (56) over every loop plus the rotors' time at their speed
-  limits plus the worst axis's NRMSE (the reports' figure);
+  limits plus the NRMSE of x, y and z summed;
 - the ``vehicle`` bounds (``tuning.search.bounds``), the position loop's integral gain searched
   too and one set of position gains for x and y, and the vehicle's autopilot options
   (``VEHICLE_OPTIONS``);
@@ -44,7 +44,8 @@ _LOOPS = ("roll", "pitch", "yaw", "altitude", "position")
 ACTUATOR_DEFAULTS: dict[str, dict[str, object]] = {
     "esc": {
         "scenarios": tuple(f"{loop}={TRAJECTORY_STARTS}" for loop in _LOOPS),
-        "delays_s": (0.0, 0.01), "jitter_s": 0.001, "losses": (0.05,), "combine": "worst",
+        "delays_s": (0.01,), "jitter_s": 0.001, "losses": (0.05,), "combine": "worst",
+        "mass_scales": (0.7,), "inertia_scales": (0.7,),
         "objective": "vehicle", "bounds": "vehicle", "integral": True,
         "symmetric": True,
         "validate": ("helix-esc", "triangle-esc"), "validate_links": 3, "validate_top": 5,

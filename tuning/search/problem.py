@@ -49,7 +49,6 @@ from autopilot.control.registration import GAIN_MAX, GAIN_MIN, extra_field, tune
 from autopilot.model import VehicleModel, scaled_model
 from link.shaping import Impairment
 from plant.airframe import Airframe
-from tuning.analysis.metrics import tracking_metrics
 from tuning.analysis.objective import Weights, flight_objective
 from tuning.analysis.scoring import diverged
 from tuning.flights.log import FlightLog
@@ -289,7 +288,8 @@ class TuningProblem:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
         eq. (56), with ``objective`` ``total`` the sum of every loop's (position included),
         ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s`` plus
-        ``weights.tracking`` times the largest NRMSE of x, y, z (%), ``nrmse`` that NRMSE."""
+        ``weights.tracking`` times ``summed_nrmse_pct`` (%), ``nrmse`` the largest NRMSE of
+        x, y, z (``worst_nrmse_pct``)."""
         if self.objective == "nrmse":
             j = worst_nrmse_pct(log)
         else:
@@ -297,7 +297,7 @@ class TuningProblem:
             j = sum(flight_objective(log, self.weights, loops).values())
             if self.objective == "vehicle":
                 j = (j + self.weights.saturation * saturated_time_s(log, self.model)
-                     + self.weights.tracking * worst_nrmse_pct(log))
+                     + self.weights.tracking * summed_nrmse_pct(log))
         lost = diverged(log) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost
 
@@ -309,13 +309,38 @@ def _column(section: str, gain: str, loop: type) -> int:
     return G_EXTRA + SECTION_ORDER.index(section)
 
 
+def axis_nrmse_pct(log: FlightLog) -> np.ndarray:
+    """NRMSE (eq. 60, %) of x, y and z of each vehicle of ``log``, shape (N, 3): the figure
+    ``tracking_metrics`` gives (the same sums, so the same digits), for all vehicles at once.
+    An axis whose reference is constant has none (NaN); a vehicle whose state went non-finite
+    has inf on every axis."""
+    out = np.full((log.odometry.shape[1], 3), np.nan)
+    with np.errstate(invalid="ignore", over="ignore"):
+        for i in range(3):
+            xd = log.reference[:, i]
+            centred = xd - np.mean(xd)
+            denom = float(np.sqrt(np.sum(centred * centred)))
+            if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
+                continue  # as tracking_metrics: a constant reference leaves only rounding
+            err = xd[None, :] - np.ascontiguousarray(log.odometry[:, :, i].T)
+            out[:, i] = 100.0 * np.sqrt(np.sum(err * err, axis=1)) / denom
+        out[~np.isfinite(log.odometry[:, :, :3]).all(axis=(0, 2))] = np.inf
+    return out
+
+
 def worst_nrmse_pct(log: FlightLog) -> np.ndarray:
     """The largest NRMSE of x, y and z (eq. 60, %) of each vehicle of ``log``: 100 minus its
     worst axis's goodness of fit, the figure the reports judge a track by."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        return np.array([max(tracking_metrics(log.reference[:, i], log.odometry[:, v, i])
-                             .nrmse_pct for i in range(3))
-                         for v in range(log.odometry.shape[1])])
+    return np.fmax.reduce(axis_nrmse_pct(log), axis=1)  # NaN (no reference) ignored
+
+
+def summed_nrmse_pct(log: FlightLog) -> np.ndarray:
+    """The NRMSE of x, y and z (eq. 60, %) of each vehicle of ``log``, summed over the axes
+    that have one: the vehicle objective's tracking term. Unlike the worst axis alone it
+    answers to every loop's gains: while the altitude loop still flies its design point on a
+    model that underestimates the mass, z is the worst axis of every candidate, and a roll or
+    position stage judged by the worst axis alone would see no difference between them."""
+    return np.nansum(axis_nrmse_pct(log), axis=1)
 
 
 def saturated_time_s(log: FlightLog, model: VehicleModel) -> np.ndarray:

@@ -6,7 +6,7 @@ tuned on one link realization can fail on the next (docs/tuning.md). So, once a 
 trials are done, every distinct trial best flies the validation scenarios (e.g. the full
 ``helix-esc`` and ``triangle-esc``) under the run's link conditions on ``links`` link
 realizations, seeds ``seed + VALIDATION_SEED_OFFSET + k`` (never the tuning's ``seed`` nor
-the reports' seed 1), combined as the cases are.
+the reports' seed 1), combined as the cases are; the perfect link is flown once.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import dataclasses
 
 import numpy as np
 
+from link.shaping import Impairment
 from tuning.search.problem import TuningProblem
 
 VALIDATION_SEED_OFFSET = 1000
@@ -24,10 +25,16 @@ def validation_values(problem: TuningProblem, candidates: np.ndarray, links: int
                       executor, evaluator: str,
                       timeout_s: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(value, failed) per candidate of ``problem`` (the validation problem) over ``links``
-    link realizations, combined by the problem's ``combine`` (a failure anywhere fails)."""
+    link realizations, combined by the problem's ``combine`` (a failure anywhere fails). The
+    perfect link has one realization: the later ones fly the impaired conditions only."""
     j, lost = [], []
+    impaired = tuple(c for c in problem.conditions if c != Impairment())
     for k in range(links):
         link = dataclasses.replace(problem, link_seed=seed + VALIDATION_SEED_OFFSET + k)
+        if k > 0:
+            if not impaired:
+                break
+            link = dataclasses.replace(link, conditions=impaired)
         evaluation = executor.evaluate(link, candidates, evaluator, timeout_s)
         j.append(evaluation.objective)
         lost.append(evaluation.failed)
