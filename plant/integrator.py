@@ -16,7 +16,7 @@ import numpy as np
 from link.jit import kernel
 
 from plant.airframe import P_SPEED_MAX
-from plant.motors import esc_pwm, motor_decay, motor_speed_after
+from plant.motors import esc_pwm, motor_speed
 from plant.rigid_body import body_derivative
 
 
@@ -37,12 +37,11 @@ def physics_step(x: np.ndarray, command: np.ndarray, wind: np.ndarray, p: np.nda
             s_end[i] = s
             x[17 + i] = 0.0
     else:
-        decay_half, decay_end = motor_decay(p, 0.5 * dt), motor_decay(p, dt)
         for i in range(4):
             pwm, x[17 + i] = esc_pwm(command[i], x[13 + i], x[17 + i], p, dt)
             s0[i] = x[13 + i]
-            s_half[i] = motor_speed_after(x[13 + i], pwm, p, decay_half)
-            s_end[i] = motor_speed_after(x[13 + i], pwm, p, decay_end)
+            s_half[i] = motor_speed(x[13 + i], pwm, p, 0.5 * dt)
+            s_end[i] = motor_speed(x[13 + i], pwm, p, dt)
 
     body_derivative(x, s0, wind, p, k1)
     for j in range(13):

@@ -40,25 +40,11 @@ def esc_pwm(command: float, speed: float, integral: float, p: np.ndarray,
 
 
 @kernel
-def motor_decay(p: np.ndarray, h: float) -> float:
-    """exp(-a h): the part of a rotor speed's distance to its steady speed left after h seconds
-    of constant PWM (eq. 10's exponential, a the motor's pole in 1/s)."""
-    return math.exp(-p[P_MOTOR_POLE] * h)
-
-
-@kernel
-def motor_speed_after(speed0: float, pwm: float, p: np.ndarray, decay: float) -> float:
-    """Exact rotor speed (rad/s) from speed0 under constant PWM, ``decay`` = ``motor_decay``
-    of the time elapsed (eq. 10). The physics step takes the decays once per step: the four
-    rotors share them, and an exponential costs more than the rest of the step's motor."""
-    steady = p[P_MOTOR_GAIN] * pwm / p[P_MOTOR_POLE]
-    return steady + (speed0 - steady) * decay
-
-
-@kernel
 def motor_speed(speed0: float, pwm: float, p: np.ndarray, h: float) -> float:
     """Exact rotor speed (rad/s) after h seconds of constant PWM from speed0 (eq. 10)."""
-    return motor_speed_after(speed0, pwm, p, motor_decay(p, h))
+    pole = p[P_MOTOR_POLE]
+    steady = p[P_MOTOR_GAIN] * pwm / pole
+    return steady + (speed0 - steady) * math.exp(-pole * h)
 
 
 def trim_integral(speed_rad_s: float, airframe: Airframe) -> float:
