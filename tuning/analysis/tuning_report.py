@@ -18,6 +18,8 @@ from tuning.analysis.paper_tables import READ_GAIN_TABLES, TUNING_TABLES
 AXIS_OF_LOOP = {"roll": ("roll",), "pitch": ("pitch",), "yaw": ("yaw",), "altitude": ("z",),
                 "position": ("x", "y")}
 PAPER_ALGO = {"ga": "ga", "mpso": "pso"}
+#: Where the vehicle study's section of docs/tuning-study.md starts (it runs to the end).
+VEHICLE_HEADING = "## The vehicle study: the ST-450 as built"
 
 
 def picked_trial(trials: list[dict]) -> dict:
@@ -192,3 +194,21 @@ def report_tuning(run_dir: str | Path) -> str:
                        + "   paper " + ", ".join(f"{v:7.2f}" for v in paper[section]))
     out.append(f"\nBest gains file: {summary['best_gains_file']}")
     return "\n".join(out)
+
+
+def replace_section(path: str | Path, heading: str, lines: list[str]) -> Path:
+    """Write ``lines`` as the section of ``path`` that starts at the line ``heading`` and runs
+    to the next heading of its level (or the end), keeping the rest of the file; append it
+    when the file has none. Two studies write one document this way (docs/tuning-study.md:
+    the paper's, ``bench/tuning_study.py``, and the vehicle's, ``bench/vehicle_study.py``)."""
+    path = Path(path)
+    old = path.read_text().splitlines() if path.exists() else []
+    level = heading.split(" ")[0] + " "
+    if heading in old:
+        start = old.index(heading)
+        end = next((i for i in range(start + 1, len(old)) if old[i].startswith(level)), len(old))
+    else:
+        start = end = len(old)
+    new = old[:start] + list(lines) + old[end:]
+    path.write_text("\n".join(new).rstrip("\n") + "\n")
+    return path
