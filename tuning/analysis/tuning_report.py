@@ -209,6 +209,8 @@ def replace_section(path: str | Path, heading: str, lines: list[str]) -> Path:
         end = next((i for i in range(start + 1, len(old)) if old[i].startswith(level)), len(old))
     else:
         start = end = len(old)
+        if old and old[-1].strip():
+            lines = [""] + list(lines)
     new = old[:start] + list(lines) + old[end:]
     path.write_text("\n".join(new).rstrip("\n") + "\n")
     return path
