@@ -298,3 +298,11 @@ def test_a_run_dir_is_never_overwritten(tmp_path):
     with pytest.raises(ConfigError, match="already holds a tuning run; continue it with"):
         TuningRun.create(tmp_path / "r", config)
     assert yaml.safe_load((tmp_path / "r" / "run.json").read_text())["loop"] == "roll"
+
+
+def test_dask_workers_keep_freed_memory_where_the_c_library_allows():
+    """The worker plugin's allocator setting (``keep_freed_memory``) takes on glibc."""
+    import platform
+
+    from tuning.search.dask_plugin import keep_freed_memory
+    assert keep_freed_memory() == (platform.libc_ver()[0] == "glibc")

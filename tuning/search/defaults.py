@@ -7,8 +7,10 @@ With ``--actuator esc`` they are what the vehicle as built needs (docs/tuning.md
 the vehicle as built" says why each one):
 
 - every loop tuned on the two trajectory starts (``helix-start-esc``, ``triangle-start-esc``:
-  the first 20 s from hover in the paper's gusty wind) under 0 and 10 ms one way with 1 ms
-  jitter and 5 % loss each way, J the worst of those flights;
+  the first 20 s from hover in the paper's gusty wind) under 10 ms one way with 1 ms jitter
+  and 5 % loss each way, by an autopilot whose model underestimates the mass and the inertias
+  by 30 % (the corner of model error where every model-based law gives least), J the worst of
+  those flights;
 - J the ``vehicle`` objective: eq. (56) over every loop plus the rotors' time at their speed
   limits plus the NRMSE of x, y and z summed;
 - the ``vehicle`` bounds (``tuning.search.bounds``), the position loop's integral gain searched
@@ -16,8 +18,8 @@ the vehicle as built" says why each one):
   (``VEHICLE_OPTIONS``);
 - the stages roll (with pitch), yaw, position, then altitude;
 - each trial's five best candidates flown on the full ``helix-esc`` and ``triangle-esc`` over
-  three link realizations and on the perfect link, the stage's gains the best of them by
-  the reports' figure (the worst axis's NRMSE);
+  three link realizations and on the perfect link, on the nominal model and the model corner,
+  the stage's gains the best of them by the reports' figure (the worst axis's NRMSE);
 - a budget (300 evaluations per stage) and a population (30) with which a single trial of
   every controller and algorithm found gains that fly both tracks (docs/tuning.md).
 

@@ -49,8 +49,8 @@ from autopilot.control.registration import GAIN_MAX, GAIN_MIN, extra_field, tune
 from autopilot.model import VehicleModel, scaled_model
 from link.shaping import Impairment
 from plant.airframe import Airframe
-from tuning.analysis.objective import Weights, flight_objective
-from tuning.analysis.scoring import diverged
+from tuning.analysis.objective import Weights
+from tuning.search.batch_cost import C_DIVERGED, C_SATURATED, COLUMN, flight_terms
 from tuning.flights.log import FlightLog
 from tuning.flights.setup import FlightSetup, Sensing
 from tuning.scenarios import Scenario, load_scenario
@@ -286,19 +286,25 @@ class TuningProblem:
 
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
-        eq. (56), with ``objective`` ``total`` the sum of every loop's (position included),
+        eq. (56) (``flight_objective``), with ``objective`` ``total`` the sum of every loop's
+        (position included),
         ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s`` plus
         ``weights.tracking`` times ``summed_nrmse_pct`` (%), ``nrmse`` the largest NRMSE of
-        x, y, z (``worst_nrmse_pct``)."""
+        x, y, z (``worst_nrmse_pct``); diverged as ``scoring.diverged``. Eq. (56), the time at
+        the limits and the divergence come from one compiled pass
+        (``tuning.search.batch_cost``)."""
+        floor = self.model.rotor_speed_min_rad_s / self.model.rotor_speed_max_rad_s
+        terms = flight_terms(log, self.weights, floor)  # what the numpy functions named give
         if self.objective == "nrmse":
             j = worst_nrmse_pct(log)
         else:
-            loops = (self.loop,) if self.objective == "loop" else LOOPS
-            j = sum(flight_objective(log, self.weights, loops).values())
+            j = 0
+            for loop in (self.loop,) if self.objective == "loop" else LOOPS:
+                j = j + terms[:, COLUMN[loop]]  # in the order the loops' terms were summed
             if self.objective == "vehicle":
-                j = (j + self.weights.saturation * saturated_time_s(log, self.model)
+                j = (j + self.weights.saturation * terms[:, C_SATURATED]
                      + self.weights.tracking * summed_nrmse_pct(log))
-        lost = diverged(log) | ~np.isfinite(j)
+        lost = (terms[:, C_DIVERGED] > 0) | ~np.isfinite(j)
         return np.where(lost, DIVERGED_PENALTY, np.minimum(j, DIVERGED_PENALTY)), lost
 
 
