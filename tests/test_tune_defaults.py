@@ -154,6 +154,17 @@ def test_validation_offers_each_trials_best_distinct_candidates():
     assert dataclasses.replace(plain(), validate_top=2).validate_top == 2
 
 
+def test_a_validation_cap_keeps_every_trials_best_then_takes_the_next_best_in_turn():
+    from tuning.search.tuner import validated
+    offered = [[(1.0,), (2.0,), (3.0,)], [(4.0,), (2.0,), (5.0,)], [(6.0,), (7.0,)]]
+    assert validated(offered, 0) == offered
+    # three bests, then the first trial's second best; the second trial's is the same one
+    assert validated(offered, 4) == [[(1.0,), (2.0,)], [(4.0,), (2.0,)], [(6.0,)]]
+    assert validated(offered, 1) == [[(1.0,)], [(4.0,)], [(6.0,)]]  # never a trial without
+    assert validated([[(1.0,), (2.0,), (3.0,)]], 2) == [[(1.0,), (2.0,)]]
+    assert plain().validate_max == 20 and plain("--validate-max 3").validate_max == 3
+
+
 def test_the_archive_keeps_each_candidate_once():
     from tuning.search.tuner import _distinct_best
     archive = [[0.5, [1.0, 2.0]], [0.5, [1.0, 2.0]], [0.7, [2.0, 2.0]], [0.4, [3.0, 1.0]],

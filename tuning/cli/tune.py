@@ -121,6 +121,9 @@ def add_parser(sub) -> None:
     tune.add_argument("--validate-top", type=int, metavar="K",
                       help="validate each trial's K best distinct candidates and give the best "
                            "of them (default 1: the trial's best)")
+    tune.add_argument("--validate-max", type=int, metavar="M",
+                      help="validate at most M candidates per stage: every trial's best, then "
+                           "the trials' next best in turn (default 0: no limit)")
     tune.add_argument("--validate-objective", choices=OBJECTIVES,
                       help="judge the validation flights by this objective (default: "
                            "--objective's; nrmse: the worst of x, y, z, 100 - goodness)")
@@ -150,6 +153,7 @@ def _config(args: argparse.Namespace) -> TuneConfig:
              "symmetric": args.symmetric, "objective": args.objective,
              "validate": args.validate.split(",") if args.validate else None,
              "validate_links": args.validate_links, "validate_top": args.validate_top,
+             "validate_max": args.validate_max,
              "validate_objective": args.validate_objective}
     try:
         for flag, name in (("delays", "delays_s"), ("jitter", "jitter_s")):

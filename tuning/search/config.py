@@ -65,6 +65,8 @@ class TuneConfig:
     stage's trial is picked, flown on ``validate_links`` link realizations
     (``tuning.search.validation``): the lowest value (ties: tuning J) gives the stage's gains.
     ``validate_top``: how many of each trial's best candidates (distinct) fly the validation;
+    ``validate_max``: at most this many per stage, 0 for no limit (every trial's best always,
+    then the trials' next best in turn: ``tuning.search.tuner.validated``);
     the trial gives the best of them, and the stage keeps the gains it came in with if they
     validate better than every trial. ``validate_objective``: what they are judged by
     (default: the tuning ``objective``; ``nrmse``: the worst axis's NRMSE of x, y, z, the
@@ -102,6 +104,7 @@ class TuneConfig:
     validate: tuple[str, ...] = ()
     validate_links: int = field(default=1, metadata=limits(ge=1))
     validate_top: int = field(default=1, metadata=limits(ge=1))
+    validate_max: int = field(default=0, metadata=limits(ge=0))
     validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
     sensors: str = "ideal"
     sensor_seed: int = field(default=0, metadata=limits(ge=0))
@@ -195,6 +198,7 @@ class TuneConfig:
                  "objective": self.objective, "validate": ",".join(self.validate),
                  "validate-links": str(self.validate_links),
                  "validate-top": str(self.validate_top),
+                 "validate-max": str(self.validate_max),
                  "validate-objective": str(self.validate_objective), "sensors": self.sensors,
                  "sensor-seed": str(self.sensor_seed), "estimator": self.estimator,
                  "ekf": self.ekf}
@@ -203,7 +207,8 @@ class TuneConfig:
                  "max-generations": "max_generations", "delays": "delays_s", "jitter": "jitter_s",
                  "loss": "losses", "search-span": "search_span", "mass": "mass_scales",
                  "inertia": "inertia_scales", "validate-links": "validate_links",
-                 "validate-top": "validate_top", "validate-objective": "validate_objective",
+                 "validate-top": "validate_top", "validate-max": "validate_max",
+                 "validate-objective": "validate_objective",
                  "sensor-seed": "sensor_seed"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]

@@ -88,6 +88,22 @@ def _offered(trial: dict, top: int) -> list[tuple[float, ...]]:
     return [tuple(x) for _, x in _distinct_best(first + trial["archive"], top)]
 
 
+def validated(offered: list[list[tuple[float, ...]]], most: int) -> list[list[tuple[float, ...]]]:
+    """Of each trial's offered candidates (best first), those the validation flies: every
+    trial's best, then the trials' second best in trial order, and so on, while fewer than
+    ``most`` distinct candidates are taken (0: all). A trial's value is its best among
+    them, so a cap never leaves a trial without one, and with one trial it takes the first
+    ``most``."""
+    taken: set[tuple[float, ...]] = {xs[0] for xs in offered}
+    out = [[xs[0]] for xs in offered]
+    for rank in range(1, max((len(xs) for xs in offered), default=0)):
+        for xs, kept in zip(offered, out):
+            if rank < len(xs) and (not most or len(taken) < most or xs[rank] in taken):
+                kept.append(xs[rank])
+                taken.add(xs[rank])
+    return out
+
+
 class TuningRun:
     """A tuning study in ``run_dir``; ``run(executor)`` runs (or finishes) it."""
 
@@ -192,7 +208,7 @@ class TuningRun:
 
     def _validate(self, stage: int, executor) -> None:
         """Validate the ``validate_top`` best candidates of each trial of ``stage`` (each
-        distinct one once); a trial's value is its best candidate's, whose gains it then gives
+        distinct one once; ``validate_max`` of them at most, ``validated``); a trial's value is its best candidate's, whose gains it then gives
         (``picked_x``). The gains the loop came in with fly too: when they validate better
         than every trial, the stage keeps them (``kept``), so that a stage never makes the
         full tracks worse. Checkpointed in the trials and the state."""
@@ -202,7 +218,8 @@ class TuningRun:
         config = self.config
         problem = config.validation_problem(self.stage_problem(stage).base, config.stages[stage],
                                             self.airframe, self.model)
-        offered = [_offered(t, config.validate_top) for t in trials]
+        offered = validated([_offered(t, config.validate_top) for t in trials],
+                            config.validate_max)
         incoming = tuple(problem.base_candidate().tolist())  # what the loop flew before
         distinct = sorted({x for xs in offered for x in xs} | {incoming})
         t0 = time.perf_counter()
