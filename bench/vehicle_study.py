@@ -63,27 +63,28 @@ def study_config(controller: str, algo: str, trials: int, seed: int,
     return _config(_parser().parse_args(argv))
 
 
-def throughput(executor, chunks: int) -> float:
+def throughput(executor, chunks: int, repeats: int = 3) -> float:
     """Batch evaluations per second of roll populations of ``chunks`` x 50 candidates drawn in
     the study's bounds (each flies every case of the study), in tasks of 50: one worker flies
     them one after the other, ``chunks`` workers at once, so the ratio measures the workers,
-    not a change of batch size."""
+    not a change of batch size. The best of ``repeats`` measurements: a worker still
+    compiling or loading its kernels (a pool starts its workers as tasks come) is not what is
+    measured."""
     config = study_config("pd", "ga", 1, 0)
     run = TuningRun(Path(os.devnull), config, {"completed": [], "current": None, "history": []})
     problem = run.stage_problem(0)
     rng = np.random.default_rng(0)
     lower, upper = problem.bounds
-
-    def draw(n: int) -> np.ndarray:
-        return rng.uniform(lower, upper, (n, problem.n_vars))
-    executor.evaluate(problem, draw(2 * executor.workers), "batch")  # warm every worker
-    t0, done = time.perf_counter(), 0
-    for _ in range(2):
-        population = draw(50 * chunks)
-        for part in np.split(population, chunks) if executor.workers == 1 else [population]:
-            executor.evaluate(problem, part, "batch")
-        done += population.shape[0]
-    return done / (time.perf_counter() - t0)
+    populations = [rng.uniform(lower, upper, (50 * chunks, problem.n_vars)) for _ in range(2)]
+    executor.evaluate(problem, populations[0][:2 * executor.workers], "batch")  # warm up
+    best = 0.0
+    for _ in range(repeats):  # the same candidates every time, for one worker and for all
+        t0 = time.perf_counter()
+        for population in populations:
+            for part in np.split(population, chunks) if executor.workers == 1 else [population]:
+                executor.evaluate(problem, part, "batch")
+        best = max(best, 100 * chunks / (time.perf_counter() - t0))
+    return best
 
 
 def preset_figures(name: str, gains: Gains) -> list[float]:

@@ -104,14 +104,14 @@ def test_model_cases_scale_the_believed_model_every_combination():
         plain("--inertia 1,1")
 
 
-def test_validation_flies_the_nominal_model_and_the_perfect_link_beside_the_run_cases():
+def test_validation_flies_the_nominal_model_and_the_perfect_link_too():
     config = plain()  # the defaults: the model corner only, one impaired link
     model = load_model()
     base = config.base_gains(model)
     tuning = config.problem(base, "roll", load_airframe(), model)
     assert tuning.model_scales == ((0.7, 0.7),) and Impairment() not in tuning.conditions
     problem = config.validation_problem(base, "roll", load_airframe(), model)
-    assert problem.model_scales == ((1.0, 1.0), (0.7, 0.7))
+    assert problem.model_scales == ((1.0, 1.0),)
     assert problem.conditions == (Impairment(),) + tuning.conditions
     assert [s.name for s in problem.scenarios] == ["helix-esc", "triangle-esc"]
 

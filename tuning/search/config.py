@@ -251,20 +251,19 @@ class TuneConfig:
     def validation_problem(self, base: Gains, loop: str, airframe: Airframe,
                            model: VehicleModel) -> TuningProblem:
         """``problem`` with the ``validate`` scenarios in place of the tuning scenarios, flown
-        under the perfect link and on the nominal model too when the run's cases leave them
-        out: the vehicle flies the perfect link first (gains that flew 1 ms of jitter and 5 %
-        loss have lost the helix on it), and its model is what it was built to (gains tuned
-        where the autopilot underestimates mass and inertia must still track on the truth)."""
+        on the nominal model, under the perfect link too when the run's conditions impair it.
+        The vehicle flies the perfect link first (gains that flew 1 ms of jitter and 5 % loss
+        have lost the helix on it) and its model is what it was built to: the model cases
+        make the tuning robust, the validation picks what tracks best on the truth (judged on
+        the model corner too, the picks traded a point of the triangle's y for it)."""
         scenarios = tuple(load_scenario(name) for name in self.validate)
         problem = self.problem(base, loop, airframe, model)
-        conditions, scales = problem.conditions, problem.model_scales
+        conditions = problem.conditions
         if Impairment() not in conditions:
             conditions = (Impairment(),) + conditions
-        if (1.0, 1.0) not in scales:
-            scales = ((1.0, 1.0),) + scales
         return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
                                    objective=self.validate_objective or problem.objective,
-                                   conditions=conditions, model_scales=scales)
+                                   conditions=conditions, model_scales=((1.0, 1.0),))
 
     def start_gains(self) -> Gains | None:
         """The gains of ``start`` (None for ``bounds``)."""

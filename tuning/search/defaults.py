@@ -18,8 +18,7 @@ the vehicle as built" says why each one):
   (``VEHICLE_OPTIONS``);
 - the stages roll (with pitch), yaw, position, then altitude;
 - each trial's five best candidates flown on the full ``helix-esc`` and ``triangle-esc`` over
-  three link realizations and on the perfect link, on the nominal model and the model corner,
-  the stage's gains the best of them by the reports' figure (the worst axis's NRMSE); at
+  three link realizations and on the perfect link, on the nominal model, the stage's gains the best of them by the reports' figure (the worst axis's NRMSE); at
   most 20 candidates per stage (with ten trials, each one's two best);
 - a budget (300 evaluations per stage) and a population (30) with which a single trial of
   every controller and algorithm found gains that fly both tracks (docs/tuning.md).
