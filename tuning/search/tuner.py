@@ -208,8 +208,8 @@ class TuningRun:
 
     def _validate(self, stage: int, executor) -> None:
         """Validate the ``validate_top`` best candidates of each trial of ``stage`` (each
-        distinct one once; ``validate_max`` of them at most, ``validated``); a trial's value is its best candidate's, whose gains it then gives
-        (``picked_x``). The gains the loop came in with fly too: when they validate better
+        distinct one once; ``validate_max`` of them at most, ``validated``); a trial's value
+        is its best candidate's, whose gains it then gives (``picked_x``). The gains the loop came in with fly too: when they validate better
         than every trial, the stage keeps them (``kept``), so that a stage never makes the
         full tracks worse. Checkpointed in the trials and the state."""
         trials = self.trials_of(stage)
