@@ -298,6 +298,19 @@ class TrackingMetrics:
     goodness_pct: float
 
 
+def nrmse_denominator(xd: np.ndarray) -> float | None:
+    """||x_d - mean(x_d)|| of eq. (60), or None for a constant reference (to rounding)."""
+    # numpy's pairwise sum, not BLAS's dot (np.linalg.norm): the dot's rounding depends on the
+    # array's alignment in memory, so one vehicle's figure could differ in its last digit
+    # between two batches, and a tuner's pick between two runs of the same seed
+    centred = xd - np.mean(xd)
+    denom = float(np.sqrt(np.sum(centred * centred)))
+    # a constant reference leaves only rounding in the denominator
+    if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
+        return None
+    return denom
+
+
 def tracking_metrics(reference: ArrayLike, measured: ArrayLike) -> TrackingMetrics:
     """MSE, NRMSE and goodness of fit of a tracked trajectory.
 
@@ -332,13 +345,8 @@ def tracking_metrics(reference: ArrayLike, measured: ArrayLike) -> TrackingMetri
 
     err = xd - x
     mse = float(np.mean(err * err))
-    # numpy's pairwise sum, not BLAS's dot (np.linalg.norm): the dot's rounding depends on the
-    # array's alignment in memory, so one vehicle's figure could differ in its last digit
-    # between two batches, and a tuner's pick between two runs of the same seed
-    centred = xd - np.mean(xd)
-    denom = float(np.sqrt(np.sum(centred * centred)))
-    # a constant reference leaves only rounding in the denominator
-    if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
+    denom = nrmse_denominator(xd)
+    if denom is None:
         nrmse = float("nan")
     else:
         nrmse = 100.0 * float(np.sqrt(np.sum(err * err))) / denom

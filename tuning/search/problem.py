@@ -49,6 +49,7 @@ from autopilot.control.registration import GAIN_MAX, GAIN_MIN, extra_field, tune
 from autopilot.model import VehicleModel, scaled_model
 from link.shaping import Impairment
 from plant.airframe import Airframe
+from tuning.analysis.metrics import nrmse_denominator
 from tuning.analysis.objective import Weights
 from tuning.search.batch_cost import C_DIVERGED, C_SATURATED, COLUMN, flight_terms
 from tuning.flights.log import FlightLog
@@ -324,10 +325,9 @@ def axis_nrmse_pct(log: FlightLog) -> np.ndarray:
     with np.errstate(invalid="ignore", over="ignore"):
         for i in range(3):
             xd = log.reference[:, i]
-            centred = xd - np.mean(xd)
-            denom = float(np.sqrt(np.sum(centred * centred)))
-            if denom <= 1e-12 * max(1.0, float(np.abs(xd).max())) * np.sqrt(xd.size):
-                continue  # as tracking_metrics: a constant reference leaves only rounding
+            denom = nrmse_denominator(xd)
+            if denom is None:
+                continue
             err = xd[None, :] - np.ascontiguousarray(log.odometry[:, :, i].T)
             out[:, i] = 100.0 * np.sqrt(np.sum(err * err, axis=1)) / denom
         out[~np.isfinite(log.odometry[:, :, :3]).all(axis=(0, 2))] = np.inf
