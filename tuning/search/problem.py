@@ -288,10 +288,10 @@ class TuningProblem:
     def cost(self, log: FlightLog) -> tuple[np.ndarray, np.ndarray]:
         """(J, diverged) of every vehicle of ``log``, both of shape (N,): the loop's term of
         eq. (56) (``flight_objective``), with ``objective`` ``total`` the sum of every loop's
-        (position included),
-        ``vehicle`` that plus ``weights.saturation`` times ``saturated_time_s`` plus
-        ``weights.tracking`` times ``summed_nrmse_pct`` (%), ``nrmse`` the largest NRMSE of
-        x, y, z (``worst_nrmse_pct``); diverged as ``scoring.diverged``. Eq. (56), the time at
+        (position included), ``vehicle`` that plus ``weights.saturation`` times
+        ``saturated_time_s`` plus ``weights.tracking`` times ``summed_nrmse_pct`` (%),
+        ``nrmse`` the largest NRMSE of x, y, z (``worst_nrmse_pct``); diverged as
+        ``scoring.diverged``. Eq. (56), the time at
         the limits and the divergence come from one compiled pass
         (``tuning.search.batch_cost``)."""
         floor = self.model.rotor_speed_min_rad_s / self.model.rotor_speed_max_rad_s
