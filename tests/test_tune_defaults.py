@@ -21,7 +21,8 @@ from tuning.search.config import TuneConfig
 from tuning.search.defaults import actuator_defaults
 from tuning.search.evaluators import Evaluation
 from tuning.search.tuner import TuningRun
-from tuning.search.validation import validation_values
+from tuning.search.problem import DIVERGED_PENALTY
+from tuning.search.validation import FLOOR_PENALTY, floored, validation_values
 
 PLAIN = "tune --controller smc --loop all --algo mpso --actuator esc --evaluator batch --trials 1 --seed 5"
 
@@ -145,6 +146,47 @@ def test_validation_flies_the_perfect_link_once_and_each_impaired_link_on_every_
     assert recorder.asked == [(1005, (Impairment(),))]  # nothing to fly again
 
 
+def test_the_floor_flies_the_first_validation_track_on_every_cell_of_the_model_grid():
+    model = load_model()
+    config = plain()
+    validation = config.validation_problem(config.base_gains(model), "roll", load_airframe(),
+                                           model)
+    floor = config.floor_problem(validation)
+    assert [s.name for s in floor.scenarios] == ["helix-esc"]
+    assert floor.conditions == (Impairment(),) and floor.combine == "worst"
+    assert floor.objective == "nrmse" and floor.n_cases == 9
+    assert floor.model_scales[0] == (0.7, 0.7) and floor.model_scales[-1] == (1.3, 1.3)
+    assert floor.base == validation.base and floor.box == validation.box
+    narrow = plain("--validate-mass 1.3 --validate-inertia 0.7,1 --validate-floor 90")
+    assert narrow.floor_problem(validation).model_scales == ((1.3, 0.7), (1.3, 1.0))
+    assert narrow.validate_floor_pct == 90.0
+    assert narrow.command().endswith("--validate-floor 90 --validate-mass 1.3 "
+                                     "--validate-inertia 0.7,1")
+    with pytest.raises(ConfigError, match="--validate-mass: 0 is out of range"):
+        plain("--validate-mass 0,1")
+    with pytest.raises(ConfigError, match="validate_floor_pct"):
+        plain("--validate-floor 100")
+
+
+@pytest.mark.parametrize("value, failed, worst_cell, expected", [
+    (2.0, False, 4.9, 2.0),                             # keeps the floor: its own value
+    (1.0, False, 5.1, FLOOR_PENALTY + 5.1),             # below it: ranked by the violation
+    (1.0, False, np.nan, 2 * FLOOR_PENALTY),            # a cell without a figure: the worst
+    (1.0, False, DIVERGED_PENALTY, 2 * FLOOR_PENALTY),  # a cell diverged
+    (DIVERGED_PENALTY, True, 1.0, DIVERGED_PENALTY),    # the nominal flights diverged
+])
+def test_floored_is_debs_rule(value, failed, worst_cell, expected):
+    [got] = floored(np.array([value]), np.array([failed]), np.array([worst_cell]), 95.0)
+    assert got == pytest.approx(expected, rel=1e-15)
+
+
+def test_floored_ranks_every_candidate_that_keeps_the_floor_first():
+    value = np.array([1.0, 3.0, 2.0, 0.5])
+    worst_cell = np.array([6.0, 4.0, 5.0, 30.0])
+    order = np.argsort(floored(value, np.zeros(4, bool), worst_cell, 95.0))
+    assert order.tolist() == [2, 1, 0, 3]  # kept by value, then the violations in order
+
+
 def test_validation_offers_each_trials_best_distinct_candidates():
     from tuning.search.tuner import _offered
     trial = {"best_x": [1.0, 2.0], "archive": [[0.1, [1.0, 2.0]], [0.2, [1.0, 2.5]],
@@ -206,3 +248,39 @@ def test_a_stage_keeps_its_incoming_gains_when_no_trial_validates_better(tmp_pat
     else:
         assert "kept" not in run.state
         np.testing.assert_allclose(run.stage_x(0), tried[1])
+
+
+class _Floored(_Scored):
+    """``_Scored``, but on the floor's model grid every candidate far from ``robust`` loses
+    the vehicle (20 % NRMSE)."""
+
+    def __init__(self, best, robust):
+        super().__init__(best)
+        self.robust = np.asarray(robust, dtype=float)
+        self.grids = 0
+
+    def evaluate(self, problem, candidates, evaluator, timeout_s=None):
+        evaluation = super().evaluate(problem, candidates, evaluator, timeout_s)
+        if len(problem.model_scales) == 1:
+            return evaluation
+        self.grids += 1
+        near = np.linalg.norm(np.atleast_2d(candidates) - self.robust, axis=1) < 1e-9
+        return dataclasses.replace(evaluation, objective=np.where(near, 4.0, 20.0))
+
+
+def test_the_stage_gives_the_best_candidate_that_keeps_the_floor(tmp_path):
+    config = plain("--trials 2 --loop yaw")
+    run = TuningRun(tmp_path, config, {"completed": [], "current": None, "history": []})
+    problem = run.stage_problem(0)
+    tried = [problem.base_candidate() * 1.5, problem.base_candidate() * 0.4]
+    run.state["completed"] = [
+        {"stage": 0, "loop": "yaw", "trial": k, "best_j": 1.0 + k, "best_x": x.tolist(),
+         "archive": [[1.0 + k, x.tolist()]], "names": problem.names} for k, x in enumerate(tried)]
+    executor = _Floored(best=tried[0], robust=tried[1])  # the nominal's best is not robust
+    run._validate(0, executor)
+    assert executor.grids == 1  # one batch of floor flights for every candidate
+    np.testing.assert_allclose(run.stage_x(0), tried[1])
+    first, second = run.trials_of(0)
+    assert first["validation_floor_goodness_pct"] == pytest.approx(80.0)
+    assert second["validation_floor_goodness_pct"] == pytest.approx(96.0)
+    assert first["validation_j"] > FLOOR_PENALTY > second["validation_j"]

@@ -127,6 +127,18 @@ def add_parser(sub) -> None:
     tune.add_argument("--validate-objective", choices=OBJECTIVES,
                       help="judge the validation flights by this objective (default: "
                            "--objective's; nrmse: the worst of x, y, z, 100 - goodness)")
+    tune.add_argument("--validate-floor", type=float, metavar="PCT",
+                      help="a goodness bound on model error: every validated candidate also "
+                           "flies the first --validate scenario on the perfect link by an "
+                           "autopilot believing each --validate-mass with each "
+                           "--validate-inertia, and one below PCT %% on any axis in any cell "
+                           "loses to all that keep it (default 0: none; 95 with --actuator esc)")
+    tune.add_argument("--validate-mass", metavar="LIST",
+                      help="believed-mass factors of the --validate-floor grid (default 1; "
+                           "0.7,1,1.3 with --actuator esc)")
+    tune.add_argument("--validate-inertia", metavar="LIST",
+                      help="believed-inertia factors of the --validate-floor grid (default 1; "
+                           "0.7,1,1.3 with --actuator esc)")
     tune.add_argument("--verify-top", type=int, default=0, metavar="K",
                       help="re-fly the K best candidates of each loop on SITL pairs")
     tune.add_argument("--out", metavar="RUN_DIR",
@@ -154,7 +166,8 @@ def _config(args: argparse.Namespace) -> TuneConfig:
              "validate": args.validate.split(",") if args.validate else None,
              "validate_links": args.validate_links, "validate_top": args.validate_top,
              "validate_max": args.validate_max,
-             "validate_objective": args.validate_objective}
+             "validate_objective": args.validate_objective,
+             "validate_floor_pct": args.validate_floor}
     try:
         for flag, name in (("delays", "delays_s"), ("jitter", "jitter_s")):
             text = getattr(args, flag)
@@ -162,10 +175,12 @@ def _config(args: argparse.Namespace) -> TuneConfig:
                 given[name] = parse_durations(text)
         if args.loss is not None:
             given["losses"] = parse_fractions(args.loss)
-        for flag, name in (("mass", "mass_scales"), ("inertia", "inertia_scales")):
+        for flag, name in (("mass", "mass_scales"), ("inertia", "inertia_scales"),
+                           ("validate_mass", "validate_mass_scales"),
+                           ("validate_inertia", "validate_inertia_scales")):
             text = getattr(args, flag)
             if text is not None:
-                given[name] = parse_factors(text, f"--{flag}")
+                given[name] = parse_factors(text, f"--{flag.replace('_', '-')}")
     except ValueError as exc:
         raise ConfigError(f"tune: {exc}") from None
     if "jitter_s" in given:

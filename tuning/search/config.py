@@ -70,7 +70,12 @@ class TuneConfig:
     the trial gives the best of them, and the stage keeps the gains it came in with if they
     validate better than every trial. ``validate_objective``: what they are judged by
     (default: the tuning ``objective``; ``nrmse``: the worst axis's NRMSE of x, y, z, the
-    reports' figure). ``sensors``,
+    reports' figure). ``validate_floor_pct``: a bound on the model grid (0: none): every
+    validated candidate also flies the first ``validate`` scenario on the perfect link by an
+    autopilot believing each combination of ``validate_mass_scales`` and
+    ``validate_inertia_scales``, and one whose worst axis's goodness falls below the bound
+    in any cell loses to every one that keeps it (``tuning.search.validation.floored``).
+    ``sensors``,
     ``sensor_seed``, ``estimator``, ``ekf``: what every flight of the run senses and flies on
     (``tuning.flights.setup.Sensing``; names or files, as ``--sensors`` ... ``--ekf``).
     """
@@ -106,6 +111,9 @@ class TuneConfig:
     validate_top: int = field(default=1, metadata=limits(ge=1))
     validate_max: int = field(default=0, metadata=limits(ge=0))
     validate_objective: str | None = field(default=None, metadata=limits(choices=OBJECTIVES))
+    validate_floor_pct: float = field(default=0.0, metadata=limits(ge=0, lt=100))
+    validate_mass_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
+    validate_inertia_scales: tuple[float, ...] = field(default=(1.0,), metadata=limits(gt=0))
     sensors: str = "ideal"
     sensor_seed: int = field(default=0, metadata=limits(ge=0))
     estimator: str = field(default="truth", metadata=limits(choices=ESTIMATORS))
@@ -120,7 +128,8 @@ class TuneConfig:
         self.scenario_overrides()  # a bad LOOP=FILE fails when the run is made, not later
         for name in self.validate:
             load_scenario(name)
-        for name in ("delays_s", "losses", "mass_scales", "inertia_scales"):
+        for name in ("delays_s", "losses", "mass_scales", "inertia_scales",
+                     "validate_mass_scales", "validate_inertia_scales"):
             if not getattr(self, name):
                 raise ValueError(f"{name} needs at least one value")
         if self.start != "bounds":
@@ -199,7 +208,11 @@ class TuneConfig:
                  "validate-links": str(self.validate_links),
                  "validate-top": str(self.validate_top),
                  "validate-max": str(self.validate_max),
-                 "validate-objective": str(self.validate_objective), "sensors": self.sensors,
+                 "validate-objective": str(self.validate_objective),
+                 "validate-floor": f"{self.validate_floor_pct:g}",
+                 "validate-mass": factors(self.validate_mass_scales),
+                 "validate-inertia": factors(self.validate_inertia_scales),
+                 "sensors": self.sensors,
                  "sensor-seed": str(self.sensor_seed), "estimator": self.estimator,
                  "ekf": self.ekf}
         names = {"effort-weight": "effort", "saturation-weight": "saturation",
@@ -209,6 +222,8 @@ class TuneConfig:
                  "inertia": "inertia_scales", "validate-links": "validate_links",
                  "validate-top": "validate_top", "validate-max": "validate_max",
                  "validate-objective": "validate_objective",
+                 "validate-floor": "validate_floor_pct", "validate-mass": "validate_mass_scales",
+                 "validate-inertia": "validate_inertia_scales",
                  "sensor-seed": "sensor_seed"}
         words = ["quadsitl", "tune", "--controller", self.controller, "--loop", self.loop,
                  "--algo", self.algo]
@@ -264,6 +279,16 @@ class TuneConfig:
         return dataclasses.replace(problem, scenario=scenarios[0], more_scenarios=scenarios[1:],
                                    objective=self.validate_objective or problem.objective,
                                    conditions=conditions, model_scales=((1.0, 1.0),))
+
+    def floor_problem(self, validation: TuningProblem) -> TuningProblem:
+        """The flights of the ``validate_floor_pct`` bound, from the ``validation`` problem:
+        its first scenario on the perfect link, once per cell of the validation's model grid
+        (each of ``validate_mass_scales`` with each of ``validate_inertia_scales``), J the
+        worst cell's largest NRMSE of x, y, z (100 - the worst axis's goodness, %)."""
+        return dataclasses.replace(
+            validation, more_scenarios=(), conditions=(Impairment(),), objective="nrmse",
+            combine="worst", model_scales=tuple((m, i) for m in self.validate_mass_scales
+                                                for i in self.validate_inertia_scales))
 
     def start_gains(self) -> Gains | None:
         """The gains of ``start`` (None for ``bounds``)."""

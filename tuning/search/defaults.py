@@ -19,7 +19,9 @@ the vehicle as built" says why each one):
 - the stages roll (with pitch), yaw, position, then altitude;
 - each trial's five best candidates flown on the full ``helix-esc`` and ``triangle-esc`` over
   three link realizations and on the perfect link, on the nominal model, the stage's gains the best of them by the reports' figure (the worst axis's NRMSE); at
-  most 20 candidates per stage (with ten trials, each one's two best);
+  most 20 candidates per stage (with ten trials, each one's two best); a candidate that
+  falls below 95 % goodness on an axis of ``helix-esc`` in a cell of the 3 x 3 grid of
+  believed mass and inertia (0.7, 1, 1.3 each) loses to every one that keeps it;
 - a budget (300 evaluations per stage) and a population (30) with which a single trial of
   every controller and algorithm found gains that fly both tracks (docs/tuning.md).
 
@@ -52,7 +54,8 @@ ACTUATOR_DEFAULTS: dict[str, dict[str, object]] = {
         "symmetric": True,
         "validate": ("helix-esc", "triangle-esc"), "validate_links": 3, "validate_top": 5,
         "validate_max": 20,
-        "validate_objective": "nrmse",
+        "validate_objective": "nrmse", "validate_floor_pct": 95.0,
+        "validate_mass_scales": (0.7, 1.0, 1.3), "validate_inertia_scales": (0.7, 1.0, 1.3),
         "budget": 300, "population": 30,
     },
 }

@@ -41,7 +41,7 @@ from tuning.analysis.tuning_report import picked_trial, picked_x
 from tuning.search.config import TuneConfig
 from tuning.search.evaluators import STATUSES, fly_best
 from tuning.search.problem import TuningProblem
-from tuning.search.validation import validation_values
+from tuning.search.validation import floored, validation_values
 
 STATE_VERSION = 1
 
@@ -209,7 +209,9 @@ class TuningRun:
     def _validate(self, stage: int, executor) -> None:
         """Validate the ``validate_top`` best candidates of each trial of ``stage`` (each
         distinct one once; ``validate_max`` of them at most, ``validated``); a trial's value
-        is its best candidate's, whose gains it then gives (``picked_x``). The gains the loop came in with fly too: when they validate better
+        is its best candidate's, whose gains it then gives (``picked_x``), ranked under the
+        ``validate_floor_pct`` bound when the run has one (``floored``). The gains the loop
+        came in with fly too: when they validate better
         than every trial, the stage keeps them (``kept``), so that a stage never makes the
         full tracks worse. Checkpointed in the trials and the state."""
         trials = self.trials_of(stage)
@@ -226,6 +228,11 @@ class TuningRun:
         combined, failed = validation_values(problem, np.array(distinct), config.validate_links,
                                              config.seed, executor, config.evaluator,
                                              config.timeout_s)
+        worst_cell = None
+        if config.validate_floor_pct:
+            worst_cell = executor.evaluate(config.floor_problem(problem), np.array(distinct),
+                                           config.evaluator, config.timeout_s).objective
+            combined = floored(combined, failed, worst_cell, config.validate_floor_pct)
         wall = (time.perf_counter() - t0) / len(trials)
         for t, xs in zip(trials, offered):
             i = min((distinct.index(x) for x in xs), key=lambda i: (combined[i], distinct[i]))
@@ -233,6 +240,8 @@ class TuningRun:
             t["validation_status"] = "ok" if not failed[i] else "failed"
             t["validation_wall_s"] = wall
             t["picked_x"] = list(distinct[i])
+            if worst_cell is not None:
+                t["validation_floor_goodness_pct"] = 100.0 - float(worst_cell[i])
         i = distinct.index(incoming)
         if combined[i] < min(t["validation_j"] for t in trials):
             self.state.setdefault("kept", {})[str(stage)] = {
