@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from link.config import limits, load
+from plant.power.pack import BatteryPack
 
 RPM_TO_RAD_S = math.pi / 30.0
 DEFAULT_AIRFRAME = Path(__file__).with_name("airframes") / "st450.yaml"
@@ -66,7 +67,8 @@ class Airframe:
     """Rigid-body, rotor and actuator parameters of one quadrotor, SI units.
 
     Rotor order as in the paper's eq. (6)-(8), read in FRD: 1 front (+x), 2 right (+y),
-    3 back (-x), 4 left (-y); rotors 1 and 3 react with +z (yaw) torque.
+    3 back (-x), 4 left (-y); rotors 1 and 3 react with +z (yaw) torque. ``battery``: the
+    pack it flies (``plant.power``), None when the file names none.
     """
 
     name: str
@@ -80,6 +82,7 @@ class Airframe:
     motor: Motor
     esc: Esc
     linear_drag_n_s_m: float = field(default=0.0, metadata=limits(ge=0))
+    battery: BatteryPack | None = None
 
     @property
     def hover_speed_rad_s(self) -> float:

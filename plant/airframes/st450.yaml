@@ -23,3 +23,29 @@ esc:
   # time constant 1 / (gain_rad_s * kp) = 20 ms for these values (gain_rad_s = 52.33).
   kp_pwm_s_per_rad: 0.9555
   ki_pwm_per_rad: 4.2195
+
+battery:
+  # The paper gives no pack. Chosen: a 3S1P 2200 mAh 30C LiPo (~190 g), the pack the F450 /
+  # ST-450 class most often flies (DJI's F450 takes 3S-4S; 2200 mAh keeps the take-off mass
+  # near the paper's 1.006 kg, which is taken to include it).
+  name: 3S1P 2200 mAh LiPo
+  cells: 3
+  capacity_ah: 2.2
+  mass_kg: 0.19
+  # Whole pack, leads and connector, under load: 10 mOhm per cell (a charger's DC reading of
+  # a new 25-30C pack of this size is 3-8 mOhm per cell; the pack's own wiring adds the rest).
+  internal_resistance_ohm: 0.03
+  # Open-circuit voltage of one cell against its charge: the usual LiPo chart (AMPOW, "LiPo
+  # voltage chart", blog.ampow.com/lipo-voltage-chart), 4.20 V full to 3.27 V empty (rested).
+  cell_ocv_soc: [0.0, 0.05, 0.10, 0.15, 0.20, 0.25, 0.30, 0.35, 0.40, 0.45, 0.50,
+                 0.55, 0.60, 0.65, 0.70, 0.75, 0.80, 0.85, 0.90, 0.95, 1.0]
+  cell_ocv_v: [3.27, 3.61, 3.69, 3.71, 3.73, 3.75, 3.77, 3.79, 3.80, 3.82, 3.84,
+               3.85, 3.87, 3.91, 3.95, 3.98, 4.02, 4.08, 4.11, 4.15, 4.20]
+  # Shaft over electrical power of a motor and its ESC (outrunner ~80 %, ESC ~90 %).
+  drive_efficiency: 0.72
+  avionics_power_w: 2.5              # flight controller, GPS, radio
+  # The paper does not say at what supply eq. (10) was identified: taken at the pack's
+  # nominal 3 x 3.7 V. Note: the paper's C_D puts the hover shaft power at 27 W (a figure of
+  # merit above 1 for 10-inch rotors), so this vehicle hovers about three times longer than a
+  # real F450 on the same pack; the drain is the model's, consistent with its yaw torque.
+  motor_identified_voltage_v: 11.1

@@ -1,0 +1,1 @@
+"""The vehicle's power: the LiPo pack (``pack``: its data) and its discharge (``battery``)."""
