@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from autopilot.control.gains import load_gains
 from autopilot.estimation.params import tuning_names
 from link.shaping import Impairment
@@ -51,7 +53,9 @@ def test_the_headline_row_is_the_flights_goodness_and_the_study_table_its_runs(
     assert len(stats) == 1
     assert stats[0] == (f"| {TUNED[0]} | roll | 1 | {stage['best_j']:.4g} | {stage['mean_j']:.4g} "
                         f"| 0 | {stage['mean_time_min']:.2f} | {stage['mean_evaluations']:.0f} "
-                        f"| 0 | {trial['validation_j']:.5g} |")
+                        f"| 0 | {trial['validation_j']:.5g}"
+                        + (f"; kept the incoming gains ({stage['kept']['validation_j']:.5g})"
+                           if stage.get("kept") else "") + " |")
     for png in ("vehicle-delay.png", "vehicle-helix-esc.png", "vehicle-triangle-esc.png"):
         assert (tmp_path / "plots" / png).stat().st_size > 10_000
 
@@ -96,3 +100,14 @@ def test_the_realistic_columns_fly_the_realistic_tuning_once_it_exists():
     assert dict(vr.ESTIMATION_RUNS) == {"sitl": "sitl", "realistic": vr.REALISTIC_EKF}
     assert vr.REALISTIC_EKF == ("realistic" if "realistic" in tuning_names() else "sitl")
     assert vr.SENSOR_SEED == 0
+
+
+@pytest.mark.parametrize("stage, cell", [
+    ({"validation_j": None}, "-"),
+    ({"validation_j": 1.23456, "validation_status": "ok"}, "1.2346"),
+    ({"validation_j": 1e9, "validation_status": "failed"}, "failed"),
+    ({"validation_j": 18.367, "validation_status": "ok", "kept": {"validation_j": 1.587}},
+     "18.367; kept the incoming gains (1.587)"),
+])
+def test_the_study_table_says_when_a_stage_kept_its_incoming_gains(stage, cell):
+    assert vr._validation(stage) == cell

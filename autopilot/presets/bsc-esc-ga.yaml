@@ -1,32 +1,36 @@
 # Tuned by quadsitl tune: bsc ga, loop all, 10 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller bsc --loop all --algo ga --budget 90 --evaluator batch --gains bench/vehicle-base/bsc.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Made by (rerunning it gives this file): quadsitl tune --controller bsc --loop all --algo ga --evaluator batch --actuator esc
 controller: bsc
 source: quadsitl tune ga all
 roll:
-  c1: 13.390468635154168
-  c2: 10.193
+  c1: 10.0
+  c2: 10.0
 pitch:
-  c1: 11.863133524377016
-  c2: 8.777407956746497
+  c1: 10.0
+  c2: 10.0
 yaw:
-  c1: 2.3010606602239116
-  c2: 17.584
+  c1: 5.0
+  c2: 5.0
 altitude:
-  c1: 4.345
-  c2: 9.604005781456516
+  c1: 8.07702919799082
+  c2: 8.347526490239334
 x:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 9.303051942029382
+  kd: 6.549848235496238
+  ki: 20.66998120207393
 y:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 9.303051942029382
+  kd: 6.549848235496238
+  ki: 20.66998120207393
 options:
   inner_rate_hz: 500.0
   outer_rate_hz: 100.0
   tilt_limit_deg: 35.0
   attitude_input: torque
+  input_factors: exact
+  smc_rate_term: derived
+  bsc_second_error: derived
+  law_angle_unit: rad
   saturation: airframe
   max_thrust_to_weight: 2.0
   mixer: airmode
@@ -36,3 +40,4 @@ options:
   vertical_accel_max_m_s2: 1.0
   horizontal_speed_max_m_s: 3.0
   horizontal_accel_max_m_s2: 1.0
+  acceleration_feedforward: 0.0

@@ -1,32 +1,36 @@
 # Tuned by quadsitl tune: bsc mpso, loop all, 10 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller bsc --loop all --algo mpso --budget 90 --evaluator batch --gains bench/vehicle-base/bsc.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Made by (rerunning it gives this file): quadsitl tune --controller bsc --loop all --algo mpso --evaluator batch --actuator esc
 controller: bsc
 source: quadsitl tune mpso all
 roll:
-  c1: 11.68619823620124
-  c2: 11.444559475757336
+  c1: 10.0
+  c2: 10.0
 pitch:
-  c1: 13.68171332468689
-  c2: 7.877783703209509
+  c1: 10.0
+  c2: 10.0
 yaw:
-  c1: 8.729273472060495
-  c2: 2.903264400320367
+  c1: 5.0
+  c2: 5.0
 altitude:
-  c1: 6.961259477015824
-  c2: 6.718627027020986
+  c1: 5.0
+  c2: 5.0
 x:
-  kp: 7.128910682614633
-  kd: 4.1065393622989985
-  ki: 10.0
+  kp: 9.845339977869457
+  kd: 6.7206269678999
+  ki: 26.76634140788701
 y:
-  kp: 16.005622483775557
-  kd: 5.364969000081747
-  ki: 10.0
+  kp: 9.845339977869457
+  kd: 6.7206269678999
+  ki: 26.76634140788701
 options:
   inner_rate_hz: 500.0
   outer_rate_hz: 100.0
   tilt_limit_deg: 35.0
   attitude_input: torque
+  input_factors: exact
+  smc_rate_term: derived
+  bsc_second_error: derived
+  law_angle_unit: rad
   saturation: airframe
   max_thrust_to_weight: 2.0
   mixer: airmode
@@ -36,3 +40,4 @@ options:
   vertical_accel_max_m_s2: 1.0
   horizontal_speed_max_m_s: 3.0
   horizontal_accel_max_m_s2: 1.0
+  acceleration_feedforward: 0.0

@@ -1,32 +1,36 @@
 # Tuned by quadsitl tune: pd mpso, loop all, 10 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller pd --loop all --algo mpso --budget 90 --evaluator batch --gains bench/vehicle-base/pd.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Made by (rerunning it gives this file): quadsitl tune --controller pd --loop all --algo mpso --evaluator batch --actuator esc
 controller: pd
 source: quadsitl tune mpso all
 roll:
-  kp: 1.5228498437680438
-  kd: 0.25124752772056747
+  kp: 1.50665871770825
+  kd: 0.2277979428285529
 pitch:
-  kp: 1.5
-  kd: 0.25
+  kp: 1.5593390924532937
+  kd: 0.2357629058645163
 yaw:
-  kp: 0.4440453994525001
-  kd: 0.17049907162231248
+  kp: 0.615
+  kd: 0.246
 altitude:
-  kp: 28.624449104223835
-  kd: 9.121489741933514
+  kp: 53.60135059009279
+  kd: 12.168597323988486
 x:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 10.34096639753324
+  kd: 4.2899949823339485
+  ki: 9.697285016434815
 y:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 10.34096639753324
+  kd: 4.2899949823339485
+  ki: 9.697285016434815
 options:
   inner_rate_hz: 500.0
   outer_rate_hz: 100.0
   tilt_limit_deg: 35.0
   attitude_input: torque
+  input_factors: exact
+  smc_rate_term: derived
+  bsc_second_error: derived
+  law_angle_unit: rad
   saturation: airframe
   max_thrust_to_weight: 2.0
   mixer: airmode
@@ -36,3 +40,4 @@ options:
   vertical_accel_max_m_s2: 1.0
   horizontal_speed_max_m_s: 3.0
   horizontal_accel_max_m_s2: 1.0
+  acceleration_feedforward: 0.0

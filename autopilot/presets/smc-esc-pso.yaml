@@ -1,36 +1,40 @@
 # Tuned by quadsitl tune: smc mpso, loop all, 10 trials, seed 0, evaluator batch
-# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo mpso --budget 90 --evaluator batch --gains bench/vehicle-base/smc.yaml --population 20 --delays 0ms,10ms --jitter 1ms --loss 5% --combine worst --search-span 4 --objective total --validate helix-esc,triangle-esc --validate-links 3 --validate-objective nrmse --scenario roll=helix-start-esc,triangle-start-esc --scenario pitch=helix-start-esc,triangle-start-esc --scenario yaw=helix-start-esc,triangle-start-esc --scenario altitude=helix-start-esc,triangle-start-esc --scenario position=helix-start-esc,triangle-start-esc --start-from-base
+# Made by (rerunning it gives this file): quadsitl tune --controller smc --loop all --algo mpso --evaluator batch --actuator esc
 controller: smc
 source: quadsitl tune mpso all
 roll:
-  k1: 11.742376369584335
-  k2: 22.99915199660682
+  k1: 10.0
+  k2: 20.0
   boundary: 2.0
 pitch:
-  k1: 12.729866125983186
-  k2: 17.550566054159322
+  k1: 10.0
+  k2: 20.0
   boundary: 2.0
 yaw:
-  k1: 3.3336064181285625
-  k2: 18.74222811497382
+  k1: 5.0
+  k2: 10.0
   boundary: 2.0
 altitude:
-  k1: 4.111850937615332
-  k2: 26.466410712167608
+  k1: 5.0
+  k2: 10.0
   boundary: 2.0
 x:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 9.821368478506628
+  kd: 6.559201043551707
+  ki: 24.001354730913278
 y:
-  kp: 10.0
-  kd: 5.0
-  ki: 10.0
+  kp: 9.821368478506628
+  kd: 6.559201043551707
+  ki: 24.001354730913278
 options:
   inner_rate_hz: 500.0
   outer_rate_hz: 100.0
   tilt_limit_deg: 35.0
   attitude_input: torque
+  input_factors: exact
+  smc_rate_term: derived
+  bsc_second_error: derived
+  law_angle_unit: rad
   saturation: airframe
   max_thrust_to_weight: 2.0
   mixer: airmode
@@ -40,3 +44,4 @@ options:
   vertical_accel_max_m_s2: 1.0
   horizontal_speed_max_m_s: 3.0
   horizontal_accel_max_m_s2: 1.0
+  acceleration_feedforward: 0.0

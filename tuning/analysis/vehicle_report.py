@@ -87,8 +87,11 @@ def _fmt(value: float | None, digits: int = 3) -> str:
 def _validation(stage: dict) -> str:
     if stage.get("validation_j") is None:
         return "-"
-    return stage["validation_status"] if stage["validation_status"] != "ok" else \
+    picked = stage["validation_status"] if stage["validation_status"] != "ok" else \
         f"{stage['validation_j']:.5g}"
+    if stage.get("kept"):  # no trial validated better than the gains the loop came in with
+        return f"{picked}; kept the incoming gains ({stage['kept']['validation_j']:.5g})"
+    return picked
 
 
 def _goodness(result: FlightScore) -> str:
@@ -243,7 +246,8 @@ def estimation_section(presets: Sequence[tuple[str, Gains]], airframe: Airframe,
 def study_table(study_dir: Path) -> str:
     """Per controller and algorithm and loop: best, mean and std J, time and evaluations, as
     the paper's Tables 6-9 give them, from the study's run directories; and the trial the
-    validation flights picked, with its J on them (the full tracks)."""
+    validation flights picked, with its J on them (the full tracks), and the J of the gains
+    the stage came in with when it kept those (no trial validated better)."""
     lines = ["| Run | Loop | Trials | Best J | Mean J | Std J | Time per trial (min) | "
              "Evaluations per trial | Picked trial | Its validation value |",
              "|---|---|---|---|---|---|---|---|---|---|"]
