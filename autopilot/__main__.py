@@ -219,6 +219,7 @@ def ground_station_vehicle(args, gains, model, plant, tap: TlogWriter | None = N
     params.apply_ekf = apply_ekf
     stations.host = process
     commander.failure_injector = process.inject_failure  # MAV_CMD_INJECT_FAILURE's end
+    params.simulator = process.simulator_parameter  # SIM_BAT_*: the plant's pack
     if process.estimator == "ekf":  # arming and the position failsafe read the filter
         commander.watch_estimator(process.estimator_status[0])
     # the kernels first: the link lines below tell a supervisor (quadsitl sitl) the vehicle is

@@ -176,7 +176,7 @@ class AutopilotProcess:
         self.stats = {"ticks": 0, "repeats": 0, "periods_s": deque(maxlen=STATS_TICKS),
                       "compute_s": deque(maxlen=STATS_TICKS),
                       "plant_lost": False, "invalid_odometry": 0, "invalid_sensor": 0,
-                      "invalid_gps": 0}
+                      "invalid_gps": 0, "invalid_battery": 0}
         self.invalid_reported = False
         self.warmed = False
         # per tick, in runs of rows
@@ -231,6 +231,24 @@ class AutopilotProcess:
                                ("u", self.controller.u[:1].copy()),
                                ("command", command[None].copy())):
                 self.log[key].append(value)
+
+    def simulator_parameter(self, name: str, value: float) -> None:
+        """Forward a parameter of the plant's (``SIM_BAT_DRAIN``...) to it as PARAM_SET."""
+        self.plant.send(self.plant.mav.param_set_encode(0, 0, name.encode(), value,
+                                                        mavlink.MAV_PARAM_TYPE_REAL32))
+
+    def _plant_messages(self, data: bytes, now: float) -> bool:
+        """Give the valid messages of a datagram that is not a sample (the pack's
+        BATTERY_STATUS) to the commander; True when there was one."""
+        heard = False
+        for msg in self.plant.parse(data):
+            code = problem(msg)
+            if code != VALID:
+                self._refuse(msg.get_type(), code)
+            elif msg.get_type() not in ("HIL_SENSOR", "HIL_GPS", "ODOMETRY", "HEARTBEAT"):
+                self.commander.handle(msg, now)
+                heard = True
+        return heard
 
     def inject_failure(self, slot: int, failure_type: int) -> None:
         """Make a sensor or motor fail from the next tick on (``autopilot.failures``; OK ends
@@ -299,7 +317,8 @@ class AutopilotProcess:
 
     def _refuse(self, kind: str, code: int) -> None:
         """Count a plant message with invalid values (a lost packet); say so the first time."""
-        key = {"ODOMETRY": "invalid_odometry", "HIL_SENSOR": "invalid_sensor"}.get(kind, "invalid_gps")
+        key = {"ODOMETRY": "invalid_odometry", "HIL_SENSOR": "invalid_sensor",
+               "BATTERY_STATUS": "invalid_battery"}.get(kind, "invalid_gps")
         self.stats[key] += 1
         if not self.invalid_reported:
             print(f"autopilot: dropping {kind} with invalid values ({PROBLEMS[code]}); they are "
@@ -383,6 +402,8 @@ class AutopilotProcess:
                         heard = True
                     elif is_heartbeat(data):  # a plant on a held clock: paused, not lost
                         heard = True
+                    else:
+                        heard |= self._plant_messages(data, now)
                     continue
                 fast = self.plant.hot.odometry(data)  # None too if its values are invalid
                 if self.ground_stations:  # the readings, for the ground stations alone

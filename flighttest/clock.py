@@ -39,6 +39,13 @@ class HeldClockClient:
         while data:
             data = data[os.write(self.grant_fd, data):]
 
+    def fault(self, **fault: float) -> None:
+        """Send a test's fault to the plant (``plant.held_clock``: ``battery_pct``), taken at
+        the tick it holds at."""
+        data = (json.dumps(fault) + "\n").encode()
+        while data:
+            data = data[os.write(self.grant_fd, data):]
+
     def wait_hold(self, wall_timeout_s: float, check_alive: Callable[[], None]) -> Hold:
         """The next hold; ``check_alive()`` runs every 0.25 s of waiting (it raises when the
         vehicle died); ``ClockTimeout`` after ``wall_timeout_s``."""

@@ -41,7 +41,8 @@ class VehicleConfig:
     """What one vehicle flies. ``speed`` is a factor of real time (None: as fast as it goes);
     ``wind`` the plant's wind parameters (``plant.wind.WindParams`` fields); ``link`` the
     impairments of both directions (``delay_s``, ``jitter_s``, ``loss``); ``home`` degrees,
-    degrees, m AMSL (None: PX4's Zurich)."""
+    degrees, m AMSL (None: PX4's Zurich); ``battery`` ``pack`` (the airframe's, as PX4 SITL
+    simulates one) or ``ideal``, ``battery_start_pct`` its charge at the start."""
 
     speed: float | None = 20.0
     seed: int = 0
@@ -54,10 +55,13 @@ class VehicleConfig:
     link: dict = field(default_factory=dict)
     home: tuple[float, float, float] | None = None
     system_id: int = 1
+    battery: str = "pack"
+    battery_start_pct: float = 100.0
 
     def plant_args(self) -> list[str]:
         args = ["--actuator", self.actuator, "--seed", str(self.seed), "--sensors", self.sensors,
-                "--sensor-seed", str(self.seed), "--link-seed", str(self.seed)]
+                "--sensor-seed", str(self.seed), "--link-seed", str(self.seed),
+                "--battery", self.battery, "--battery-start-pct", repr(float(self.battery_start_pct))]
         args += [] if self.speed is None else ["--pace", repr(float(self.speed))]
         args += ["--wind", json.dumps(self.wind)] if self.wind else []
         for key, value in self.link.items():

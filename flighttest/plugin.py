@@ -2,8 +2,9 @@
 
 Fixtures: ``sitl_vehicle`` (one vehicle), ``sitl_vehicles`` (``count`` of them, default 2) and
 ``sitl``, the factory behind both: ``sitl(count=1, speed=, seed=, controller=, gains=,
-sensors=, estimator=, wind=, params=, home=, link=, actuator=)`` returns a vehicle (a list for
-``count`` > 1). ``@pytest.mark.sitl(...)`` takes the same settings for a test's fixtures.
+sensors=, estimator=, wind=, params=, home=, link=, actuator=, battery=, battery_start_pct=)``
+returns a vehicle (a list for ``count`` > 1). ``@pytest.mark.sitl(...)`` takes the same
+settings for a test's fixtures.
 Options: ``--sitl-speed`` (factor of real time or ``max``), ``--sitl-seed``,
 ``--sitl-artifacts DIR``, ``--sitl-keep failed|all|none``.
 
@@ -29,7 +30,7 @@ from flighttest.vehicle import Fleet, SitlVehicle
 
 DEFAULT_SPEED = "20"
 SETTINGS = ("count", "speed", "seed", "controller", "gains", "sensors", "estimator", "wind",
-            "params", "home", "link", "actuator")
+            "params", "home", "link", "actuator", "battery", "battery_start_pct")
 VEHICLES = pytest.StashKey[list]()
 
 

@@ -58,7 +58,8 @@ class Snapshot:
     ``truth`` is the plant's state at ``t_s``; the rest is what the vehicle said when asked at
     that moment (its last control tick, one tick earlier): ``estimate``, ``armed``, ``mode``
     (PX4's name, e.g. "POSCTL", "MISSION", "RTL"), ``landed`` (on_ground, takeoff, in_air,
-    landing), ``armable`` (its pre-arm checks pass), ``home_ned`` (None before it has one).
+    landing), ``armable`` (its pre-arm checks pass), ``home_ned`` (None before it has one),
+    ``battery_pct`` and ``battery_v`` (SYS_STATUS's charge and voltage; NaN without a pack).
     """
 
     t_s: float
@@ -69,6 +70,8 @@ class Snapshot:
     landed: str
     armable: bool
     home_ned: np.ndarray | None
+    battery_pct: float = math.nan
+    battery_v: float = math.nan
 
     @property
     def height_m(self) -> float:

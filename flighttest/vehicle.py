@@ -144,7 +144,9 @@ class SitlVehicle:
             armed=armed(heartbeat), mode=mode_name(heartbeat),
             landed=LANDED_STATES.get(latest["EXTENDED_SYS_STATE"].landed_state, "undefined"),
             armable=bool(status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK),
-            home_ned=None if home is None else np.array([home.x, home.y, home.z]))
+            home_ned=None if home is None else np.array([home.x, home.y, home.z]),
+            battery_pct=math.nan if status.battery_remaining < 0 else status.battery_remaining,
+            battery_v=math.nan if status.voltage_battery == 65535 else status.voltage_battery / 1e3)
         self.records.append(self.snapshot)
 
     def _check_invariants(self) -> None:
@@ -375,6 +377,15 @@ class SitlVehicle:
             self.gcs.set_param("SYS_FAILURE_EN", 1)
         kind, instance = FAILURE_UNITS[unit]
         self._command(M.MAV_CMD_INJECT_FAILURE, kind, FAILURE_TYPES[failure], instance)
+
+    def set_battery(self, charge_pct: float) -> None:
+        """Put the plant's pack at charge ``charge_pct`` (0..100 %) now (its drain: the
+        parameters SIM_BAT_DRAIN, SIM_BAT_MIN_PCT); the vehicle hears it within 0.1 s."""
+        if not 0.0 <= charge_pct <= 100.0:
+            raise ValueError(f"set_battery(charge_pct={charge_pct!r}): takes 0..100")
+        if self.config.battery != "pack":
+            raise ValueError("set_battery: the vehicle flies an ideal supply (battery='pack')")
+        self.clock.fault(battery_pct=float(charge_pct))
 
     @contextlib.contextmanager
     def params(self, **values: float) -> Iterator[dict[str, float]]:

@@ -35,7 +35,10 @@ Valid ranges, per field (anything else is a ``PROBLEMS`` code):
   full scale: 160 m/s^2, 35 rad/s, 16 gauss, 10-1200 hPa, +-100 hPa differential, -2000..32000 m
   pressure altitude, -60..100 deg C); ``fields_updated`` only defined HIL_SENSOR_UPDATED bits;
 * HIL_GPS: ``fix_type`` a GPS_FIX_TYPE (0-8); latitude within +-90 deg, longitude within
-  +-180 deg; ``cog`` 0..35999 or 65535 (unknown); ``yaw`` 0..36000 (0: not available).
+  +-180 deg; ``cog`` 0..35999 or 65535 (unknown); ``yaw`` 0..36000 (0: not available);
+* BATTERY_STATUS (the plant's pack, ``link.hil_battery``): the enums defined; at least one
+  cell, every given one within 0..``CELL_LIMIT_MV`` (65535: not given); the current within
+  -1..``CURRENT_LIMIT_CA`` (-1: unknown); the consumption -1 or more; the charge -1..100.
 """
 
 from __future__ import annotations
@@ -58,6 +61,9 @@ SENSOR_FIELDS_DEFINED = 0x1FFF | mavlink.HIL_SENSOR_UPDATED_RESET  # bits 0-12 a
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP, the only defined flag
 
 MAX_TIME_USEC = 1 << 52
+UNKNOWN_MV = 65535
+CELL_LIMIT_MV = 5000  # no lithium cell holds 5 V
+CURRENT_LIMIT_CA = 30_000  # 300 A: far beyond what a pack of this class gives (66 A)
 STAMP_CLAMP = 1 << 62  # wider stamps are read as this (still invalid), so they fit an int64
 MOTOR_COMMAND_LIMIT = 1000.0
 CONTROL_LIMIT = 1.0
@@ -196,10 +202,24 @@ def gps_problem(msg) -> int:
     return VALID
 
 
+def battery_problem(msg) -> int:
+    """The problem code of a BATTERY_STATUS (VALID when its values are usable)."""
+    if not (0 <= msg.battery_function < mavlink.MAV_BATTERY_FUNCTION_ENUM_END
+            and 0 <= msg.type < mavlink.MAV_BATTERY_TYPE_ENUM_END):
+        return BAD_ENUM
+    given = [v for v in msg.voltages if v != UNKNOWN_MV]
+    if not given or any(not 0 <= v <= CELL_LIMIT_MV for v in given):
+        return OUT_OF_RANGE
+    if not (-1 <= msg.current_battery <= CURRENT_LIMIT_CA and msg.current_consumed >= -1
+            and msg.energy_consumed >= -1 and -1 <= msg.battery_remaining <= 100):
+        return OUT_OF_RANGE
+    return VALID
+
+
 def problem(msg) -> int:
     """Why a received message must be treated as lost: a ``PROBLEMS`` code, VALID for a HIL
     message within its ranges and for any message that is not HIL_ACTUATOR_CONTROLS, ODOMETRY,
-    HIL_SENSOR or HIL_GPS. Takes pymavlink messages and ``link.fastcodec.FastMessage``."""
+    HIL_SENSOR, HIL_GPS or BATTERY_STATUS. Takes pymavlink messages and ``link.fastcodec.FastMessage``."""
     kind = msg.get_type()
     if kind == "HIL_ACTUATOR_CONTROLS":
         return actuators_problem(_stamp(msg.time_usec), _stamp(msg.flags),
@@ -214,6 +234,8 @@ def problem(msg) -> int:
         return sensor_problem(_stamp(msg.time_usec), values, msg.fields_updated)
     if kind == "HIL_GPS":
         return gps_problem(msg)
+    if kind == "BATTERY_STATUS":
+        return battery_problem(msg)
     return VALID
 
 

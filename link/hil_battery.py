@@ -1,15 +1,14 @@
 """The pack's reading on the plant link: BATTERY_STATUS from the plant to the autopilot.
 
-The plant is the vehicle's smart battery: every 0.1 s of simulated time it sends one
+The plant is the vehicle's smart battery: every 0.1 s of simulated time (``plant.battery_link``)
+it sends one
 BATTERY_STATUS with the cells' voltages (mV; the pack's split evenly: the model has one
 series string), the current (cA), what the pack has given since the start (mAh, hJ) and its
 charge (%). The autopilot judges the levels (``charge_state``) itself, as PX4 does from its
 BAT_*_THR, so the plant leaves that field OK.
 
-``battery_problem`` is the check of meaning a received one passes before it is used (a
-``link.hil.PROBLEMS`` code): the enums defined, at least one cell and every given cell
-within 0..``CELL_LIMIT_MV`` (65535: not given), the current within -1..``CURRENT_LIMIT_CA``
-(-1: unknown), the consumption -1 or more, the charge -1..100.
+A received one is used only when ``link.hil.problem`` finds it VALID (its ranges are there,
+with the other plant messages').
 """
 
 from __future__ import annotations
@@ -18,13 +17,9 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from link.hil import BAD_ENUM, OUT_OF_RANGE, VALID
+from link.hil import CELL_LIMIT_MV, CURRENT_LIMIT_CA, UNKNOWN_MV
 
-UNKNOWN_MV = 65535
-CELL_LIMIT_MV = 5000  # no lithium cell holds 5 V
-CURRENT_LIMIT_CA = 100_000  # 1000 A
 CELLS = 10  # voltages[] of BATTERY_STATUS
-PERIOD_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -51,20 +46,6 @@ def battery_status(mav, cells: int, voltage_v: float, current_a: float, consumed
         min(CURRENT_LIMIT_CA, max(0, round(current_a * 100))), round(consumed_ah * 1000),
         round(consumed_j / 100), min(100, max(0, round(soc * 100))), 0,
         mavlink.MAV_BATTERY_CHARGE_STATE_OK)
-
-
-def battery_problem(msg) -> int:
-    """The problem code of a received BATTERY_STATUS (VALID when its values are usable)."""
-    if not (0 <= msg.battery_function < mavlink.MAV_BATTERY_FUNCTION_ENUM_END
-            and 0 <= msg.type < mavlink.MAV_BATTERY_TYPE_ENUM_END):
-        return BAD_ENUM
-    given = [v for v in msg.voltages if v != UNKNOWN_MV]
-    if not given or any(not 0 <= v <= CELL_LIMIT_MV for v in given):
-        return OUT_OF_RANGE
-    if not (-1 <= msg.current_battery <= CURRENT_LIMIT_CA and msg.current_consumed >= -1
-            and msg.energy_consumed >= -1 and -1 <= msg.battery_remaining <= 100):
-        return OUT_OF_RANGE
-    return VALID
 
 
 def power_reading(msg) -> PowerReading:

@@ -65,6 +65,11 @@ def parser() -> argparse.ArgumentParser:
                         "no noise, no delay)")
     p.add_argument("--sensor-seed", type=int, default=0,
                    help="seed of the sensor errors (independent of the wind and link seeds)")
+    p.add_argument("--battery", choices=("ideal", "pack"), default="ideal",
+                   help="ideal (default): the paper's supply; pack: the airframe's battery "
+                        "drains, its voltage sags and limits the rotors (plant.power)")
+    p.add_argument("--battery-start-pct", type=float, default=100.0, metavar="PCT",
+                   help="the pack's charge at the start, 0..100 %% (default 100)")
     p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
     p.add_argument("--realtime", action="store_true", help="run on the wall clock, not lockstep")
     p.add_argument("--pace", type=float, metavar="FACTOR",
@@ -109,7 +114,8 @@ def config_from_args(args: argparse.Namespace) -> PlantConfig:
         sensor_link=_impairment(args, "sensor"), actuator_link=_impairment(args, "actuator"),
         link_seed=args.link_seed, spin_s=args.spin_us * 1e-6, log_path=args.log, home=args.home,
         partner_timeout_s=args.autopilot_timeout_s, sensors=load_sensors(args.sensors),
-        sensor_seed=args.sensor_seed)
+        sensor_seed=args.sensor_seed, battery=args.battery,
+        battery_start_pct=args.battery_start_pct)
     config.substeps, config.tick_us  # validate the rates before binding
     return config
 
@@ -136,7 +142,8 @@ def arguments(config: PlantConfig, airframe_path: str | Path,
             "--link-seed", str(config.link_seed), "--spin-us", number(config.spin_s * 1e6),
             "--home", ",".join(number(v) for v in dataclasses.astuple(config.home)),
             "--autopilot-timeout-s", number(config.partner_timeout_s),
-            "--sensor-seed", str(config.sensor_seed)]
+            "--sensor-seed", str(config.sensor_seed), "--battery", config.battery,
+            "--battery-start-pct", number(config.battery_start_pct)]
     if sensors_path is not None:
         args += ["--sensors", str(sensors_path)]
     elif config.sensors != load_sensors():

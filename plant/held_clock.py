@@ -18,6 +18,8 @@ The pipes carry one JSON object per line.
   layout (21 floats, exact: JSON's floats round-trip). So every grant is answered by one
   report, but for the free-running one. Running free, the plant reads IN every 50 ticks
   (0.1 s at 500 Hz): a grant then holds it within that.
+* IN may also carry a test's fault, taken at the tick the plant holds at:
+  ``{"battery_pct": P}`` puts the pack at charge P (0..100 %; ``plant.battery_link``).
 
 Anything else on IN is refused with a line on stderr and changes nothing.
 """
@@ -40,6 +42,7 @@ class HeldClock:
         self.until_us: int | None = 0
         self.grants = 0  # valid grants received
         self.closed = False
+        self.faults: list[dict] = []  # the tests' faults not yet taken (``take_faults``)
         self._buffer = b""
 
     def holds_at(self, t_us: int) -> bool:
@@ -71,11 +74,24 @@ class HeldClock:
         for line in lines:
             self._grant(line)
 
+    def take_faults(self) -> list[dict]:
+        """The faults received since the last call, in order."""
+        faults, self.faults = self.faults, []
+        return faults
+
     def _grant(self, line: bytes) -> None:
         try:
             message = json.loads(line)
         except ValueError:
             message = None
+        if isinstance(message, dict) and set(message) == {"battery_pct"}:
+            pct = message["battery_pct"]
+            if isinstance(pct, (int, float)) and not isinstance(pct, bool) and 0 <= pct <= 100:
+                self.faults.append(message)
+            else:
+                print(f"plant: fault refused (battery_pct takes 0..100): {line[:100]!r}",
+                      file=sys.stderr, flush=True)
+            return
         until = message.get("until_us", "missing") if isinstance(message, dict) else "missing"
         valid = until is None or (isinstance(until, int) and not isinstance(until, bool)
                                   and 0 <= until < 2**52)

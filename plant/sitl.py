@@ -25,11 +25,11 @@ by ``link_seed``) act at the plant's edge: in lockstep in simulated time, so a s
 same flight; in real time on the wall clock. In lockstep a delayed or lost sample means no
 message that tick (the motors hold their last command); a sample that arrives late is sent
 stamped with the current tick, so the autopilot's clock stays the plant's while its data is
-old. Delayed actuator answers take effect at the physics step their delay ends in. The loop
-latency of every applied command (simulated time from the sensor sample it was computed from
-to the moment it takes effect) is recorded.
+old. Delayed actuator answers take effect at the physics step their delay ends in. Each
+applied command's loop latency (simulated time from its sensor sample to its effect) is kept.
 
 The process starts when the autopilot first speaks (any message), from the configured state.
+``battery``: ``pack`` flies the airframe's pack (``plant.battery_link``), ``ideal`` the paper's.
 
 Input checks: an actuator message whose values are outside ``link.hil``'s ranges (non-finite
 or out-of-range controls, undefined flags, a stamp beyond 2^52 us) is treated as a lost packet:
@@ -55,7 +55,8 @@ from link.hil import PROBLEMS, VALID, actuator_command, problem, sendable_state
 from link.hil_sensors import W_FIELDS, W_GPS_NEW, W_SENSOR, hil_gps
 from link.mavlink import UdpEndpoint, mavlink
 from link.shaping import DelayLine, Impairment
-from plant.airframe import Airframe, pack
+from plant.airframe import Airframe
+from plant.battery_link import onboard_battery
 from plant.held_clock import HeldClock
 from plant import lockstep
 from plant.motors import trim_integral
@@ -98,6 +99,8 @@ class PlantConfig:
     actuator_link: Impairment = Impairment()
     link_seed: int = 0
     log_path: Path | None = None
+    battery: str = "ideal"
+    battery_start_pct: float = 100.0
 
     @property
     def substeps(self) -> int:
@@ -143,7 +146,9 @@ class PlantProcess:
         self.plant = Plant(config.airframe, config.physics_rate_hz, actuator=config.actuator,
                            wind=config.wind_model(), state=config.initial_state(),
                            ground_z_m=0.0 if config.ground else None)
-        self.params = pack(config.airframe)
+        self.battery = onboard_battery(config.airframe, config.battery,
+                                       config.battery_start_pct / 100, self.plant.params,
+                                       config.tick_us / 1e6)
         self.substeps = config.substeps
         self.tick_us = config.tick_us
         self.sensors = config.sensor_suite(self.plant.state[0])
@@ -153,15 +158,13 @@ class PlantProcess:
         self.actuator_line = DelayLine(config.actuator_link, config.link_seed + 1)
         self.command = np.zeros(4)
         self.tick = 0
-        self.stopping = False
-        self.motors_off_reported = False
+        self.stopping = self.motors_off_reported = False
         self.sample_of_stamp: dict[int, float] = {}
         self.stats = {"ticks": 0, "resends": 0, "sensor_messages": 0, "actuator_messages": 0,
                       "stale_actuator_messages": 0, "invalid_actuator_messages": 0,
                       "sensor_lost": 0, "actuator_lost": 0, "diverged": False,
                       "autopilot_lost": False}
-        self.invalid_reported = False
-        self.warmed = False
+        self.invalid_reported = self.warmed = False
         # of the latest STATS_TICKS (a ground-station session runs for hours; every scenario
         # flight is whole): each applied command's loop latency, each tick's wall time (s)
         self.latencies: deque = deque(maxlen=STATS_TICKS)
@@ -233,6 +236,8 @@ class PlantProcess:
                 continue
             for m in self.link.parse(data):
                 if m.get_type() != "HIL_ACTUATOR_CONTROLS":
+                    if self.battery is not None:
+                        self.battery.handle(m)
                     continue
                 code = problem(m)
                 if code == VALID:
@@ -395,8 +400,11 @@ class PlantProcess:
             if time.monotonic() - last_probe >= 0.2:
                 self.link.send(heartbeat)
                 last_probe = time.monotonic()
-                self.link.receive_datagrams(0.0)  # what the autopilot said meanwhile: nothing
+                self._answers(self.link.receive_datagrams(0.0))  # its parameters only
             self.clock.wait(0.2)
+            for fault in self.clock.take_faults():  # a test's, at this tick
+                if self.battery is not None:
+                    self.battery.set_charge(fault["battery_pct"] / 100)
             if self.clock.grants != answered and self.clock.holds_at(t_us):
                 self.clock.report(t_us, self.tick, self.plant.state[0])  # a grant held here
                 answered = self.clock.grants
@@ -447,6 +455,8 @@ class PlantProcess:
                 self.stats["diverged"] = True
                 break
             checked = self.tick % lockstep.RUN_TICKS == 0  # where a compiled run ends
+            if checked and self.battery is not None:
+                self.battery.at_tick(self.tick, x[13:17], self.command, self.link)
             if self.clock is not None and self.clock.until_us is None and checked:
                 self.clock.wait(0.0)  # running free: a new grant holds it again
             if self.clock is not None and self.clock.holds_at(self.tick * self.tick_us):

@@ -128,10 +128,10 @@ def test_the_rotors_top_speed_falls_with_the_voltage():
                 * motor.pwm_max / motor.pole_rad_s)
     speed = plant.state[0, 13:17]
     assert speed == pytest.approx(np.full(4, expected), rel=1e-3)  # the 10 Hz voltage update
-    assert state.voltage_v < 10.8  # sagging under 30 A: below the identified 11.1 V
+    assert state.voltage_v < 10.8  # sagging under 30 A, far below the identified 12.6 V
     assert expected < motor.speed_max_rad_s
     assert plant.params[P_MOTOR_GAIN] == pytest.approx(
-        pack(AIRFRAME)[P_MOTOR_GAIN] * state.voltage_v / 11.1)
+        pack(AIRFRAME)[P_MOTOR_GAIN] * state.voltage_v / PACK.motor_identified_voltage_v)
 
 
 def test_a_coasting_rotor_draws_nothing():
@@ -159,3 +159,70 @@ def test_hover_endurance_is_the_packs_energy_over_the_hover_power():
     t, states = fly_down(PACK, HOVER_W, 1.0, 0.0)
     predicted = PACK.energy_j / HOVER_W
     assert t == pytest.approx(predicted, rel=0.02)  # the resistance's heat: 1 %
+
+
+def _battery_message(**change):
+    from pymavlink.dialects.v20 import common as mavlink
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    fields = {"id": 0, "battery_function": mavlink.MAV_BATTERY_FUNCTION_ALL,
+              "type": mavlink.MAV_BATTERY_TYPE_LIPO, "temperature": 32767,
+              "voltages": [4100, 4100, 4100] + [65535] * 7, "current_battery": 350,
+              "current_consumed": 120, "energy_consumed": 50, "battery_remaining": 80}
+    fields.update(change)
+    packet = mav.battery_status_encode(**fields).pack(mav)
+    return mavlink.MAVLink(None).parse_buffer(packet)[0]
+
+
+@pytest.mark.parametrize("change, expected", [
+    ({}, "valid"),
+    ({"current_battery": -1, "current_consumed": -1, "battery_remaining": -1}, "valid"),
+    ({"voltages": [5000, 0, 4200] + [65535] * 7}, "valid"),          # the bounds themselves
+    ({"voltages": [65535] * 10}, "a value out of range"),            # no cell at all
+    ({"voltages": [5001, 4100, 4100] + [65535] * 7}, "a value out of range"),
+    ({"current_battery": 30_001}, "a value out of range"),
+    ({"current_battery": -2}, "a value out of range"),
+    ({"current_battery": 30_000}, "valid"),
+    ({"battery_remaining": 101}, "a value out of range"),
+    ({"current_consumed": -2}, "a value out of range"),
+    ({"type": 200}, "enum value out of range"),
+    ({"battery_function": 9}, "enum value out of range"),
+])
+def test_a_battery_status_is_checked_before_use(change, expected):
+    from link.hil import PROBLEMS, problem
+    assert PROBLEMS[problem(_battery_message(**change))] == expected
+
+
+def test_the_plants_battery_status_reads_back_in_si_units():
+    from pymavlink.dialects.v20 import common as mavlink
+    from link.hil import VALID, problem
+    from link.hil_battery import battery_status, power_reading
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    packet = battery_status(mav, 3, 11.61, 3.456, 0.5432, 81234.0, 0.634).pack(mav)
+    msg = mavlink.MAVLink(None).parse_buffer(packet)[0]
+    assert problem(msg) == VALID
+    reading = power_reading(msg)
+    assert reading.voltage_v == pytest.approx(11.61, abs=0.002) and reading.cells == 3
+    assert reading.current_a == pytest.approx(3.46) and reading.remaining == pytest.approx(0.63)
+    assert reading.consumed_ah == pytest.approx(0.543) and reading.consumed_j == pytest.approx(81200)
+
+
+def test_the_plant_and_the_autopilot_agree_on_the_simulator_parameters():
+    """The autopilot forwards SIM_BAT_* only when they change: both sides start alike."""
+    from autopilot.gcs.parameters import SETTINGS, SIMULATOR_PARAMETERS
+    from plant.battery_link import SIM_PARAMETERS
+    specs = {s.name: s for s in SETTINGS}
+    assert set(SIMULATOR_PARAMETERS) == set(SIM_PARAMETERS)
+    for name, (default, lo, hi) in SIM_PARAMETERS.items():
+        assert (specs[name].default, specs[name].minimum, specs[name].maximum) == (default, lo, hi)
+
+
+def test_a_full_pack_leaves_the_vehicle_able_to_descend_and_an_empty_one_to_climb():
+    """The motors' idle speed (PWM at its minimum) at a full pack's voltage carries less than
+    the weight, and their top speed at an empty pack's under the hover load more than twice it."""
+    motor, weight = AIRFRAME.motor, AIRFRAME.mass_kg * AIRFRAME.gravity_m_s2
+    full, _ = working_point(PACK, 1.0, PACK.avionics_power_w)
+    empty, _ = working_point(PACK, 0.0, HOVER_W)
+    idle = motor.speed_min_rad_s * full / PACK.motor_identified_voltage_v
+    top = motor.speed_max_rad_s * empty / PACK.motor_identified_voltage_v
+    assert 4 * AIRFRAME.thrust_coeff_n_s2 * idle ** 2 < weight
+    assert 4 * AIRFRAME.thrust_coeff_n_s2 * top ** 2 > 2 * weight

@@ -75,7 +75,7 @@ SMC_GA = PRESET_DIR / "smc-ga.yaml"
 STEP_ROLL = SCENARIO_DIR / "step-roll.yaml"
 HELIX = SCENARIO_DIR / "helix.yaml"
 
-AIRFRAME_KEYS = ("arm_length_m, drag_coeff_nm_s2, esc, gravity_m_s2, inertia_kg_m2, "
+AIRFRAME_KEYS = ("arm_length_m, battery, drag_coeff_nm_s2, esc, gravity_m_s2, inertia_kg_m2, "
                  "linear_drag_n_s_m, mass_kg, motor, name, rotor_inertia_kg_m2, thrust_coeff_n_s2")
 
 
@@ -95,6 +95,13 @@ AIRFRAME_CASES = [
     # YAML turns `1:` into an int key; mixed with string keys this used to crash sorted()
     pytest.param(lambda d: d.update({1: 2, "zz": 3}), ["unknown key '1'", "accepted keys: "],
                  id="unknown-non-string-key"),
+    # the pack: its keys and ranges named with the battery's prefix
+    pytest.param(put("battery.cells", 0), ["battery.cells", ">= 1"], id="battery-no-cells"),
+    pytest.param(put("battery.cell_ocv_v", [4.2, 3.3] + [3.8] * 19),
+                 ["battery: cell_ocv_v must not fall as the charge rises"],
+                 id="battery-falling-curve"),
+    pytest.param(drop("battery.capacity_ah"), ["missing key 'battery.capacity_ah'"],
+                 id="battery-missing-capacity"),
     # missing keys
     pytest.param(drop("mass_kg"), ["missing key 'mass_kg'"], id="missing-top-level"),
     pytest.param(drop("esc.kp_pwm_s_per_rad"), ["missing key 'esc.kp_pwm_s_per_rad'"],

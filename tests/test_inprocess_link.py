@@ -174,10 +174,14 @@ def test_jitter_beyond_a_tick_keeps_the_position_loop_on_time(preset):
     """5 ms of jitter (order kept) with 20 % loss each way: samples come in bursts and many
     ticks compute nothing. Running the outer loop only at ticks that are multiples of its
     divisor lost whole outer periods, its fixed-step limiters fell behind the reference and
-    the ESC vehicles swung 10-15 m along the helix; once per period they track within 0.4 m
-    (0.26-0.32 m on a perfect link)."""
-    bad = Impairment(delay_s=0.0, jitter_s=0.005, loss=0.2)
-    setup = FlightSetup.of(short("helix-esc", 12.0), load_gains(preset), sensor_link=bad,
-                           actuator_link=bad, link_seed=1)
-    log = simulate(setup)
-    assert np.abs(log.odometry[:, 0, :3] - log.reference[:, :3]).max() < 0.4
+    the ESC vehicles swung 10-15 m along the helix; once per period they track as on a
+    perfect link, to 0.15 m (the largest error of the climb onto the track: 0.27-0.64 m on a
+    perfect link, 0.31-0.58 m on this one)."""
+    errors = []
+    for link in (Impairment(), Impairment(delay_s=0.0, jitter_s=0.005, loss=0.2)):
+        setup = FlightSetup.of(short("helix-esc", 12.0), load_gains(preset), sensor_link=link,
+                               actuator_link=link, link_seed=1)
+        log = simulate(setup)
+        errors.append(np.abs(log.odometry[:, 0, :3] - log.reference[:, :3]).max())
+    perfect, bad = errors
+    assert bad < perfect + 0.15 and bad < 1.0

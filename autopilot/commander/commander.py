@@ -29,6 +29,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.arming import Arming, HomePosition
+from autopilot.commander.battery import BatteryMonitor
 from autopilot.commander.events import (
     ACCEPTED,
     DENIED,
@@ -49,6 +50,7 @@ from autopilot.estimation.layout import ST_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_V
 from autopilot.failures import FAILURE_NAMES, SLOT_NAMES, injection_slots, supported
 from link.frames import quat_to_euler
 from link.geo import Home, ned_to_geodetic
+from link.hil_battery import power_reading
 
 DEFAULT_ORIGIN = Home()
 MAX_TICK_S = 0.05  # a longer gap between ticks (a stall) is flown as this long
@@ -71,6 +73,7 @@ class VehicleCommander:
         self._detector = LandDetector()
         self._arming = Arming(params, self._home)
         self._failsafes = Failsafes(params)
+        self._battery = BatteryMonitor(params)
         self._navigator = Navigator(params, mission, self._home, self._detector, self._outbox,
                                     origin)
         self._odometry: np.ndarray | None = None
@@ -114,7 +117,10 @@ class VehicleCommander:
         self._estimator = status
 
     def handle(self, msg, now_s: float) -> None:
-        """The plant's other messages (HIL_GPS): the truth in ODOMETRY is enough."""
+        """The plant's other messages: its pack's BATTERY_STATUS (the battery failsafe,
+        ``battery``); HIL_GPS is not needed, the truth in ODOMETRY is enough."""
+        if msg.get_type() == "BATTERY_STATUS":
+            self._apply(self._battery.report(power_reading(msg), self.armed, self._flying()))
 
     def sensors_lost(self, text: str) -> None:
         """The sensor stream fell silent (called by the autopilot loop): COM_SNS_LOSS_ACT."""
@@ -182,7 +188,11 @@ class VehicleCommander:
 
     def arming_problem(self) -> str:
         """Why arming would be refused now ('' when the checks pass)."""
-        return self._arming.problem(self._odometry, self._euler, self._estimator_problem())
+        return self._arming.problem(self._odometry, self._euler, self._health_problem())
+
+    def _health_problem(self) -> str:
+        """What the estimate or the pack lacks for flight ('' when nothing)."""
+        return self._estimator_problem() or self._battery.arming_problem()
 
     def _estimator_problem(self) -> str:
         """What the estimate lacks for flight ('' when aligned with a valid position, or when
@@ -213,7 +223,8 @@ class VehicleCommander:
             home_version=self.home_version, gcs_lost=self.gcs_lost,
             arming_problem=self.arming_problem(),
             mission_seq=min(store.current, max(len(store) - 1, 0)), mission_total=len(store),
-            mission_state=state, origin=self._origin,
+            mission_state=state, origin=self._origin, battery=self._battery.reading,
+            battery_level=int(self._battery.level),
             plant_time_s=self._last_t_s or 0.0)
 
     def drain_events(self) -> list[StatusText | MissionEvent]:
@@ -228,7 +239,7 @@ class VehicleCommander:
         """Arm after the checks (no position data refuses even when forced); home is set here."""
         if self.armed:
             return Verdict(ACCEPTED)
-        verdict = self._arming.arm(self._odometry, self._euler, force, self._estimator_problem())
+        verdict = self._arming.arm(self._odometry, self._euler, force, self._health_problem())
         if not verdict.accepted:
             return self._refused(verdict)
         self._detector.on_ground()

@@ -14,6 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from autopilot.commander.modes import Mode
 from link.geo import Home
+from link.hil_battery import PowerReading
 
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 DENIED = mavlink.MAV_RESULT_DENIED
@@ -106,7 +107,9 @@ class VehicleStatus:
     position) and ``home_version`` (counts every change of home); ``arming_problem`` why arming
     would be refused ('' when it would pass); ``mission_seq``/``mission_total``/``mission_state``
     as MISSION_CURRENT reports them; ``origin`` the geodetic origin of the local NED frame;
-    ``plant_time_s`` the plant (simulated) time of the last control tick, 0 before one.
+    ``plant_time_s`` the plant (simulated) time of the last control tick, 0 before one;
+    ``battery`` the pack's latest report (None: an ideal supply, never reported) and
+    ``battery_level`` its MAV_BATTERY_CHARGE_STATE (``autopilot.commander.battery``).
     """
 
     armed: bool
@@ -124,3 +127,5 @@ class VehicleStatus:
     mission_state: int
     origin: Home
     plant_time_s: float
+    battery: PowerReading | None = None
+    battery_level: int = 0

@@ -43,7 +43,8 @@ GCS_RATES_HZ = MappingProxyType({M.MAVLINK_MSG_ID_HEARTBEAT: 1.0, M.MAVLINK_MSG_
                 M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, M.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
                 M.MAVLINK_MSG_ID_VFR_HUD: 4.0, M.MAVLINK_MSG_ID_HOME_POSITION: 1.0,
                 M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, M.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 1.0,
-                M.MAVLINK_MSG_ID_SCALED_PRESSURE: 1.0, M.MAVLINK_MSG_ID_HIGHRES_IMU: 2.0})
+                M.MAVLINK_MSG_ID_SCALED_PRESSURE: 1.0, M.MAVLINK_MSG_ID_HIGHRES_IMU: 2.0,
+                M.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0})
 API_RATES_HZ = MappingProxyType({**GCS_RATES_HZ, M.MAVLINK_MSG_ID_ATTITUDE: 30.0,
                 M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 30.0, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 30.0,
                 M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 30.0, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 5.0})
@@ -262,7 +263,8 @@ class GroundStations:
                 prearm_ok=s.armed or not s.arming_problem, home_ned=s.home_ned, throttle=throttle,
                 mission_seq=s.mission_seq, mission_total=s.mission_total,
                 mission_state=s.mission_state, origin=s.origin,
-                uid=0x5154_0000_0000 + self.system_id, **sensing)
+                uid=0x5154_0000_0000 + self.system_id, battery=s.battery,
+                battery_level=s.battery_level, **sensing)
         return self.view
 
     def _broadcast(self, msg) -> None:

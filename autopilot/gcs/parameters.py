@@ -173,7 +173,19 @@ SETTINGS = (
     ParamSpec("COM_ARM_MAX_TILT", 15.0, 1.0, 90.0, "deg", "arming check: largest tilt"),
     ParamSpec("SYS_FAILURE_EN", 0, 0, 1, "", "failure injection (MAV_CMD_INJECT_FAILURE): 0 "
               "refused, 1 allowed", integer=True),
+    ParamSpec("BAT_LOW_THR", 0.15, 0.12, 0.5, "norm", "battery low level: charge fraction (warning)"),
+    ParamSpec("BAT_CRIT_THR", 0.07, 0.05, 0.5, "norm", "battery critical level: charge fraction "
+              "(COM_LOW_BAT_ACT; arming refused)"),
+    ParamSpec("BAT_EMERGEN_THR", 0.05, 0.03, 0.5, "norm", "battery emergency level: charge fraction"),
+    ParamSpec("COM_LOW_BAT_ACT", 0, 0, 3, "", "battery failsafe: 0 warn, 1 return, 2 land, "
+              "3 return at critical, land at emergency", integer=True),
+    ParamSpec("SIM_BAT_DRAIN", 0.0, 0.0, 86400.0, "s", "simulated pack: time to drain it full "
+              "to empty while armed (0: the physical drain)"),
+    ParamSpec("SIM_BAT_MIN_PCT", 0.0, 0.0, 100.0, "%", "simulated pack: the charge it never "
+              "falls below (PX4's 50 goes with its 60 s drain; here the drain is physical)"),
 )
+#: the plant's parameters (``plant.battery_link``): a set is forwarded to it (``simulator``)
+SIMULATOR_PARAMETERS = ("SIM_BAT_DRAIN", "SIM_BAT_MIN_PCT")
 
 
 def gain_param_name(prefix: str, loop: str, f: dataclasses.Field) -> str:
@@ -306,7 +318,8 @@ class Parameters:
 
     ``apply(gains)`` is called with the running controller's full gain set whenever a gain, the
     controller choice or a limit changes (``RunningController`` writes it into the flight
-    controller). Settings are read with ``value(name)``.
+    controller). Settings are read with ``value(name)``. ``simulator(name, value)`` is
+    called when one of ``SIMULATOR_PARAMETERS`` changes (the autopilot forwards it to the plant).
     """
 
     def __init__(self, gains: Gains, apply: Callable[[Gains], None] | None = None,
@@ -328,6 +341,7 @@ class Parameters:
                             if f.metadata["px4"]} if ekf is not None else {})
         self.index = {spec.name: i for i, spec in enumerate(self.specs)}
         self.values = [float(spec.default) for spec in self.specs]
+        self.simulator: Callable[[str, float], None] | None = None
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -387,6 +401,8 @@ class Parameters:
                 self.banks[kind] = dataclasses.replace(
                     bank, options=dataclasses.replace(bank.options, **change))
             self._apply()
+        elif name in SIMULATOR_PARAMETERS and self.simulator is not None:
+            self.simulator(name, float(value))
         return changed
 
     def _show_position_gains(self) -> list[str]:

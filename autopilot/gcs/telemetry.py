@@ -49,6 +49,7 @@ from autopilot.estimation.layout import (
 )
 from autopilot.failures import F_TYPE, OFF, SLOT_ACCEL, SLOT_BARO, SLOT_GPS, SLOT_GYRO, SLOT_MAG
 from link.geo import Home, ned_to_geodetic
+from link.hil_battery import PowerReading
 from link.hil_sensors import (W_FIELDS, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_EPH_CM,
                               W_GPS_EPV_CM, W_GPS_FIX, W_GPS_LAT_E7, W_GPS_LON_E7, W_GPS_SATS,
                               W_GPS_VEL_CMS, W_SENSOR)
@@ -82,7 +83,9 @@ class VehicleView:
     ``time_boot_ms``: the plant's (simulated) time, as PX4's clock is in lockstep SITL, so a
     ground station can time a flight in the vehicle's time on any machine; ``odometry``: ``[pos NED m, vel NED m/s, quat wxyz, body rates rad/s]`` or None before the
     first; ``euler`` ZYX rad; ``home_ned`` m; ``throttle`` 0..1; ``sensors_ok``: the state
-    stream is fresh; ``prearm_ok``: arming would pass its checks (or the vehicle is armed).
+    stream is fresh; ``prearm_ok``: arming would pass its checks (or the vehicle is armed);
+    ``battery``: the pack's latest report (None: an ideal supply), ``battery_level`` its
+    MAV_BATTERY_CHARGE_STATE.
     """
 
     time_boot_ms: int
@@ -105,6 +108,8 @@ class VehicleView:
     gps_fresh: bool = False
     estimator: np.ndarray | None = None
     failures: np.ndarray | None = None
+    battery: PowerReading | None = None
+    battery_level: int = 0
 
 
 def sensor_health(v: VehicleView) -> int:
@@ -150,13 +155,39 @@ def heartbeat(v: VehicleView):
 
 def sys_status(v: VehicleView):
     """SYS_STATUS: gyro, accel, mag, baro, GPS, the AHRS and the pre-arm check present and
-    enabled, healthy as ``sensor_health`` and the arming checks say."""
+    enabled, healthy as ``sensor_health`` and the arming checks say; with a pack, the battery
+    too (healthy above the critical level) and its voltage, current and charge (unknown
+    without: 65535 mV, -1)."""
     present = SENSORS | AHRS | PREARM
     # no geofence: its health bit stays set ("not breached"), or MAVProxy announces a breach
     health = (sensor_health(v) | (PREARM if v.prearm_ok else 0)
               | mavlink.MAV_SYS_STATUS_GEOFENCE)
-    return mavlink.MAVLink_sys_status_message(present, present, health, 0, UINT16_MAX, -1, -1,
-                                              0, 0, 0, 0, 0, 0)
+    voltage_mv, current_ca, remaining = UINT16_MAX, -1, -1
+    b = v.battery
+    if b is not None:
+        present |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+        if v.battery_level < M.MAV_BATTERY_CHARGE_STATE_CRITICAL:
+            health |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+        voltage_mv = min(UINT16_MAX - 1, round(b.voltage_v * 1000))
+        current_ca = -1 if math.isnan(b.current_a) else min(32767, round(b.current_a * 100))
+        remaining = -1 if math.isnan(b.remaining) else round(b.remaining * 100)
+    return mavlink.MAVLink_sys_status_message(present, present, health, 0, voltage_mv,
+                                              current_ca, remaining, 0, 0, 0, 0, 0, 0)
+
+
+def battery_status(v: VehicleView):
+    """BATTERY_STATUS of the pack (PX4's fields: cells' voltages, current, consumption,
+    charge) with the autopilot's judgement of its level in ``charge_state``."""
+    b = v.battery
+    cell_mv = round(b.voltage_v / b.cells * 1000)
+    voltages = [cell_mv] * min(b.cells, 10) + [UINT16_MAX] * (10 - min(b.cells, 10))
+
+    def whole(value: float, scale: float) -> int:
+        return -1 if math.isnan(value) else round(value * scale)
+    return mavlink.MAVLink_battery_status_message(
+        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
+        whole(b.current_a, 100), whole(b.consumed_ah, 1000), whole(b.consumed_j, 0.01),
+        whole(b.remaining, 100), 0, v.battery_level, [0, 0, 0, 0], 0, 0)
 
 
 def extended_sys_state(v: VehicleView):
@@ -289,6 +320,7 @@ BUILDERS = MappingProxyType({
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: home_position,
     mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
     mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: autopilot_version,
+    mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
 })
 NEEDS_ODOMETRY = frozenset({mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_ATTITUDE_QUATERNION,
                   mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
@@ -312,4 +344,6 @@ def build(msg_id: int, view: VehicleView):
         return None  # as PX4: no local or global position while the estimate has none
     if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION and view.home_ned is None:
         return None
+    if msg_id == mavlink.MAVLINK_MSG_ID_BATTERY_STATUS and view.battery is None:
+        return None  # an ideal supply: no pack to report
     return builder(view)

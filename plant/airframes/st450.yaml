@@ -44,8 +44,11 @@ battery:
   # Shaft over electrical power of a motor and its ESC (outrunner ~80 %, ESC ~90 %).
   drive_efficiency: 0.72
   avionics_power_w: 2.5              # flight controller, GPS, radio
-  # The paper does not say at what supply eq. (10) was identified: taken at the pack's
-  # nominal 3 x 3.7 V. Note: the paper's C_D puts the hover shaft power at 27 W (a figure of
-  # merit above 1 for 10-inch rotors), so this vehicle hovers about three times longer than a
-  # real F450 on the same pack; the drain is the model's, consistent with its yaw torque.
-  motor_identified_voltage_v: 11.1
+  # The paper does not say at what supply eq. (10) was identified: taken at a full pack's
+  # 12.6 V, so the identified motor is the best the pack gives and the pack only takes away.
+  # (At the nominal 11.1 V a full pack would turn the motors 13 % faster than identified,
+  # and their idle speed at PWM 25 would carry more than the vehicle's weight: it could not
+  # descend.) Note: the paper's C_D puts the hover shaft power at 27 W (a figure of merit
+  # above 1 for 10-inch rotors), so this vehicle hovers about three times longer than a real
+  # F450 on the same pack; the drain is the model's, consistent with its yaw torque.
+  motor_identified_voltage_v: 12.6

@@ -86,6 +86,12 @@ def add_parser(sub) -> None:
                    help="once every vehicle serves, write where each is reached ({\"vehicles\": "
                         "[{\"system_id\", \"gcs\", \"mavsdk\", \"plant\", ...}]}) as one JSON "
                         "line to this file descriptor and close it (link.readiness)")
+    p.add_argument("--battery", choices=("pack", "ideal"), default="pack",
+                   help="pack (default, as PX4 SITL simulates one): the airframe's 3S LiPo "
+                        "drains, sags and limits the rotors, reported as BATTERY_STATUS; ideal: "
+                        "the paper's supply, no battery reported")
+    p.add_argument("--battery-start-pct", type=float, default=100.0, metavar="PCT",
+                   help="the pack's charge at the start, 0..100 %% (default 100)")
     add_link_arguments(p)
     # as PX4 SITL flies EKF2 on simulated sensors (scenario flights keep truth and ideal)
     add_sensing_options(p, sensors="sitl", estimator="ekf")
@@ -135,6 +141,8 @@ def _check(args: argparse.Namespace) -> None:
                           f"got {args.instance}..{args.instance + args.count - 1}")
     if args.sensor_seed < 0:
         raise ConfigError(f"--sensor-seed must be >= 0, got {args.sensor_seed}")
+    if not 0.0 <= args.battery_start_pct <= 100.0:
+        raise ConfigError(f"--battery-start-pct must lie in 0..100, got {args.battery_start_pct:g}")
     load_sensors(args.sensors)  # a bad profile or tuning stops here, before any process starts
     load_ekf_params(args.ekf)
     if args.signing_key is not None:
@@ -170,6 +178,7 @@ def plant_command(args: argparse.Namespace, ports: Ports, home: Home) -> list[st
     # each vehicle its own sensors: the seed counts up from --sensor-seed with the instance
     argv += ["--sensors", args.sensors, "--sensor-seed",
              str(args.sensor_seed + ports.instance - args.instance)]
+    argv += ["--battery", args.battery, "--battery-start-pct", _number(args.battery_start_pct)]
     if args.truth_log is not None:
         argv += ["--log", str(_per_vehicle(args.truth_log, args, ports, ".npz"))]
     if args.wind is not None:
