@@ -2,7 +2,8 @@
 
 Real processes over real UDP: a plant (paced lockstep) and an autopilot in ground-station mode;
 MAVSDK listens on the API/offboard port like it listens on 14540 for PX4 SITL. One flight:
-connect, health all ok, a gain parameter read and written, arm, take off to 2 m
+connect, health all ok, the plant's pack in MAVSDK's battery telemetry, a gain parameter read
+and written, arm, take off to 2 m
 (``set_takeoff_altitude`` writes MIS_TAKEOFF_ALT), offboard go-to a local NED point, a small
 mission uploaded and flown, land, disarmed and on the ground.
 """
@@ -26,6 +27,8 @@ except ImportError as exc:  # the skip says exactly why
 
 from gcs_helpers import Vehicle
 from link.geo import Home, ned_to_geodetic
+from plant.airframe import load_airframe
+from plant.power.battery import working_point
 
 PACE = 3.0
 pytestmark = pytest.mark.timeout(120)
@@ -53,6 +56,7 @@ async def fly(vehicle: Vehicle) -> dict:
         offboard, param, mission = OffboardAsync(system), ParamAsync(system), MissionAsync(system)
 
         out["health_all_ok"] = await until(tel.health_all_ok, bool, 10.0)
+        out["battery"] = await until(tel.battery, lambda b: b.remaining_percent > 0, 5.0)
         out["landed_before"] = await until(tel.landed_state, lambda s: s == LandedState.ON_GROUND, 3.0)
 
         out["kp_read"] = await param.get_param_float("PD_ROLL_KP")
@@ -113,12 +117,16 @@ async def fly(vehicle: Vehicle) -> dict:
 
 
 def test_mavsdk_flies_the_vehicle():
-    with Vehicle(pace=PACE) as vehicle:
+    with Vehicle(pace=PACE, plant_args=["--battery", "pack", "--battery-start-pct", "80"]) as vehicle:
         try:
             out = asyncio.run(asyncio.wait_for(fly(vehicle), 90.0))
         except Exception as exc:
             raise AssertionError(f"{exc!r}\n{vehicle.output()}") from exc
     assert out["health_all_ok"] is True
+    # the plant's pack through BATTERY_STATUS: 80 % and its voltage under the avionics' load
+    volts, _ = working_point(load_airframe().battery, 0.8, load_airframe().battery.avionics_power_w)
+    assert out["battery"].remaining_percent == pytest.approx(80.0, abs=0.5)
+    assert out["battery"].voltage_v == pytest.approx(volts, abs=0.01)
     assert out["landed_before"] == LandedState.ON_GROUND
     assert out["kp_read"] == pytest.approx(100.0)
     assert out["kp_written"] == pytest.approx(95.5)
