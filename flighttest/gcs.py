@@ -179,9 +179,10 @@ class GroundStation:
                                  + (f": {said}" if said else ""))
         return answer
 
-    def upload_mission(self, items: list) -> None:
-        """Upload MISSION_ITEM_INT ``items`` with the mission protocol."""
-        self.send(mavlink.MAVLink_mission_count_message(self.target, 1, len(items), 0))
+    def upload_mission(self, items: list, mission_type: int = 0) -> None:
+        """Upload MISSION_ITEM_INT ``items`` with the mission protocol (``mission_type``: 0
+        the mission, MAV_MISSION_TYPE_FENCE the geofence)."""
+        self.send(mavlink.MAVLink_mission_count_message(self.target, 1, len(items), mission_type))
         while True:
             msg = self.wait_for(lambda m: m.get_type() in ("MISSION_REQUEST_INT", "MISSION_ACK",
                                                            "MISSION_REQUEST"), "a mission upload")

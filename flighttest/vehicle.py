@@ -358,6 +358,27 @@ class SitlVehicle:
         self._text_mark = len(self.gcs.texts)
         self.gcs.upload_mission(items)
 
+    def upload_fence(self, polygons: list[tuple[bool, list[tuple[float, float]]]] = (),
+                     circles: list[tuple[bool, tuple[float, float], float]] = ()) -> None:
+        """Upload a geofence (MISSION_TYPE_FENCE): ``polygons`` as (inclusion, [(north m,
+        east m), ...]), ``circles`` as (inclusion, (north m, east m), radius m), local NED."""
+        rows = []
+        for inclusion, corners in polygons:
+            command = (M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION if inclusion
+                       else M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+            rows += [(command, len(corners), north, east) for north, east in corners]
+        for inclusion, (north, east), radius in circles:
+            rows.append((M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION if inclusion
+                         else M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, radius, north, east))
+        items = []
+        for seq, (command, param1, north, east) in enumerate(rows):
+            lat, lon, _ = ned_to_geodetic(north, east, 0.0, self.origin)
+            items.append(M.MAVLink_mission_item_int_message(
+                self.config.system_id, 1, seq, M.MAV_FRAME_GLOBAL_INT, command, 0, 1, param1,
+                0, 0, 0, round(lat * 1e7), round(lon * 1e7), 0.0, M.MAV_MISSION_TYPE_FENCE))
+        self._text_mark = len(self.gcs.texts)
+        self.gcs.upload_mission(items, M.MAV_MISSION_TYPE_FENCE)
+
     def start_mission(self) -> None:
         self._command(M.MAV_CMD_MISSION_START, 0, 0)
 

@@ -41,6 +41,7 @@ from autopilot.commander.events import (
     Verdict,
 )
 from autopilot.commander.failsafes import Decision, FailsafeAction, Failsafes, Instant
+from autopilot.commander.geofence import GeofenceMonitor, zones_of
 from autopilot.commander.land_detector import LandDetector
 from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
@@ -64,16 +65,19 @@ class VehicleCommander:
     rate_hz = 100.0  # asked for a setpoint at this rate, as PX4's position control runs
 
     def __init__(self, params: Settings, mission: MissionStore,
-                 origin: Home = DEFAULT_ORIGIN) -> None:
+                 origin: Home = DEFAULT_ORIGIN, fence: MissionStore | None = None) -> None:
         self._origin = origin
         self._settings = params
         self._mission = mission
+        self.fence = fence if fence is not None else MissionStore()  # MISSION_TYPE_FENCE
+        self._fence_version = -1
         self._outbox: deque = deque(maxlen=EVENTS_KEPT)
         self._home = HomePosition()
         self._detector = LandDetector()
         self._arming = Arming(params, self._home)
         self._failsafes = Failsafes(params)
         self._battery = BatteryMonitor(params)
+        self._geofence = GeofenceMonitor(params)
         self._navigator = Navigator(params, mission, self._home, self._detector, self._outbox,
                                     origin)
         self._odometry: np.ndarray | None = None
@@ -107,6 +111,7 @@ class VehicleCommander:
                 self._touchdown()
             if self.armed:
                 self._detector.check_liftoff(self._home.position_ned[2] - odometry[2])
+                self._check_fence(odometry)
         return self._navigator.reference(), self._navigator.position_control
 
     def watch_estimator(self, status: np.ndarray) -> None:
@@ -224,7 +229,7 @@ class VehicleCommander:
             arming_problem=self.arming_problem(),
             mission_seq=min(store.current, max(len(store) - 1, 0)), mission_total=len(store),
             mission_state=state, origin=self._origin, battery=self._battery.reading,
-            battery_level=int(self._battery.level),
+            battery_level=int(self._battery.level), geofence=self.geofence,
             plant_time_s=self._last_t_s or 0.0)
 
     def drain_events(self) -> list[StatusText | MissionEvent]:
@@ -369,6 +374,18 @@ class VehicleCommander:
     def _flying(self) -> bool:
         return self.armed and not self.landed
 
+    def _check_fence(self, odometry: np.ndarray) -> None:
+        """The geofence at this tick (the zones of the latest fence upload)."""
+        if self.fence.version != self._fence_version:
+            self._fence_version = self.fence.version
+            self._geofence.set_zones(zones_of(self.fence.items, self._origin))
+        self._apply(self._geofence.check(odometry, self._home.position_ned, self._flying()))
+
+    @property
+    def geofence(self) -> tuple[bool, bool]:
+        """(a fence is set, it is breached now)."""
+        return self._geofence.enabled, self._geofence.breached
+
     def _apply(self, decision: Decision | None) -> None:
         """Carry out a failsafe's decision: its action, then its announcements."""
         if decision is None:
@@ -381,6 +398,9 @@ class VehicleCommander:
             self.return_to_launch()
         elif decision.action is FailsafeAction.DESCEND:
             self._navigator.descend_without_position()
+        elif decision.action is FailsafeAction.TERMINATE:
+            self._arming.disarm(self.landed, force=True)
+            self._disarmed("Flight termination: motors off")
         self._outbox.extend(decision.texts)
 
     @property

@@ -109,7 +109,8 @@ class VehicleStatus:
     as MISSION_CURRENT reports them; ``origin`` the geodetic origin of the local NED frame;
     ``plant_time_s`` the plant (simulated) time of the last control tick, 0 before one;
     ``battery`` the pack's latest report (None: an ideal supply, never reported) and
-    ``battery_level`` its MAV_BATTERY_CHARGE_STATE (``autopilot.commander.battery``).
+    ``battery_level`` its MAV_BATTERY_CHARGE_STATE (``autopilot.commander.battery``);
+    ``geofence`` (a fence is set, it is breached now).
     """
 
     armed: bool
@@ -129,3 +130,4 @@ class VehicleStatus:
     plant_time_s: float
     battery: PowerReading | None = None
     battery_level: int = 0
+    geofence: tuple[bool, bool] = (False, False)

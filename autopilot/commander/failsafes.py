@@ -59,13 +59,14 @@ class Instant:
 
 class FailsafeAction(Enum):
     """What a failsafe makes the vehicle do (the values of NAV_GCS_ACT; DESCEND: land without
-    a position)."""
+    a position; TERMINATE: the motors off in the air)."""
 
     NONE = 0
     HOLD = 1
     LAND = 2
     RETURN = 3
     DESCEND = 4
+    TERMINATE = 5  # the motors stop where the vehicle is (PX4's flight termination)
 
 
 @dataclass(frozen=True)

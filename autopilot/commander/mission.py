@@ -61,7 +61,8 @@ class MissionItem:
         return cls(msg.seq, msg.frame, msg.command, msg.param1, msg.param2, msg.param3,
                    msg.param4, x, y, float(msg.z), msg.autocontinue)
 
-    def message(self, target_system: int, target_component: int, as_int: bool, current: bool):
+    def message(self, target_system: int, target_component: int, as_int: bool, current: bool,
+                mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION):
         """This item as MISSION_ITEM_INT (``as_int``) or MISSION_ITEM, addressed to the target."""
         args = (target_system, target_component, self.seq, self.frame, self.command, int(current),
                 self.autocontinue, self.param1, self.param2, self.param3, self.param4)
@@ -69,8 +70,8 @@ class MissionItem:
             scale = 1e4 if self.frame in LOCAL_FRAMES else 1e7
             x, y = (int(round(v * scale)) if math.isfinite(v) and abs(v * scale) < UNUSED_INT
                     else UNUSED_INT for v in (self.x, self.y))  # NaN (unused) or what int32 cannot hold
-            return mavlink.MAVLink_mission_item_int_message(*args, x, y, self.z, 0)
-        return mavlink.MAVLink_mission_item_message(*args, self.x, self.y, self.z, 0)
+            return mavlink.MAVLink_mission_item_int_message(*args, x, y, self.z, mission_type)
+        return mavlink.MAVLink_mission_item_message(*args, self.x, self.y, self.z, mission_type)
 
     def check(self) -> int:
         """MAV_MISSION_ACCEPTED, or why this vehicle cannot fly the item (a MAV_MISSION_RESULT).

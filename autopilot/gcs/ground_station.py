@@ -161,7 +161,8 @@ class GroundStations:
         self.system_id = system_id
         self.host = host
         self.links = [GroundStationLink(cfg, ep, MissionTransfer(
-                          commander.mission_store, commander.set_mission_current), now)
+                          commander.mission_store, commander.set_mission_current,
+                          commander.fence), now)
                       for cfg, ep in links]
         self.odometry: np.ndarray | None = None
         self.odometry_s = -1e9
@@ -264,7 +265,7 @@ class GroundStations:
                 mission_seq=s.mission_seq, mission_total=s.mission_total,
                 mission_state=s.mission_state, origin=s.origin,
                 uid=0x5154_0000_0000 + self.system_id, battery=s.battery,
-                battery_level=s.battery_level, **sensing)
+                battery_level=s.battery_level, geofence=s.geofence, **sensing)
         return self.view
 
     def _broadcast(self, msg) -> None:

@@ -179,6 +179,14 @@ SETTINGS = (
     ParamSpec("BAT_EMERGEN_THR", 0.05, 0.03, 0.5, "norm", "battery emergency level: charge fraction"),
     ParamSpec("COM_LOW_BAT_ACT", 0, 0, 3, "", "battery failsafe: 0 warn, 1 return, 2 land, "
               "3 return at critical, land at emergency", integer=True),
+    ParamSpec("GF_ACTION", 2, 0, 5, "", "geofence breach action: 0 none, 1 warning, 2 hold, "
+              "3 return, 4 terminate, 5 land", integer=True),
+    ParamSpec("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "geofence: largest horizontal "
+              "distance from home (0: none)"),
+    ParamSpec("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "geofence: largest height above "
+              "home (0: none)"),
+    ParamSpec("GF_PREDICT", 1, 0, 1, "", "geofence: 1 also checks where braking would stop, "
+              "0 the position only", integer=True),
     ParamSpec("SIM_BAT_DRAIN", 0.0, 0.0, 86400.0, "s", "simulated pack: time to drain it full "
               "to empty while armed (0: the physical drain)"),
     ParamSpec("SIM_BAT_MIN_PCT", 0.0, 0.0, 100.0, "%", "simulated pack: the charge it never "

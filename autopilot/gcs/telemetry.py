@@ -85,7 +85,7 @@ class VehicleView:
     first; ``euler`` ZYX rad; ``home_ned`` m; ``throttle`` 0..1; ``sensors_ok``: the state
     stream is fresh; ``prearm_ok``: arming would pass its checks (or the vehicle is armed);
     ``battery``: the pack's latest report (None: an ideal supply), ``battery_level`` its
-    MAV_BATTERY_CHARGE_STATE.
+    MAV_BATTERY_CHARGE_STATE; ``geofence`` (a fence is set, it is breached now).
     """
 
     time_boot_ms: int
@@ -110,6 +110,7 @@ class VehicleView:
     failures: np.ndarray | None = None
     battery: PowerReading | None = None
     battery_level: int = 0
+    geofence: tuple[bool, bool] = (False, False)
 
 
 def sensor_health(v: VehicleView) -> int:
@@ -155,13 +156,17 @@ def heartbeat(v: VehicleView):
 
 def sys_status(v: VehicleView):
     """SYS_STATUS: gyro, accel, mag, baro, GPS, the AHRS and the pre-arm check present and
-    enabled, healthy as ``sensor_health`` and the arming checks say; with a pack, the battery
+    enabled, healthy as ``sensor_health`` and the arming checks say; the geofence present and
+    enabled when there is one, its health bit cleared while it is breached; with a pack, the battery
     too (healthy above the critical level) and its voltage, current and charge (unknown
     without: 65535 mV, -1)."""
     present = SENSORS | AHRS | PREARM
-    # no geofence: its health bit stays set ("not breached"), or MAVProxy announces a breach
+    fenced, breached = v.geofence
+    if fenced:
+        present |= M.MAV_SYS_STATUS_GEOFENCE
+    # unbreached (and without a fence) its health bit is set, or MAVProxy announces a breach
     health = (sensor_health(v) | (PREARM if v.prearm_ok else 0)
-              | mavlink.MAV_SYS_STATUS_GEOFENCE)
+              | (0 if breached else M.MAV_SYS_STATUS_GEOFENCE))
     voltage_mv, current_ca, remaining = UINT16_MAX, -1, -1
     b = v.battery
     if b is not None:
