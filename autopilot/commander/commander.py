@@ -375,15 +375,20 @@ class VehicleCommander:
         return self.armed and not self.landed
 
     def _check_fence(self, odometry: np.ndarray) -> None:
-        """The geofence at this tick (the zones of the latest fence upload)."""
+        """The geofence at this tick."""
+        self._fence_zones()
+        self._apply(self._geofence.check(odometry, self._home.position_ned, self._flying()))
+
+    def _fence_zones(self) -> None:
+        """The monitor on the zones of the latest fence upload."""
         if self.fence.version != self._fence_version:
             self._fence_version = self.fence.version
             self._geofence.set_zones(zones_of(self.fence.items, self._origin))
-        self._apply(self._geofence.check(odometry, self._home.position_ned, self._flying()))
 
     @property
     def geofence(self) -> tuple[bool, bool]:
         """(a fence is set, it is breached now)."""
+        self._fence_zones()
         return self._geofence.enabled, self._geofence.breached
 
     def _apply(self, decision: Decision | None) -> None:
