@@ -113,3 +113,38 @@ def test_mavproxy_arms_takes_off_lands_and_logs(tmp_path):
         assert (command, mavlink.MAV_RESULT_ACCEPTED) in acks
     takeoffs = [m for m in messages if m.get_type() == "COMMAND_LONG" and m.command == mavlink.MAV_CMD_NAV_TAKEOFF]
     assert takeoffs and takeoffs[0].param7 == 2.0  # MAVProxy's "takeoff 2": a height above home
+
+
+def test_mavproxy_uploads_a_fence_and_saves_the_same_back(tmp_path):
+    """MAVProxy's ``fence`` module: ``fence load`` a QGC WPL file (an exclusion polygon and an
+    inclusion circle, MISSION_TYPE_FENCE), then ``fence save`` what the vehicle sends back."""
+    from link.geo import Home, ned_to_geodetic
+    rows = []
+    corners = [(14.0, 14.0), (26.0, 14.0), (26.0, 26.0), (14.0, 26.0)]
+    for n, e in corners:
+        lat, lon, _ = ned_to_geodetic(n, e, 0.0, Home())
+        rows.append((mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION, 4, lat, lon))
+    lat, lon, _ = ned_to_geodetic(5.0, 0.0, 0.0, Home())
+    rows.append((mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, 60, lat, lon))
+    fence_file = tmp_path / "fence.txt"
+    fence_file.write_text("QGC WPL 110\n" + "".join(
+        f"{i}\t0\t{mavlink.MAV_FRAME_GLOBAL}\t{c}\t{p1}\t0\t0\t0\t{la:.7f}\t{lo:.7f}\t0\t1\n"
+        for i, (c, p1, la, lo) in enumerate(rows)))
+    saved = tmp_path / "saved.txt"
+    with Vehicle(pace=3.0) as vehicle:
+        mp = MavProxy(vehicle.gcs_port, str(tmp_path))
+        try:
+            mp.wait_for("Detected vehicle 1:1", 20.0)
+            i = mp.wait_for("Received", 10.0)
+            mp.send(f"fence load {fence_file}")
+            i = mp.wait_for("Loaded 5", 10.0, i)
+            i = mp.wait_for("Sent all 5", 10.0, i)
+            mp.send(f"fence save {saved}")
+            i = mp.wait_for("Saved 5", 10.0, i)
+        finally:
+            mp.close()
+    back = [line.split("\t") for line in saved.read_text().splitlines()[1:]]
+    assert [int(r[3]) for r in back] == [c for c, _, _, _ in rows]
+    assert [float(r[4]) for r in back] == [float(p1) for _, p1, _, _ in rows]
+    for r, (_, _, la, lo) in zip(back, rows):  # MAVProxy writes six decimals
+        assert float(r[8]) == pytest.approx(la, abs=5e-7) and float(r[9]) == pytest.approx(lo, abs=5e-7)
