@@ -326,6 +326,19 @@ class SitlVehicle:
         """Stop streaming the offboard setpoint."""
         self.gcs.stream = ()
 
+    def sticks(self, pitch: float = 0.0, roll: float = 0.0, throttle: float = 0.5,
+               yaw: float = 0.0) -> None:
+        """Hold the sticks (pitch forward, roll right, yaw clockwise in -1..1; throttle 0..1,
+        0.5 its centre): MANUAL_CONTROL goes with every step from now on, as a remote's
+        stream; ``sticks_off()`` ends it (the vehicle's RC loss after COM_RC_LOSS_T)."""
+        self.gcs.stream = (M.MAVLink_manual_control_message(
+            self.config.system_id, round(pitch * 1000), round(roll * 1000),
+            round(throttle * 1000), round(yaw * 1000), 0),)
+
+    def sticks_off(self) -> None:
+        """Stop streaming the sticks."""
+        self.gcs.stream = ()
+
     def land(self) -> None:
         self._command(M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)
 

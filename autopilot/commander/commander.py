@@ -47,6 +47,7 @@ from autopilot.commander.mission import MissionStore
 from autopilot.commander.modes import Mode
 from autopilot.commander.navigator import Navigator
 from autopilot.commander.settings import Settings
+from autopilot.commander.sticks import Sticks, manual_setpoint
 from autopilot.estimation.layout import ST_ALIGNED, ST_POS_HORIZ_VALID, ST_POS_VERT_VALID
 from autopilot.failures import FAILURE_NAMES, SLOT_NAMES, injection_slots, supported
 from link.frames import quat_to_euler
@@ -84,6 +85,8 @@ class VehicleCommander:
         self._euler = (0.0, 0.0, 0.0)
         self._last_t_s: float | None = None
         self._offboard_at: Instant | None = None  # when the last offboard setpoint arrived
+        self._sticks: Sticks | None = None  # the last MANUAL_CONTROL, and when it arrived
+        self._sticks_at: Instant | None = None
         self._estimator: np.ndarray | None = None  # the filter's status row (ST_*), or none
         self.failure_injector = None  # (slot, FAILURE_TYPE) -> None: the autopilot loop's
 
@@ -358,11 +361,22 @@ class VehicleCommander:
         """A ground station's HEARTBEAT arrived (wall clock, s)."""
         self._failsafes.gcs_heartbeat(self._now(now_s))
 
+    def manual_control(self, sticks: Sticks, now_s: float) -> None:
+        """A MANUAL_CONTROL's sticks, arrived at wall-clock ``now_s`` (flown in POSCTL and
+        ALTCTL while younger than COM_RC_LOSS_T, ``autopilot.commander.sticks``)."""
+        self._sticks, self._sticks_at = sticks, self._now(now_s)
+
     def supervise(self, now_s: float) -> None:
-        """Link failsafes at wall-clock ``now_s``: offboard setpoint loss, ground-station loss."""
+        """Link failsafes at wall-clock ``now_s``: offboard setpoint, stick and ground-station
+        loss; the sticks' setpoint for the next ticks."""
         now = self._now(now_s)
         self._apply(self._failsafes.check_offboard(self.mode == Mode.OFFBOARD,
                                                    self._offboard_at, now))
+        manual = self.mode in (Mode.POSCTL, Mode.ALTCTL)
+        fresh = self._sticks is not None and self._failsafes.sticks_fresh(self._sticks_at, now)
+        self._navigator.set_sticks(manual_setpoint(self._sticks, self._euler[2], self._settings)
+                                   if fresh else None)
+        self._apply(self._failsafes.check_rc(manual, self._sticks_at, now, self._flying()))
         self._apply(self._failsafes.check_gcs(now, self._flying()))
 
     # --- inside ----------------------------------------------------------------------------------

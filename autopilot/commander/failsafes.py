@@ -3,6 +3,8 @@
 * Offboard setpoints older than ``COM_OF_LOSS_T`` (s) in OFFBOARD: hold.
 * No ground-station HEARTBEAT for ``COM_DL_LOSS_T`` (s), once one was heard: announce it and,
   in the air, ``NAV_GCS_ACT`` (0 nothing, 1 hold, 2 land, 3 return); announce when it is back.
+* No MANUAL_CONTROL for ``COM_RC_LOSS_T`` (s), once sticks were heard, in POSCTL or ALTCTL:
+  ``NAV_RCL_ACT`` (0 nothing, 1 hold, 2 return, 3 land); announced, and again when back.
 * The sensor stream silent (the autopilot loop says so): in the air, ``COM_SNS_LOSS_ACT``
   (0 nothing, 1 hold, 2 land).
 * The estimate's horizontal position invalid (the filter has had no horizontal aiding for
@@ -91,6 +93,7 @@ class Failsafes:
         self.settings = settings
         self.gcs_seen: Instant | None = None
         self.gcs_lost = False
+        self.rc_lost = False
         self.position_lost = False
         self.position_seen = False  # no loss before the first valid position (the start)
 
@@ -135,6 +138,30 @@ class Failsafes:
             self.gcs_lost = False
             return Decision(FailsafeAction.NONE,
                             (StatusText.of(INFO, "Ground station connection regained"),))
+        return None
+
+    def sticks_fresh(self, received: Instant | None, now: Instant) -> bool:
+        """True when the last MANUAL_CONTROL (``received`` then) is younger than COM_RC_LOSS_T."""
+        return self._since(now, received) <= self.settings.value("COM_RC_LOSS_T")
+
+    def check_rc(self, manual_mode: bool, received: Instant | None, now: Instant,
+                 flying: bool) -> Decision | None:
+        """The sticks at ``now``: a Decision when they are lost in a manual mode (once sticks
+        were heard) or back (None: nothing new)."""
+        if received is None:
+            return None
+        fresh = self.sticks_fresh(received, now)
+        if not fresh and manual_mode and not self.rc_lost:
+            self.rc_lost = True
+            setting = min(int(self.settings.value("NAV_RCL_ACT")), FailsafeAction.RETURN.value)
+            action = FailsafeAction((0, 1, 3, 2)[setting]) if flying else FailsafeAction.NONE
+            said = StatusText.of(CRITICAL, "Manual control lost")
+            if action is FailsafeAction.NONE:
+                return Decision(action, (said,))
+            return Decision(action, (said, StatusText.of(WARNING, GCS_ACTION_TEXT[action])))
+        if fresh and self.rc_lost:
+            self.rc_lost = False
+            return Decision(FailsafeAction.NONE, (StatusText.of(INFO, "Manual control regained"),))
         return None
 
     def check_sensors(self, flying: bool) -> Decision | None:

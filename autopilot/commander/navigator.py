@@ -9,6 +9,9 @@ fly to the landing point at the current altitude (``Phase.GO``), then descend at
 the land detector declares touchdown; without a valid horizontal position AUTO.LAND descends
 level at the same speed on the height alone (``Phase.BLIND_DESCEND``, PX4's Descend: no
 position control); OFFBOARD follows the last offboard setpoint (position or velocity);
+POSCTL and ALTCTL fly the sticks while they are fresh (``set_sticks``: POSCTL a velocity
+through the shaper, a brake and hold when they are centred; ALTCTL the tilt, no horizontal
+position control) and hold without them;
 AUTO.MISSION flies the legs of the mission items in order (``mission_flight``).
 
 The commanded point is a jerk-limited ``SetpointShaper`` within ``MPC_XY_VEL_MAX``,
@@ -36,8 +39,10 @@ from autopilot.commander.mission import MissionStore
 from autopilot.commander.mission_flight import MissionFlight
 from autopilot.commander.modes import HOLD_MODES, Mode, Phase
 from autopilot.commander.setpoint_shaper import MotionLimits, SetpointShaper, planar_norm
+from autopilot.commander.sticks import ManualSetpoint
 from autopilot.commander.settings import Settings
 from autopilot.control.layout import N_REF, R_ACC, R_EUL, R_POS, R_VEL
+from link.frames import wrap_pi
 from link.geo import Home
 
 LAND_LEAD_M = 1.0      # how far below the vehicle the descent target sits
@@ -66,6 +71,8 @@ class Navigator:
         self.go_z = 0.0
         self.land_xy = np.zeros(2)
         self.offboard: OffboardSetpoint | None = None
+        self.sticks: ManualSetpoint | None = None
+        self.stick_hold = True  # POSCTL: holding its target (the sticks centred or absent)
         self.mission = MissionFlight(mission, outbox, origin)
 
     # --- the commanded point ------------------------------------------------------------------
@@ -78,7 +85,14 @@ class Navigator:
         ref[R_VEL:R_VEL + 3] = self.shaper.v
         ref[R_ACC:R_ACC + 3] = self.shaper.a
         ref[R_EUL + 2] = self.shaper.yaw
+        if self.flying_tilt:
+            ref[R_EUL], ref[R_EUL + 1] = self.sticks.tilt
         return ref
+
+    @property
+    def flying_tilt(self) -> bool:
+        """ALTCTL on the sticks: the reference's roll and pitch are theirs."""
+        return self.mode == Mode.ALTCTL and self.sticks is not None
 
     def follow(self, position_ned: np.ndarray, yaw: float) -> None:
         """Disarmed: the commanded point sits on the vehicle, at rest."""
@@ -120,7 +134,7 @@ class Navigator:
     def position_control(self) -> bool:
         """False while descending without a position: the controller then holds the attitude
         level and flies the height alone."""
-        return self.phase is not Phase.BLIND_DESCEND
+        return self.phase is not Phase.BLIND_DESCEND and not self.flying_tilt
 
     # --- verbs --------------------------------------------------------------------------------
 
@@ -200,7 +214,9 @@ class Navigator:
         After a touchdown the commander disarms, then calls ``landing_done``.
         """
         self.odometry = odometry
-        if self.mode in HOLD_MODES:
+        if self.mode in (Mode.POSCTL, Mode.ALTCTL) and self.sticks is not None:
+            self._fly_sticks(dt_s)
+        elif self.mode in HOLD_MODES:
             self.move_point(dt_s, self.target, yaw=self.target_yaw)
         elif self.mode == Mode.TAKEOFF:
             self.move_point(dt_s, self.target)
@@ -219,6 +235,29 @@ class Navigator:
         elif self.mode == Mode.MISSION:
             return self.mission.step(self, t_s, dt_s)
         return False
+
+    def set_sticks(self, setpoint: ManualSetpoint | None) -> None:
+        """The sticks' setpoint (None: no fresh sticks; the mode holds)."""
+        if setpoint is None and self.sticks is not None and self.mode in (Mode.POSCTL,
+                                                                          Mode.ALTCTL):
+            self.hold(self.mode)  # brake and hold where the sticks left the vehicle
+        self.sticks = setpoint
+
+    def _fly_sticks(self, dt_s: float) -> None:
+        """One tick on the sticks: POSCTL's velocity (a hold once centred), ALTCTL's climb."""
+        sp = self.sticks
+        yaw = wrap_pi(self.shaper.yaw + sp.yaw_rate * dt_s) if sp.yaw_rate else math.nan
+        if self.mode == Mode.POSCTL and sp.centred:
+            if not self.stick_hold:
+                self.hold(Mode.POSCTL)
+                self.stick_hold = True
+            self.move_point(dt_s, self.target, yaw=self.target_yaw)
+            return
+        self.stick_hold = False
+        velocity = np.array(sp.velocity_ned)
+        if self.mode == Mode.ALTCTL:  # horizontally the tilt is flown: the point stays put
+            velocity[:2] = 0.0
+        self.move_point(dt_s, velocity=velocity, yaw=yaw)
 
     def landing_done(self) -> None:
         """After a touchdown (and the disarm): a mission's land or return item is reached, and

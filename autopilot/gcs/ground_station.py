@@ -27,6 +27,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autopilot.gcs import telemetry
 from autopilot.commander.commander import VehicleCommander
 from autopilot.commander.events import MissionEvent, StatusText, Verdict, offboard_setpoint
+from autopilot.commander.sticks import Sticks
 from autopilot.gcs.command_checks import invalid_parameter
 from autopilot.gcs.commands import READ_ONLY, Command, execute
 from autopilot.gcs.mission_protocol import MissionTransfer
@@ -316,6 +317,10 @@ class GroundStations:
             setpoint = offboard_setpoint(msg, now_s)
             if setpoint is not None:
                 self.commander.set_offboard_setpoint(setpoint)
+        elif kind == "MANUAL_CONTROL":  # out-of-range sticks or another vehicle's: dropped
+            sticks = Sticks.of(msg.x, msg.y, msg.z, msg.r)
+            if sticks is not None and msg.target in (0, self.system_id):
+                self.commander.manual_control(sticks, now_s)
         elif kind.startswith("PARAM_"):
             self._parameter(link, msg)
         elif kind == "FILE_TRANSFER_PROTOCOL":

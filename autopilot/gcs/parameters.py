@@ -179,6 +179,17 @@ SETTINGS = (
     ParamSpec("BAT_EMERGEN_THR", 0.05, 0.03, 0.5, "norm", "battery emergency level: charge fraction"),
     ParamSpec("COM_LOW_BAT_ACT", 0, 0, 3, "", "battery failsafe: 0 warn, 1 return, 2 land, "
               "3 return at critical, land at emergency", integer=True),
+    ParamSpec("COM_RC_LOSS_T", 0.5, 0.0, 35.0, "s", "manual control (MANUAL_CONTROL) loss "
+              "timeout"),
+    ParamSpec("NAV_RCL_ACT", 2, 0, 3, "", "manual control loss action in POSCTL/ALTCTL: 0 none, "
+              "1 hold, 2 return, 3 land", integer=True),
+    ParamSpec("MPC_HOLD_DZ", 0.1, 0.0, 1.0, "norm", "stick deadzone"),
+    ParamSpec("MPC_XY_MAN_EXPO", 0.6, 0.0, 1.0, "norm", "horizontal stick expo"),
+    ParamSpec("MPC_Z_MAN_EXPO", 0.6, 0.0, 1.0, "norm", "throttle stick expo"),
+    ParamSpec("MPC_YAW_EXPO", 0.6, 0.0, 1.0, "norm", "yaw stick expo"),
+    ParamSpec("MPC_VEL_MANUAL", 2.0, 0.5, 10.0, "m/s", "POSCTL: horizontal speed at full stick"),
+    ParamSpec("MPC_MAN_TILT_MAX", 20.0, 1.0, 35.0, "deg", "ALTCTL: tilt at full stick"),
+    ParamSpec("MPC_MAN_Y_MAX", 60.0, 1.0, 400.0, "deg/s", "yaw rate at full stick"),
     ParamSpec("GF_ACTION", 2, 0, 5, "", "geofence breach action: 0 none, 1 warning, 2 hold, "
               "3 return, 4 terminate, 5 land", integer=True),
     ParamSpec("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "geofence: largest horizontal "
