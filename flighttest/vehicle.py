@@ -412,14 +412,20 @@ class SitlVehicle:
         kind, instance = FAILURE_UNITS[unit]
         self._command(M.MAV_CMD_INJECT_FAILURE, kind, FAILURE_TYPES[failure], instance)
 
-    def set_battery(self, charge_pct: float) -> None:
-        """Put the plant's pack at charge ``charge_pct`` (0..100 %) now (its drain: the
-        parameters SIM_BAT_DRAIN, SIM_BAT_MIN_PCT); the vehicle hears it within 0.1 s."""
-        if not 0.0 <= charge_pct <= 100.0:
-            raise ValueError(f"set_battery(charge_pct={charge_pct!r}): takes 0..100")
+    def set_battery(self, charge_pct: float | None = None, drain_s: float | None = None,
+                    min_pct: float | None = None) -> None:
+        """The plant's pack now: its charge (0..100 %, at the held tick), its drain
+        (SIM_BAT_DRAIN: s to empty it while armed, 0 the physical drain) and the charge it
+        never falls below (SIM_BAT_MIN_PCT); None leaves one as it is."""
         if self.config.battery != "pack":
             raise ValueError("set_battery: the vehicle flies an ideal supply (battery='pack')")
-        self.clock.fault(battery_pct=float(charge_pct))
+        if charge_pct is not None:
+            if not 0.0 <= charge_pct <= 100.0:
+                raise ValueError(f"set_battery(charge_pct={charge_pct!r}): takes 0..100")
+            self.clock.fault(battery_pct=float(charge_pct))
+        for name, value in (("SIM_BAT_DRAIN", drain_s), ("SIM_BAT_MIN_PCT", min_pct)):
+            if value is not None:
+                self.gcs.set_param(name, value)
 
     @contextlib.contextmanager
     def params(self, **values: float) -> Iterator[dict[str, float]]:

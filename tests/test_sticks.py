@@ -40,6 +40,7 @@ def test_full_stick_is_the_manual_speed_in_the_heading_frame():
     s = _Settings()
     east_facing = manual_setpoint(Sticks(1.0, 0.0, 0.5, 0.0), math.pi / 2, s)
     assert east_facing.velocity_ned == pytest.approx((0.0, 2.0, 0.0), abs=1e-12)
+    assert east_facing.tilt == pytest.approx((0.0, -math.radians(20.0)))  # nose down
     right = manual_setpoint(Sticks(0.0, 1.0, 0.5, 0.0), 0.0, s)
     assert right.velocity_ned == pytest.approx((0.0, 2.0, 0.0), abs=1e-12)
     assert right.tilt == pytest.approx((math.radians(20.0), 0.0))

@@ -9,7 +9,8 @@ MPC_YAW_EXPO). Then (PX4's FlightTaskManualPosition / ManualAltitude):
 
 * POSCTL: a velocity in the heading frame, x forward and y right at MPC_VEL_MANUAL full
   stick, rotated to NED by the heading; with every stick centred the vehicle brakes and holds;
-* ALTCTL: roll and pitch at MPC_MAN_TILT_MAX full stick, no horizontal position control;
+* ALTCTL: roll and pitch at MPC_MAN_TILT_MAX full stick (forward: nose down), no horizontal
+  position control;
 * both: climb at MPC_Z_VEL_MAX_UP (throttle up) or descend at MPC_Z_VEL_MAX_DN (down), and
   yaw at MPC_MAN_Y_MAX (deg/s) full stick.
 """
@@ -83,7 +84,8 @@ def manual_setpoint(sticks: Sticks, heading: float, settings: Settings) -> Manua
     vn, ve = speed * (c * forward - si * right), speed * (si * forward + c * right)
     vd = -up * (s.value("MPC_Z_VEL_MAX_UP") if up > 0 else s.value("MPC_Z_VEL_MAX_DN"))
     tilt_max = math.radians(s.value("MPC_MAN_TILT_MAX"))
-    return ManualSetpoint((vn, ve, vd), (right * tilt_max, forward * tilt_max),
+    # FRD: a right roll banks right; a forward stick pitches the nose down (negative)
+    return ManualSetpoint((vn, ve, vd), (right * tilt_max, -forward * tilt_max),
                           math.radians(s.value("MPC_MAN_Y_MAX")) * turn,
                           forward == right == up == turn == 0.0)
 
