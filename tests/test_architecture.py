@@ -145,3 +145,11 @@ def test_relative_and_submodule_imports_are_resolved(tmp_path):
 def test_no_module_is_over_500_lines(module):
     lines = len(MODULES[module].read_text().splitlines())
     assert lines <= MAX_LINES, f"{MODULES[module].relative_to(ROOT)} has {lines} lines"
+
+
+def test_every_test_module_has_its_own_name():
+    """The suite's folders have no __init__.py: pytest imports each test module by its base
+    name, so two of one name make the collection fail (an "import file mismatch")."""
+    names = [p.name for folder in ("tests", "examples/flight_tests")
+             for p in (ROOT / folder).glob("test_*.py")]
+    assert sorted(n for n in set(names) if names.count(n) > 1) == []
