@@ -35,10 +35,12 @@ async def fly_square(port: int) -> dict:
         await param.set_param_int("NAV_RCL_ACT", 2)
         sticks = [0.0, 0.0, 0.5, 0.0]
         streaming = True
+        sent = [0]
 
         async def stream():  # a remote: 20 Hz while it is on
             while streaming:
                 await manual.set_manual_control_input(*sticks)
+                sent[0] += 1
                 await asyncio.sleep(0.05)
 
         async def ned():
@@ -56,11 +58,13 @@ async def fly_square(port: int) -> dict:
         while (await tel.position()).relative_altitude_m < 2.9:
             await asyncio.sleep(0.05)
         remote = asyncio.create_task(stream())
-        await asyncio.sleep(0.3)
+        while sent[0] < 3:  # MAVSDK starts POSCTL only with the sticks already streaming
+            await asyncio.sleep(0.01)
         await manual.start_position_control()
         while await tel.flight_mode() != FlightMode.POSCTL:
             await asyncio.sleep(0.05)
-        await asyncio.sleep(1.0)
+        while await speed() > 0.05:
+            await asyncio.sleep(0.05)
         start = await ned()
         for pitch, roll in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):
             leg = await ned()
@@ -69,7 +73,6 @@ async def fly_square(port: int) -> dict:
                              (await ned()).east_m - leg.east_m) < 8.0:
                 await asyncio.sleep(0.02)
             sticks[:2] = [0.0, 0.0]
-            await asyncio.sleep(0.5)
             while await speed() > 0.05:
                 await asyncio.sleep(0.05)
         end = await ned()
