@@ -1,6 +1,7 @@
-"""MAVSDK-Python's ManualControl plugin flies a square by sticks in POSCTL, as a pilot would:
-each leg at full stick until 8 m from where it began, then the sticks centred until the
-vehicle stops; it comes back to within 1 m of its start. Then the sticks stop and the vehicle
+"""MAVSDK-Python's ManualControl plugin flies an 8 m square by sticks in POSCTL, as a pilot
+would: toward each corner along one axis, full stick until 3 m short, then easing off to a
+creep, centred (a brake and hold) within 0.15 m of the corner; it comes back to within 1 m
+of its start. Then the sticks stop and the vehicle
 runs NAV_RCL_ACT (return) after COM_RC_LOSS_T. Real processes over UDP, MAVSDK's own timing."""
 
 import asyncio
@@ -35,12 +36,12 @@ async def fly_square(port: int) -> dict:
         await param.set_param_int("NAV_RCL_ACT", 2)
         sticks = [0.0, 0.0, 0.5, 0.0]
         streaming = True
-        sent = [0]
+        sent = [0, 0.0]  # how many, and when the last one went (wall s)
 
         async def stream():  # a remote: 20 Hz while it is on
             while streaming:
                 await manual.set_manual_control_input(*sticks)
-                sent[0] += 1
+                sent[0], sent[1] = sent[0] + 1, time.monotonic()
                 await asyncio.sleep(0.05)
 
         async def ned():
@@ -66,11 +67,17 @@ async def fly_square(port: int) -> dict:
         while await speed() > 0.05:
             await asyncio.sleep(0.05)
         start = await ned()
-        for pitch, roll in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):
-            leg = await ned()
-            sticks[:2] = [pitch, roll]
-            while math.hypot((await ned()).north_m - leg.north_m,
-                             (await ned()).east_m - leg.east_m) < 8.0:
+        # a pilot's square: to each corner along one axis, the stick easing off as the corner
+        # nears (full beyond 3 m), so the remote's latency costs little where it stops
+        for axis, corner in ((0, 8.0), (1, 8.0), (0, 0.0), (1, 0.0)):  # north, east, back
+            while True:
+                p = await ned()
+                remaining = corner - (p.north_m - start.north_m, p.east_m - start.east_m)[axis]
+                if abs(remaining) < 0.15:
+                    break
+                # beyond the 0.1 deadzone to the end: a creep of 4.5 cm/s at 0.15
+                stick = math.copysign(max(0.15, min(1.0, abs(remaining) / 3.0)), remaining)
+                sticks[:2] = [stick, 0.0] if axis == 0 else [0.0, stick]
                 await asyncio.sleep(0.02)
             sticks[:2] = [0.0, 0.0]
             while await speed() > 0.05:
@@ -80,10 +87,9 @@ async def fly_square(port: int) -> dict:
         out["height_change_m"] = abs(end.down_m - start.down_m)
         streaming = False
         await remote
-        stopped = time.monotonic()
         while await tel.flight_mode() != FlightMode.RETURN_TO_LAUNCH:
             await asyncio.sleep(0.02)
-        out["rc_loss_wall_s"] = time.monotonic() - stopped
+        out["rc_loss_wall_s"] = time.monotonic() - sent[1]  # from the last input
         return out
     finally:
         del sdk
@@ -97,6 +103,6 @@ def test_mavsdk_flies_a_square_by_sticks_and_a_lost_remote_returns():
             raise AssertionError(f"{exc!r}\n{vehicle.output()}") from exc
     assert out["closure_m"] < 1.0, out
     assert out["height_change_m"] < 0.3, out
-    # COM_RC_LOSS_T (0.5 s) counts the lesser of the two clocks, at 3x the wall's: from the
-    # last input (up to one 20 Hz period before the stream was seen to stop)
-    assert out["rc_loss_wall_s"] >= 0.5 - 0.05, out
+    # COM_RC_LOSS_T (0.5 s) counts the lesser of the two clocks, at 3x the wall's: not before
+    # 0.5 s after the last input (less the datagram's way to the vehicle)
+    assert out["rc_loss_wall_s"] >= 0.5 - 0.01, out
