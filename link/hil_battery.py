@@ -35,14 +35,20 @@ class PowerReading:
     cells: int
 
 
+def cell_voltages_mv(voltage_v: float, cells: int) -> list[int]:
+    """BATTERY_STATUS's ``voltages``: the pack's voltage split evenly over its ``cells`` (mV,
+    within 0..``CELL_LIMIT_MV``), the rest of the ten not given (65535)."""
+    cell_mv = min(CELL_LIMIT_MV, max(0, round(voltage_v / cells * 1000)))
+    return [cell_mv] * min(cells, CELLS) + [UNKNOWN_MV] * (CELLS - min(cells, CELLS))
+
+
 def battery_status(mav, cells: int, voltage_v: float, current_a: float, consumed_ah: float,
                    consumed_j: float, soc: float):
     """The plant's BATTERY_STATUS of a pack of ``cells`` at these values (rounded to the
     fields' units, clipped to their ranges)."""
-    cell_mv = min(CELL_LIMIT_MV, max(0, round(voltage_v / cells * 1000)))
-    voltages = [cell_mv] * min(cells, CELLS) + [UNKNOWN_MV] * (CELLS - min(cells, CELLS))
     return mav.battery_status_encode(
-        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
+        0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 32767,
+        cell_voltages_mv(voltage_v, cells),
         min(CURRENT_LIMIT_CA, max(0, round(current_a * 100))), round(consumed_ah * 1000),
         round(consumed_j / 100), min(100, max(0, round(soc * 100))), 0,
         mavlink.MAV_BATTERY_CHARGE_STATE_OK)

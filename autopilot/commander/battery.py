@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from enum import IntEnum
+from types import MappingProxyType
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -39,11 +40,12 @@ class Level(IntEnum):
     EMERGENCY = mavlink.MAV_BATTERY_CHARGE_STATE_EMERGENCY
 
 
-SAID = {Level.LOW: (mavlink.MAV_SEVERITY_WARNING, "Low battery level"),
-        Level.CRITICAL: (mavlink.MAV_SEVERITY_CRITICAL, "Critical battery level"),
-        Level.EMERGENCY: (mavlink.MAV_SEVERITY_EMERGENCY, "Emergency battery level")}
-ACTION_TEXT = {FailsafeAction.RETURN: "Failsafe: low battery, returning",
-               FailsafeAction.LAND: "Failsafe: low battery, landing"}
+SAID = MappingProxyType({
+    Level.LOW: (mavlink.MAV_SEVERITY_WARNING, "Low battery level"),
+    Level.CRITICAL: (mavlink.MAV_SEVERITY_CRITICAL, "Critical battery level"),
+    Level.EMERGENCY: (mavlink.MAV_SEVERITY_EMERGENCY, "Emergency battery level")})
+ACTION_TEXT = MappingProxyType({FailsafeAction.RETURN: "Failsafe: low battery, returning",
+                                FailsafeAction.LAND: "Failsafe: low battery, landing"})
 
 
 def level_of(remaining: float, settings: Settings) -> Level:

@@ -19,6 +19,7 @@ in STATUSTEXT, and again when the vehicle is back inside.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
@@ -140,16 +141,19 @@ def breach(zones: tuple[Zone, ...], point_ne: np.ndarray, height_m: float,
     return ""
 
 
-def stopping_point(position_ne: np.ndarray, velocity_ne: np.ndarray, accel_m_s2: float) -> np.ndarray:
+def stopping_point(position_ne: np.ndarray, velocity_ne: np.ndarray,
+                   accel_m_s2: float) -> np.ndarray:
     """Where a vehicle braking at ``accel_m_s2`` from ``velocity_ne`` stops: p + v |v| / (2 a)."""
     v = np.asarray(velocity_ne, dtype=float)
     return np.asarray(position_ne, dtype=float) + v * float(np.hypot(*v)) / (2.0 * accel_m_s2)
 
 
-ACTIONS = {0: FailsafeAction.NONE, 1: FailsafeAction.NONE, 2: FailsafeAction.HOLD,
-           3: FailsafeAction.RETURN, 4: FailsafeAction.TERMINATE, 5: FailsafeAction.LAND}
-ACTION_TEXT = {FailsafeAction.HOLD: "holding", FailsafeAction.RETURN: "returning",
-               FailsafeAction.TERMINATE: "terminating", FailsafeAction.LAND: "landing"}
+ACTIONS = MappingProxyType({  # GF_ACTION: 1 (warning) only says it
+    0: FailsafeAction.NONE, 1: FailsafeAction.NONE, 2: FailsafeAction.HOLD,
+    3: FailsafeAction.RETURN, 4: FailsafeAction.TERMINATE, 5: FailsafeAction.LAND})
+ACTION_TEXT = MappingProxyType({
+    FailsafeAction.HOLD: "holding", FailsafeAction.RETURN: "returning",
+    FailsafeAction.TERMINATE: "terminating", FailsafeAction.LAND: "landing"})
 
 
 class GeofenceMonitor:

@@ -20,8 +20,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from autopilot.commander.settings import Settings
 
 STICK_LIMIT = 1000  # MANUAL_CONTROL's x, y, r range (and z's upper end)
@@ -89,7 +87,3 @@ def manual_setpoint(sticks: Sticks, heading: float, settings: Settings) -> Manua
                           math.radians(s.value("MPC_MAN_Y_MAX")) * turn,
                           forward == right == up == turn == 0.0)
 
-
-def horizontal_norm(setpoint: ManualSetpoint) -> float:
-    """The horizontal speed asked, m/s."""
-    return float(np.hypot(*setpoint.velocity_ned[:2]))

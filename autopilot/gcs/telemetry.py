@@ -49,7 +49,7 @@ from autopilot.estimation.layout import (
 )
 from autopilot.failures import F_TYPE, OFF, SLOT_ACCEL, SLOT_BARO, SLOT_GPS, SLOT_GYRO, SLOT_MAG
 from link.geo import Home, ned_to_geodetic
-from link.hil_battery import PowerReading
+from link.hil_battery import PowerReading, cell_voltages_mv
 from link.hil_sensors import (W_FIELDS, W_GPS_ALT_MM, W_GPS_COG_CDEG, W_GPS_EPH_CM,
                               W_GPS_EPV_CM, W_GPS_FIX, W_GPS_LAT_E7, W_GPS_LON_E7, W_GPS_SATS,
                               W_GPS_VEL_CMS, W_SENSOR)
@@ -157,9 +157,9 @@ def heartbeat(v: VehicleView):
 def sys_status(v: VehicleView):
     """SYS_STATUS: gyro, accel, mag, baro, GPS, the AHRS and the pre-arm check present and
     enabled, healthy as ``sensor_health`` and the arming checks say; the geofence present and
-    enabled when there is one, its health bit cleared while it is breached; with a pack, the battery
-    too (healthy above the critical level) and its voltage, current and charge (unknown
-    without: 65535 mV, -1)."""
+    enabled when there is one, its health bit cleared while it is breached; with a pack, the
+    battery too (healthy above the critical level) and its voltage, current and charge
+    (unknown without: 65535 mV, -1)."""
     present = SENSORS | AHRS | PREARM
     fenced, breached = v.geofence
     if fenced:
@@ -184,13 +184,12 @@ def battery_status(v: VehicleView):
     """BATTERY_STATUS of the pack (PX4's fields: cells' voltages, current, consumption,
     charge) with the autopilot's judgement of its level in ``charge_state``."""
     b = v.battery
-    cell_mv = round(b.voltage_v / b.cells * 1000)
-    voltages = [cell_mv] * min(b.cells, 10) + [UINT16_MAX] * (10 - min(b.cells, 10))
 
     def whole(value: float, scale: float) -> int:
         return -1 if math.isnan(value) else round(value * scale)
     return mavlink.MAVLink_battery_status_message(
-        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767, voltages,
+        0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 32767,
+        cell_voltages_mv(b.voltage_v, b.cells),
         whole(b.current_a, 100), whole(b.consumed_ah, 1000), whole(b.consumed_j, 0.01),
         whole(b.remaining, 100), 0, v.battery_level, [0, 0, 0, 0], 0, 0)
 

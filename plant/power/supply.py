@@ -34,7 +34,8 @@ class PowerSupply:
     def _apply(self, voltage_v: float) -> None:
         self.params[P_MOTOR_GAIN] = self.identified_gain * motor_gain_scale(self.pack, voltage_v)
 
-    def update(self, rotor_speed_rad_s: np.ndarray, command: np.ndarray, dt_s: float) -> BatteryState:
+    def update(self, rotor_speed_rad_s: np.ndarray, command: np.ndarray,
+               dt_s: float) -> BatteryState:
         """Discharge over the ``dt_s`` s just flown at the rotors' present speeds (each one
         driven while its command is above 0; armed while any is)."""
         driven = np.asarray(command) > 0.0
